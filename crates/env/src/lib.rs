@@ -1,1 +1,23 @@
-//! placeholder
+//! Environments for footstep-rl, with a gymnasium-like protocol.
+//!
+//! - [`api`]: the [`Env`] trait (reset, step into caller-owned buffers), spaces, [`Outcome`]s.
+//! - [`vec_env`]: [`VecEnv`], N environments stepped in parallel on rayon with auto-reset and
+//!   the final observation kept for bootstrapping; bit-identical to stepping them one by one.
+//! - [`footstep`]: the thesis' footstep task (§5.1–§5.5) — scenarios and scenario sets, rays,
+//!   observation, reward, termination and noise — shared by every robot model.
+//! - [`footstep2d`]: [`Footstep2d`], the fast geometric model of the feet (§5.1.1).
+//! - [`pendulum`]: gymnasium's Pendulum-v1, to validate learners on a task with known results.
+//! - [`seeding`]: one run seed → independent per-environment and per-scenario streams.
+
+pub mod api;
+pub mod footstep;
+pub mod footstep2d;
+pub mod pendulum;
+pub mod seeding;
+pub mod vec_env;
+
+pub use api::{BoxSpace, Env, EnvError, EnvSpec, Outcome, Transition};
+pub use footstep::{Scenario, ScenarioSet, ScenarioSetError};
+pub use footstep2d::{Footstep2d, Footstep2dConfig};
+pub use pendulum::Pendulum;
+pub use vec_env::{EpisodeInfo, VecEnv};

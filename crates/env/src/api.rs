@@ -1,0 +1,195 @@
+//! The gym-like environment interface: spaces, transitions, outcomes and errors.
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// A box space: one closed interval per dimension.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BoxSpace {
+    /// Lower bound of each dimension.
+    pub low: Vec<f32>,
+    /// Upper bound of each dimension.
+    pub high: Vec<f32>,
+}
+
+impl BoxSpace {
+    /// A space of `dim` dimensions, all in [`low`, `high`].
+    pub fn uniform(dim: usize, low: f32, high: f32) -> Self {
+        BoxSpace {
+            low: vec![low; dim],
+            high: vec![high; dim],
+        }
+    }
+
+    /// The number of dimensions.
+    pub fn dim(&self) -> usize {
+        self.low.len()
+    }
+}
+
+/// What an environment offers a learner: its name, spaces and episode length.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EnvSpec {
+    /// Short name, as the command line spells it (`footstep2d`, `pendulum`).
+    pub name: String,
+    /// Bounds of the observation vector.
+    pub observation: BoxSpace,
+    /// Bounds of the action vector; actions outside are clipped by the environment.
+    pub action: BoxSpace,
+    /// Steps after which an episode is truncated (a time limit, not a terminal state).
+    pub max_episode_steps: u32,
+}
+
+/// How an episode ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Outcome {
+    /// The goal was reached (terminal).
+    Success,
+    /// The time limit was hit (truncation).
+    Timeout,
+    /// The robot hit an obstacle (terminal).
+    Collision,
+    /// The robot fell (terminal).
+    Fall,
+}
+
+impl Outcome {
+    /// Every outcome, in the order the evaluation tables list them.
+    pub const ALL: [Outcome; 4] = [
+        Outcome::Success,
+        Outcome::Timeout,
+        Outcome::Fall,
+        Outcome::Collision,
+    ];
+
+    /// The lowercase name used in files and tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            Outcome::Success => "success",
+            Outcome::Timeout => "timeout",
+            Outcome::Collision => "collision",
+            Outcome::Fall => "fall",
+        }
+    }
+}
+
+/// The result of one step, besides the observation the environment wrote.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Transition {
+    /// The reward for this step.
+    pub reward: f32,
+    /// The episode reached a terminal state (success, collision, fall): no bootstrapping.
+    pub terminated: bool,
+    /// The episode was cut by the time limit: the next state's value should be bootstrapped.
+    pub truncated: bool,
+    /// How the episode ended, if it did.
+    pub outcome: Option<Outcome>,
+}
+
+impl Transition {
+    /// The episode is over, by termination or truncation.
+    pub fn done(&self) -> bool {
+        self.terminated || self.truncated
+    }
+
+    /// A transition with the flags derived from `outcome`.
+    pub fn new(reward: f32, outcome: Option<Outcome>) -> Self {
+        Transition {
+            reward,
+            terminated: matches!(
+                outcome,
+                Some(Outcome::Success | Outcome::Collision | Outcome::Fall)
+            ),
+            truncated: outcome == Some(Outcome::Timeout),
+            outcome,
+        }
+    }
+}
+
+/// Misuse of an environment, reported instead of a panic.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum EnvError {
+    /// The action vector has the wrong length.
+    #[error("the action has {got} values but the {env} action space has {expected}")]
+    ActionLength {
+        /// Environment name.
+        env: String,
+        /// Dimensions of the action space.
+        expected: usize,
+        /// Values given.
+        got: usize,
+    },
+    /// An action component is NaN or infinite.
+    #[error("action[{index}] is {value}: actions must be finite numbers")]
+    NonFiniteAction {
+        /// Index of the offending component.
+        index: usize,
+        /// Its value.
+        value: f32,
+    },
+    /// The observation buffer has the wrong length.
+    #[error("the observation buffer holds {got} values but the {env} observation has {expected}")]
+    ObservationLength {
+        /// Environment name.
+        env: String,
+        /// Dimensions of the observation space.
+        expected: usize,
+        /// Length of the buffer given.
+        got: usize,
+    },
+    /// A `VecEnv` was built from an empty list.
+    #[error("a VecEnv needs at least one environment")]
+    NoEnvironments,
+    /// `step` was called after the episode ended.
+    #[error("the episode has ended: call reset before stepping again")]
+    EpisodeOver,
+}
+
+/// A reinforcement-learning environment with a gymnasium-like protocol.
+///
+/// Observations are written into caller-owned buffers so that vectorised stepping allocates
+/// nothing. `Send` so that a [`crate::VecEnv`] can step many environments on rayon threads.
+pub trait Env: Send {
+    /// The spaces and episode length.
+    fn spec(&self) -> &EnvSpec;
+
+    /// Starts a new episode and writes its first observation. `Some(seed)` reseeds the
+    /// environment's random generator first; `None` continues its stream.
+    fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<(), EnvError>;
+
+    /// Applies `action` (clipped to the action space), writes the next observation and
+    /// returns the reward and whether (and how) the episode ended.
+    fn step(&mut self, action: &[f32], obs: &mut [f32]) -> Result<Transition, EnvError>;
+}
+
+/// Checks an action's length and finiteness against a spec: the shared first line of `step`.
+pub fn check_action(spec: &EnvSpec, action: &[f32]) -> Result<(), EnvError> {
+    if action.len() != spec.action.dim() {
+        return Err(EnvError::ActionLength {
+            env: spec.name.clone(),
+            expected: spec.action.dim(),
+            got: action.len(),
+        });
+    }
+    match action.iter().position(|a| !a.is_finite()) {
+        Some(index) => Err(EnvError::NonFiniteAction {
+            index,
+            value: action[index],
+        }),
+        None => Ok(()),
+    }
+}
+
+/// Checks an observation buffer's length against a spec.
+pub fn check_observation(spec: &EnvSpec, obs: &[f32]) -> Result<(), EnvError> {
+    if obs.len() == spec.observation.dim() {
+        Ok(())
+    } else {
+        Err(EnvError::ObservationLength {
+            env: spec.name.clone(),
+            expected: spec.observation.dim(),
+            got: obs.len(),
+        })
+    }
+}

@@ -1,0 +1,11 @@
+//! The footstep task of the thesis (§5.1–§5.5): scenarios, rays, observation, reward and
+//! termination, shared by every robot model that walks it.
+
+pub mod rays;
+pub mod scenario;
+pub mod scenario_set;
+pub mod task;
+
+pub use scenario::{Circle, Scenario, ScenarioProblem};
+pub use scenario_set::{ScenarioSet, ScenarioSetError};
+pub use task::{FootstepTask, RewardTerms, RewardWeights, StepEvents, TaskConfig};

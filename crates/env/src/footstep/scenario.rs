@@ -1,0 +1,278 @@
+//! Scenarios of the footstep task: a goal pose, robot obstacles and a ball (SPEC §2, thesis §5.1).
+
+use crate::seeding::EnvRng;
+use rand::RngExt;
+use rand_distr::StandardNormal;
+use serde::{Deserialize, Serialize};
+use walk::{Pose2, wrap_angle};
+
+/// Radius of the robot for collisions and obstacle placement [m] (SPEC §2).
+pub const ROBOT_RADIUS: f64 = 0.1;
+/// Radius of the KidSize ball [m] (SPEC §2).
+pub const BALL_RADIUS: f64 = 0.07;
+/// Distance of the ball's centre ahead of the goal pose [m] (SPEC §2).
+pub const BALL_AHEAD: f64 = 0.2;
+/// Standard deviation of the goal position per axis [m] (thesis §5.1).
+pub const GOAL_POSITION_SIGMA: f64 = 1.0;
+/// Standard deviation of the goal heading [rad] (thesis §5.1).
+pub const GOAL_HEADING_SIGMA: f64 = 1.5;
+/// Robot obstacles placed around the start and around the goal, each (thesis §5.1).
+pub const OBSTACLES_PER_SITE: usize = 3;
+/// Standard deviation of an obstacle's offset from its site per axis [m] (thesis §5.1).
+pub const OBSTACLE_OFFSET_SIGMA: f64 = 0.5;
+/// Range of robot obstacle radii [m] (thesis §5.1).
+pub const OBSTACLE_RADIUS_RANGE: (f64, f64) = (0.1, 0.3);
+
+/// A circular (cylindrical) obstacle in the ground plane.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Circle {
+    /// Centre x [m].
+    pub x: f64,
+    /// Centre y [m].
+    pub y: f64,
+    /// Radius [m].
+    pub radius: f64,
+}
+
+impl Circle {
+    /// Distance from point (x, y) to the circle's surface; negative inside.
+    pub fn surface_distance(&self, x: f64, y: f64) -> f64 {
+        (x - self.x).hypot(y - self.y) - self.radius
+    }
+}
+
+/// One episode's layout. The robot always starts standing at the origin with heading 0.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// The navigation goal.
+    pub goal: Pose2,
+    /// Robot obstacles (the ball excluded).
+    #[serde(default)]
+    pub obstacles: Vec<Circle>,
+    /// The ball, if any: an obstacle for collisions and rays, not for the obstacle reward.
+    #[serde(default)]
+    pub ball: Option<Circle>,
+}
+
+/// Why a scenario cannot be used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{field}: {message}")]
+pub struct ScenarioProblem {
+    /// The offending field, e.g. `obstacles[2].radius`.
+    pub field: String,
+    /// What is wrong with it.
+    pub message: String,
+}
+
+impl Scenario {
+    /// The start pose of every episode.
+    pub const START: Pose2 = Pose2::IDENTITY;
+
+    /// A scenario with a goal and nothing else.
+    pub fn open(goal: Pose2) -> Self {
+        Scenario {
+            goal,
+            obstacles: Vec::new(),
+            ball: None,
+        }
+    }
+
+    /// The ball of a goal: radius 0.07, 0.2 ahead along the goal heading (SPEC §2).
+    pub fn ball_for(goal: &Pose2) -> Circle {
+        let p = goal.compose(&Pose2::new(BALL_AHEAD, 0.0, 0.0));
+        Circle {
+            x: p.x,
+            y: p.y,
+            radius: BALL_RADIUS,
+        }
+    }
+
+    /// All circles a robot can hit: the obstacles, then the ball.
+    pub fn circles(&self) -> impl Iterator<Item = &Circle> {
+        self.obstacles.iter().chain(self.ball.as_ref())
+    }
+
+    /// Samples a scenario (SPEC §2, thesis §5.1): goal x, y ~ N(0, 1), θ ~ N(0, 1.5) wrapped;
+    /// with obstacles, three robot obstacles around the start and three around the goal, each
+    /// resampled while the start or the goal lies within its radius plus the robot radius, and
+    /// the ball ahead of the goal. A goal whose ball would touch the robot at the start is
+    /// resampled (the thesis leaves this open).
+    pub fn sample(rng: &mut EnvRng, with_obstacles: bool) -> Scenario {
+        loop {
+            let goal = Pose2::new(
+                GOAL_POSITION_SIGMA * rng.sample::<f64, _>(StandardNormal),
+                GOAL_POSITION_SIGMA * rng.sample::<f64, _>(StandardNormal),
+                wrap_angle(GOAL_HEADING_SIGMA * rng.sample::<f64, _>(StandardNormal)),
+            );
+            if !with_obstacles {
+                return Scenario::open(goal);
+            }
+            let ball = Self::ball_for(&goal);
+            if ball.surface_distance(Self::START.x, Self::START.y) <= ROBOT_RADIUS {
+                continue;
+            }
+            let sites = [Self::START, goal];
+            let obstacles = (0..2 * OBSTACLES_PER_SITE)
+                .map(|k| sample_obstacle(rng, &sites[k / OBSTACLES_PER_SITE], &sites))
+                .collect();
+            return Scenario {
+                goal,
+                obstacles,
+                ball: Some(ball),
+            };
+        }
+    }
+
+    /// Checks that the scenario can be run: finite numbers, positive radii, and neither the
+    /// start nor the goal within an obstacle's or the ball's radius plus the robot radius.
+    pub fn check(&self) -> Result<(), ScenarioProblem> {
+        let problem = |field: String, message: String| Err(ScenarioProblem { field, message });
+        for (name, v) in [
+            ("goal.x", self.goal.x),
+            ("goal.y", self.goal.y),
+            ("goal.theta", self.goal.theta),
+        ] {
+            if !v.is_finite() {
+                return problem(name.into(), format!("{v} is not a finite number"));
+            }
+        }
+        let named = self
+            .obstacles
+            .iter()
+            .enumerate()
+            .map(|(i, c)| (format!("obstacles[{i}]"), c))
+            .chain(self.ball.iter().map(|c| ("ball".to_string(), c)));
+        for (name, c) in named {
+            for (part, v) in [("x", c.x), ("y", c.y), ("radius", c.radius)] {
+                if !v.is_finite() {
+                    return problem(
+                        format!("{name}.{part}"),
+                        format!("{v} is not a finite number"),
+                    );
+                }
+            }
+            if c.radius <= 0.0 {
+                return problem(
+                    format!("{name}.radius"),
+                    format!("{} must be > 0", c.radius),
+                );
+            }
+            for (site, p) in [("start", Self::START), ("goal", self.goal)] {
+                let gap = c.surface_distance(p.x, p.y);
+                if gap <= ROBOT_RADIUS {
+                    return problem(
+                        name.clone(),
+                        format!(
+                            "the {site} ({:.3}, {:.3}) is {gap:.3} m from its surface, within the \
+                             robot radius {ROBOT_RADIUS} m: the scenario is impossible",
+                            p.x, p.y
+                        ),
+                    );
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One robot obstacle around `site`, resampled until it leaves every site free (thesis §5.1).
+fn sample_obstacle(rng: &mut EnvRng, site: &Pose2, keep_free: &[Pose2]) -> Circle {
+    let (lo, hi) = OBSTACLE_RADIUS_RANGE;
+    loop {
+        let radius = rng.random_range(lo..hi);
+        let x = site.x + OBSTACLE_OFFSET_SIGMA * rng.sample::<f64, _>(StandardNormal);
+        let y = site.y + OBSTACLE_OFFSET_SIGMA * rng.sample::<f64, _>(StandardNormal);
+        let c = Circle { x, y, radius };
+        if keep_free
+            .iter()
+            .all(|p| c.surface_distance(p.x, p.y) > ROBOT_RADIUS)
+        {
+            return c;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::seeding::rng_for;
+
+    #[test]
+    fn sampled_obstacles_never_cover_the_start_or_the_goal() {
+        let mut rng = rng_for(7, 0);
+        for _ in 0..2000 {
+            let s = Scenario::sample(&mut rng, true);
+            assert_eq!(s.obstacles.len(), 6);
+            assert!(s.check().is_ok(), "{s:?}");
+            for c in s.circles() {
+                assert!(c.surface_distance(0.0, 0.0) > ROBOT_RADIUS);
+                assert!(c.surface_distance(s.goal.x, s.goal.y) > ROBOT_RADIUS);
+            }
+            for c in &s.obstacles {
+                assert!((0.1..0.3).contains(&c.radius));
+            }
+        }
+    }
+
+    #[test]
+    fn goal_statistics_follow_the_thesis_distribution() {
+        let mut rng = rng_for(11, 0);
+        let n = 20_000;
+        let goals: Vec<Pose2> = (0..n)
+            .map(|_| Scenario::sample(&mut rng, false).goal)
+            .collect();
+        let mean = |f: &dyn Fn(&Pose2) -> f64| goals.iter().map(f).sum::<f64>() / n as f64;
+        let (mx, my) = (mean(&|g| g.x), mean(&|g| g.y));
+        let (sx, sy) = (mean(&|g| g.x * g.x).sqrt(), mean(&|g| g.y * g.y).sqrt());
+        assert!(mx.abs() < 0.03 && my.abs() < 0.03, "{mx} {my}");
+        assert!(
+            (sx - 1.0).abs() < 0.03 && (sy - 1.0).abs() < 0.03,
+            "{sx} {sy}"
+        );
+        // N(0, 1.5) wrapped into (−π, π]: P(|θ| < 1.5) ≈ 0.6827 is unaffected by the wrap.
+        let within = goals.iter().filter(|g| g.theta.abs() < 1.5).count() as f64 / n as f64;
+        assert!((within - 0.6827).abs() < 0.015, "{within}");
+        assert!(
+            goals
+                .iter()
+                .all(|g| g.theta > -std::f64::consts::PI && g.theta <= std::f64::consts::PI)
+        );
+    }
+
+    #[test]
+    fn ball_sits_ahead_of_the_goal() {
+        let ball = Scenario::ball_for(&Pose2::new(1.0, 1.0, std::f64::consts::FRAC_PI_2));
+        assert!((ball.x - 1.0).abs() < 1e-12 && (ball.y - 1.2).abs() < 1e-12);
+        assert_eq!(ball.radius, BALL_RADIUS);
+    }
+
+    #[test]
+    fn check_names_the_offending_field() {
+        let mut s = Scenario::open(Pose2::new(1.0, 0.0, 0.0));
+        s.obstacles.push(Circle {
+            x: 3.0,
+            y: 0.0,
+            radius: 0.2,
+        });
+        s.obstacles.push(Circle {
+            x: 0.0,
+            y: 2.0,
+            radius: -0.1,
+        });
+        assert_eq!(s.check().unwrap_err().field, "obstacles[1].radius");
+        s.obstacles[1].radius = 0.1;
+        s.ball = Some(Circle {
+            x: 1.1,
+            y: 0.0,
+            radius: 0.07,
+        });
+        let err = s.check().unwrap_err();
+        assert_eq!(err.field, "ball");
+        assert!(err.message.contains("goal"), "{err}");
+        s.ball = None;
+        s.goal.theta = f64::NAN;
+        assert_eq!(s.check().unwrap_err().field, "goal.theta");
+    }
+}

@@ -1,0 +1,141 @@
+//! `Footstep2d`: the thesis' fast geometric footstep environment (§5.1.1).
+//!
+//! The feet move exactly as the footstep geometry of `walk` places them; the navigation pose
+//! is their mean. Everything else — scenarios, observation, reward, termination — is the shared
+//! [`FootstepTask`].
+
+use crate::api::BoxSpace;
+use crate::api::{Env, EnvError, EnvSpec, Transition, check_action, check_observation};
+use crate::footstep::task::{ACTION_DIM, FootstepTask, RewardTerms, StepEvents, TaskConfig};
+use crate::footstep::{Scenario, scenario};
+use serde::{Deserialize, Serialize};
+use walk::{Feet, FootstepGeometry, Pose2};
+
+/// Options of [`Footstep2d`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Footstep2dConfig {
+    /// The task's options (obstacles, noise, episode length).
+    pub task: TaskConfig,
+    /// Keep the flying foot at least 0.12 m from the support foot laterally (SPEC §1);
+    /// off by default, as in the thesis.
+    pub foot_collision: bool,
+}
+
+impl Footstep2dConfig {
+    /// The training configuration with the given options and no foot-collision clamp.
+    pub fn new(obstacles: bool, noise: bool) -> Self {
+        Footstep2dConfig {
+            task: TaskConfig::new(obstacles, noise),
+            foot_collision: false,
+        }
+    }
+}
+
+/// The 2D footstep environment.
+pub struct Footstep2d {
+    spec: EnvSpec,
+    task: FootstepTask,
+    geometry: FootstepGeometry,
+    feet: Feet,
+    over: bool,
+}
+
+impl Footstep2d {
+    /// An environment with the given options; call [`Env::reset`] or [`Footstep2d::reset_to`].
+    pub fn new(config: Footstep2dConfig) -> Self {
+        let geometry = FootstepGeometry {
+            min_foot_separation: config
+                .foot_collision
+                .then_some(FootstepGeometry::MIN_FOOT_SEPARATION),
+            ..FootstepGeometry::default()
+        };
+        Footstep2d {
+            spec: EnvSpec {
+                name: "footstep2d".into(),
+                observation: config.task.observation_space(),
+                action: BoxSpace::uniform(ACTION_DIM, -1.0, 1.0),
+                max_episode_steps: config.task.max_steps,
+            },
+            task: FootstepTask::new(config.task),
+            geometry,
+            feet: Feet::standing(geometry.foot_distance),
+            over: true,
+        }
+    }
+
+    /// Starts an episode in a given scenario (e.g. from a scenario set), with the generator
+    /// for the noise seeded by `seed`; writes the first observation.
+    pub fn reset_to(
+        &mut self,
+        scenario: Scenario,
+        seed: u64,
+        obs: &mut [f32],
+    ) -> Result<(), EnvError> {
+        check_observation(&self.spec, obs)?;
+        self.task.reseed(seed);
+        self.begin(scenario, obs);
+        Ok(())
+    }
+
+    fn begin(&mut self, scenario: Scenario, obs: &mut [f32]) {
+        self.feet = Feet::standing(self.geometry.foot_distance);
+        self.task.begin(scenario, &self.feet.navigation_pose(), obs);
+        self.over = false;
+    }
+
+    /// The feet, where the last step put them.
+    pub fn feet(&self) -> &Feet {
+        &self.feet
+    }
+
+    /// The robot's true navigation pose: the mean of the feet.
+    pub fn pose(&self) -> Pose2 {
+        self.feet.navigation_pose()
+    }
+
+    /// The task state: scenario, step count, options.
+    pub fn task(&self) -> &FootstepTask {
+        &self.task
+    }
+
+    /// The terms of the last step's reward.
+    pub fn last_reward_terms(&self) -> &RewardTerms {
+        self.task.last_reward_terms()
+    }
+}
+
+impl Env for Footstep2d {
+    fn spec(&self) -> &EnvSpec {
+        &self.spec
+    }
+
+    fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<(), EnvError> {
+        check_observation(&self.spec, obs)?;
+        if let Some(seed) = seed {
+            self.task.reseed(seed);
+        }
+        let scenario = self.task.sample_scenario();
+        self.begin(scenario, obs);
+        Ok(())
+    }
+
+    /// Takes a double step. Components outside [−1, 1] are clipped (the continuity reward and
+    /// the observed history see the clipped values); NaN or infinite components are an error.
+    fn step(&mut self, action: &[f32], obs: &mut [f32]) -> Result<Transition, EnvError> {
+        check_action(&self.spec, action)?;
+        check_observation(&self.spec, obs)?;
+        if self.over {
+            return Err(EnvError::EpisodeOver);
+        }
+        let a: [f64; ACTION_DIM] = std::array::from_fn(|i| f64::from(action[i]).clamp(-1.0, 1.0));
+        self.feet = self.geometry.double_step(&self.feet, &a);
+        let t = self
+            .task
+            .step(&self.feet.navigation_pose(), &a, StepEvents::default(), obs);
+        self.over = t.done();
+        Ok(t)
+    }
+}
+
+/// The robot radius used for collisions, re-exported for renderers and baselines.
+pub const ROBOT_RADIUS: f64 = scenario::ROBOT_RADIUS;

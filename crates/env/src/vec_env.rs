@@ -1,0 +1,220 @@
+//! `VecEnv`: N environments stepped together, in parallel on rayon, with auto-reset.
+//!
+//! Like stable-baselines3's vectorised environments: when an episode ends, its final
+//! observation is kept (for bootstrapping a truncated episode) and the environment is reset at
+//! once, so [`VecEnv::observations`] always holds the observations to act on next. Each
+//! environment is independent, so the results do not depend on the number of threads: stepping
+//! the `VecEnv` is bit-identical to stepping the environments one by one.
+
+use crate::api::{Env, EnvError, Outcome, Transition, check_action};
+use crate::seeding::derive_seed;
+use rayon::prelude::*;
+use std::sync::Arc;
+
+/// Summary of one finished episode, like stable-baselines3's `Monitor`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EpisodeInfo {
+    /// Sum of the episode's rewards.
+    pub episode_return: f64,
+    /// Number of steps.
+    pub length: u32,
+    /// How it ended.
+    pub outcome: Outcome,
+}
+
+/// One environment and what its last step produced.
+struct Slot<E> {
+    env: E,
+    last: Transition,
+    running_return: f64,
+    running_length: u32,
+    finished: Option<EpisodeInfo>,
+}
+
+/// A vector of environments of one kind, stepped as a batch.
+pub struct VecEnv<E> {
+    slots: Vec<Slot<E>>,
+    obs_dim: usize,
+    act_dim: usize,
+    observations: Vec<f32>,
+    final_observations: Vec<f32>,
+    pool: Option<Arc<rayon::ThreadPool>>,
+}
+
+impl<E: Env> VecEnv<E> {
+    /// Wraps `envs` (at least one) and resets environment `i` with `derive_seed(seed, i)`.
+    pub fn new(envs: Vec<E>, seed: u64) -> Result<Self, EnvError> {
+        let first = envs.first().ok_or(EnvError::NoEnvironments)?;
+        let obs_dim = first.spec().observation.dim();
+        let act_dim = first.spec().action.dim();
+        let n = envs.len();
+        let mut vec_env = VecEnv {
+            slots: envs
+                .into_iter()
+                .map(|env| Slot {
+                    env,
+                    last: Transition::new(0.0, None),
+                    running_return: 0.0,
+                    running_length: 0,
+                    finished: None,
+                })
+                .collect(),
+            obs_dim,
+            act_dim,
+            observations: vec![0.0; n * obs_dim],
+            final_observations: vec![0.0; n * obs_dim],
+            pool: None,
+        };
+        vec_env.reset(seed)?;
+        Ok(vec_env)
+    }
+
+    /// Steps on a dedicated pool of `threads` rayon threads instead of the global pool.
+    pub fn with_threads(mut self, threads: usize) -> Result<Self, rayon::ThreadPoolBuildError> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()?;
+        self.pool = Some(Arc::new(pool));
+        Ok(self)
+    }
+
+    /// Resets every environment, environment `i` with seed `derive_seed(seed, i)`.
+    pub fn reset(&mut self, seed: u64) -> Result<(), EnvError> {
+        for (i, (slot, obs)) in self
+            .slots
+            .iter_mut()
+            .zip(self.observations.chunks_exact_mut(self.obs_dim))
+            .enumerate()
+        {
+            slot.env.reset(Some(derive_seed(seed, i as u64)), obs)?;
+            slot.running_return = 0.0;
+            slot.running_length = 0;
+            slot.finished = None;
+            slot.last = Transition::new(0.0, None);
+        }
+        Ok(())
+    }
+
+    /// Number of environments.
+    pub fn num_envs(&self) -> usize {
+        self.slots.len()
+    }
+
+    /// Dimension of one observation.
+    pub fn obs_dim(&self) -> usize {
+        self.obs_dim
+    }
+
+    /// Dimension of one action.
+    pub fn act_dim(&self) -> usize {
+        self.act_dim
+    }
+
+    /// The environments, in order.
+    pub fn envs(&self) -> impl ExactSizeIterator<Item = &E> {
+        self.slots.iter().map(|s| &s.env)
+    }
+
+    /// The observations to act on next, `num_envs × obs_dim`, row per environment.
+    pub fn observations(&self) -> &[f32] {
+        &self.observations
+    }
+
+    /// Steps environment `i` with `actions[i·act_dim..(i+1)·act_dim]`, all in parallel.
+    ///
+    /// Every action is checked before any environment moves, so an error leaves all of them
+    /// untouched.
+    pub fn step(&mut self, actions: &[f32]) -> Result<(), EnvError> {
+        let n = self.slots.len();
+        if actions.len() != n * self.act_dim {
+            return Err(EnvError::ActionLength {
+                env: format!("{n} × {}", self.slots[0].env.spec().name),
+                expected: n * self.act_dim,
+                got: actions.len(),
+            });
+        }
+        for (slot, action) in self.slots.iter().zip(actions.chunks_exact(self.act_dim)) {
+            check_action(slot.env.spec(), action)?;
+        }
+        let (obs_dim, act_dim) = (self.obs_dim, self.act_dim);
+        let threads = self
+            .pool
+            .as_ref()
+            .map_or_else(rayon::current_num_threads, |p| p.current_num_threads());
+        // Contiguous blocks, one per thread: per-step work is far below rayon's task overhead.
+        let block = n.div_ceil(threads.max(1));
+        let slots = &mut self.slots;
+        let observations = &mut self.observations;
+        let finals = &mut self.final_observations;
+        let mut run = move || {
+            slots
+                .par_chunks_mut(block)
+                .zip(observations.par_chunks_mut(block * obs_dim))
+                .zip(finals.par_chunks_mut(block * obs_dim))
+                .zip(actions.par_chunks(block * act_dim))
+                .try_for_each(|(((slots, obs), finals), actions)| {
+                    for (((slot, obs), fin), action) in slots
+                        .iter_mut()
+                        .zip(obs.chunks_exact_mut(obs_dim))
+                        .zip(finals.chunks_exact_mut(obs_dim))
+                        .zip(actions.chunks_exact(act_dim))
+                    {
+                        step_slot(slot, action, obs, fin)?;
+                    }
+                    Ok(())
+                })
+        };
+        match &self.pool {
+            Some(pool) => pool.install(run),
+            None => run(),
+        }
+    }
+
+    /// What each environment's last step returned.
+    pub fn transitions(&self) -> impl ExactSizeIterator<Item = &Transition> {
+        self.slots.iter().map(|s| &s.last)
+    }
+
+    /// The last observation of the episode that environment `i` just finished, if it did
+    /// (its current observation is already the next episode's first).
+    pub fn final_observation(&self, i: usize) -> Option<&[f32]> {
+        self.slots[i]
+            .last
+            .done()
+            .then(|| &self.final_observations[i * self.obs_dim..(i + 1) * self.obs_dim])
+    }
+
+    /// The episodes that ended in the last step, as (environment index, summary).
+    pub fn finished_episodes(&self) -> impl Iterator<Item = (usize, &EpisodeInfo)> {
+        self.slots
+            .iter()
+            .enumerate()
+            .filter_map(|(i, s)| s.finished.as_ref().map(|e| (i, e)))
+    }
+}
+
+/// Steps one environment and auto-resets it when its episode ends.
+fn step_slot<E: Env>(
+    slot: &mut Slot<E>,
+    action: &[f32],
+    obs: &mut [f32],
+    fin: &mut [f32],
+) -> Result<(), EnvError> {
+    let t = slot.env.step(action, obs)?;
+    slot.last = t;
+    slot.running_return += f64::from(t.reward);
+    slot.running_length += 1;
+    slot.finished = None;
+    if t.done() {
+        slot.finished = Some(EpisodeInfo {
+            episode_return: slot.running_return,
+            length: slot.running_length,
+            outcome: t.outcome.unwrap_or(Outcome::Timeout),
+        });
+        slot.running_return = 0.0;
+        slot.running_length = 0;
+        fin.copy_from_slice(obs);
+        slot.env.reset(None, obs)?;
+    }
+    Ok(())
+}
