@@ -8,7 +8,6 @@
 
 use crate::api::{Env, EnvError, Outcome, Transition, check_action};
 use crate::seeding::derive_seed;
-use rayon::prelude::*;
 use std::sync::Arc;
 
 /// Summary of one finished episode, like stable-baselines3's `Monitor`.
@@ -143,31 +142,33 @@ impl<E: Env> VecEnv<E> {
             .map_or_else(rayon::current_num_threads, |p| p.current_num_threads());
         // Contiguous blocks, one per thread: per-step work is far below rayon's task overhead.
         let block = n.div_ceil(threads.max(1));
-        let slots = &mut self.slots;
-        let observations = &mut self.observations;
-        let finals = &mut self.final_observations;
-        let mut run = move || {
-            slots
-                .par_chunks_mut(block)
-                .zip(observations.par_chunks_mut(block * obs_dim))
-                .zip(finals.par_chunks_mut(block * obs_dim))
-                .zip(actions.par_chunks(block * act_dim))
-                .try_for_each(|(((slots, obs), finals), actions)| {
-                    for (((slot, obs), fin), action) in slots
-                        .iter_mut()
-                        .zip(obs.chunks_exact_mut(obs_dim))
-                        .zip(finals.chunks_exact_mut(obs_dim))
-                        .zip(actions.chunks_exact(act_dim))
-                    {
-                        step_slot(slot, action, obs, fin)?;
-                    }
-                    Ok(())
-                })
-        };
-        match &self.pool {
-            Some(pool) => pool.install(run),
-            None => run(),
+        let blocks = self
+            .slots
+            .chunks_mut(block)
+            .zip(self.observations.chunks_mut(block * obs_dim))
+            .zip(self.final_observations.chunks_mut(block * obs_dim))
+            .zip(actions.chunks(block * act_dim))
+            .map(|(((slots, obs), finals), actions)| Block {
+                slots,
+                obs,
+                finals,
+                actions,
+                obs_dim,
+                act_dim,
+            });
+        let mut results: Vec<Result<(), EnvError>> = vec![Ok(()); n.div_ceil(block)];
+        if threads <= 1 {
+            for (b, r) in blocks.zip(&mut results) {
+                *r = b.step();
+            }
+        } else {
+            let jobs = blocks.zip(results.iter_mut());
+            match &self.pool {
+                Some(pool) => pool.in_place_scope(|scope| step_blocks(scope, jobs)),
+                None => rayon::in_place_scope(|scope| step_blocks(scope, jobs)),
+            }
         }
+        results.into_iter().collect()
     }
 
     /// What each environment's last step returned.
@@ -190,6 +191,46 @@ impl<E: Env> VecEnv<E> {
             .iter()
             .enumerate()
             .filter_map(|(i, s)| s.finished.as_ref().map(|e| (i, e)))
+    }
+}
+
+/// Steps the blocks, the first on the calling thread and the rest on the pool, so one
+/// thread's share of the work never waits for a worker to wake up.
+fn step_blocks<'a, E: Env + 'a>(
+    scope: &rayon::Scope<'a>,
+    mut jobs: impl Iterator<Item = (Block<'a, E>, &'a mut Result<(), EnvError>)>,
+) {
+    let first = jobs.next();
+    for (block, result) in jobs {
+        scope.spawn(move |_| *result = block.step());
+    }
+    if let Some((block, result)) = first {
+        *result = block.step();
+    }
+}
+
+/// A contiguous run of environments with their slices of the batch buffers.
+struct Block<'a, E> {
+    slots: &'a mut [Slot<E>],
+    obs: &'a mut [f32],
+    finals: &'a mut [f32],
+    actions: &'a [f32],
+    obs_dim: usize,
+    act_dim: usize,
+}
+
+impl<E: Env> Block<'_, E> {
+    fn step(self) -> Result<(), EnvError> {
+        for (((slot, obs), fin), action) in self
+            .slots
+            .iter_mut()
+            .zip(self.obs.chunks_exact_mut(self.obs_dim))
+            .zip(self.finals.chunks_exact_mut(self.obs_dim))
+            .zip(self.actions.chunks_exact(self.act_dim))
+        {
+            step_slot(slot, action, obs, fin)?;
+        }
+        Ok(())
     }
 }
 

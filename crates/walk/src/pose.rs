@@ -5,8 +5,17 @@ use std::f64::consts::{PI, TAU};
 
 /// Maps an angle to (−π, π].
 pub fn wrap_angle(a: f64) -> f64 {
-    let r = a.rem_euclid(TAU);
-    if r > PI { r - TAU } else { r }
+    // Almost every angle here is at most one turn off: skip the costly remainder for those.
+    if a > -PI && a <= PI {
+        a
+    } else if a > PI && a <= 3.0 * PI {
+        a - TAU
+    } else if a > -3.0 * PI && a <= -PI {
+        a + TAU
+    } else {
+        let r = a.rem_euclid(TAU);
+        if r > PI { r - TAU } else { r }
+    }
 }
 
 /// A pose in the ground plane: position (x, y) and heading θ.
@@ -69,7 +78,8 @@ impl Pose2 {
 
     /// Euclidean distance between the two positions.
     pub fn distance(&self, other: &Pose2) -> f64 {
-        (self.x - other.x).hypot(self.y - other.y)
+        let (dx, dy) = (self.x - other.x, self.y - other.y);
+        (dx * dx + dy * dy).sqrt()
     }
 
     /// Mean of two poses: the mean position and the circular mean of the headings.
@@ -97,6 +107,10 @@ mod tests {
         assert!((wrap_angle(3.0 * PI) - PI).abs() < 1e-12);
         assert!((wrap_angle(-0.5 * PI - TAU) + 0.5 * PI).abs() < 1e-12);
         assert_eq!(wrap_angle(0.25), 0.25);
+        assert!((wrap_angle(2.5 * PI) - 0.5 * PI).abs() < 1e-12);
+        assert!((wrap_angle(-2.5 * PI) + 0.5 * PI).abs() < 1e-12);
+        assert!((wrap_angle(100.5 * PI) - 0.5 * PI).abs() < 1e-9);
+        assert_eq!(wrap_angle(-3.0 * PI), PI);
     }
 
     #[test]

@@ -38,7 +38,8 @@ pub struct Circle {
 impl Circle {
     /// Distance from point (x, y) to the circle's surface; negative inside.
     pub fn surface_distance(&self, x: f64, y: f64) -> f64 {
-        (x - self.x).hypot(y - self.y) - self.radius
+        let (dx, dy) = (x - self.x, y - self.y);
+        (dx * dx + dy * dy).sqrt() - self.radius
     }
 }
 

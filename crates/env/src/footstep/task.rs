@@ -5,7 +5,7 @@
 //! the task its new navigation pose; the task does the rest, so both environments score and
 //! observe a step in exactly the same way.
 
-use super::rays::{NUM_RAYS, cast_rays};
+use super::rays::{NUM_RAYS, RAY_RANGE, cast_rays};
 use super::scenario::{ROBOT_RADIUS, Scenario};
 use crate::api::{BoxSpace, Outcome, Transition};
 use crate::seeding::EnvRng;
@@ -151,7 +151,7 @@ pub struct StepEvents {
 /// Distance d, relative heading α and bearing β of the goal seen from `pose` (SPEC §3).
 pub fn goal_geometry(pose: &Pose2, goal: &Pose2) -> (f64, f64, f64) {
     let (dx, dy) = (goal.x - pose.x, goal.y - pose.y);
-    let d = dx.hypot(dy);
+    let d = (dx * dx + dy * dy).sqrt();
     let alpha = wrap_angle(goal.theta - pose.theta);
     let beta = wrap_angle(dy.atan2(dx) - pose.theta);
     (d, alpha, beta)
@@ -165,6 +165,7 @@ pub struct FootstepTask {
     previous_action: [f64; ACTION_DIM],
     action_before: [f64; ACTION_DIM],
     last_terms: RewardTerms,
+    goal_sin_cos: (f64, f64),
     rng: EnvRng,
 }
 
@@ -178,6 +179,7 @@ impl FootstepTask {
             previous_action: [0.0; ACTION_DIM],
             action_before: [0.0; ACTION_DIM],
             last_terms: RewardTerms::default(),
+            goal_sin_cos: (0.0, 1.0),
             rng: EnvRng::seed_from_u64(0),
         }
     }
@@ -214,6 +216,7 @@ impl FootstepTask {
 
     /// Starts an episode in `scenario` with the robot at `pose`; writes the first observation.
     pub fn begin(&mut self, scenario: Scenario, pose: &Pose2, obs: &mut [f32]) {
+        self.goal_sin_cos = scenario.goal.theta.sin_cos();
         self.scenario = scenario;
         self.steps = 0;
         self.previous_action = [0.0; ACTION_DIM];
@@ -233,12 +236,18 @@ impl FootstepTask {
     ) -> Transition {
         self.steps += 1;
         let (d, alpha, beta) = goal_geometry(pose, &self.scenario.goal);
-        let nearest_circle = self
+        // Distances to the nearest robot obstacle's surface (d_obs) and to the ball's.
+        let d_obs = self
             .scenario
-            .circles()
+            .obstacles
+            .iter()
             .map(|c| c.surface_distance(pose.x, pose.y))
             .fold(f64::INFINITY, f64::min);
-        let collided = self.config.collision_terminates && nearest_circle < ROBOT_RADIUS;
+        let d_ball = self
+            .scenario
+            .ball
+            .map_or(f64::INFINITY, |b| b.surface_distance(pose.x, pose.y));
+        let collided = self.config.collision_terminates && d_obs.min(d_ball) < ROBOT_RADIUS;
         let reached = d < SUCCESS_DISTANCE && alpha.abs() < SUCCESS_ANGLE;
         // SPEC §2: a fall or a collision is checked before success.
         let outcome = if events.fell {
@@ -252,14 +261,8 @@ impl FootstepTask {
         } else {
             None
         };
-        self.last_terms = self.reward(
-            pose,
-            d,
-            alpha,
-            beta,
-            action,
-            outcome == Some(Outcome::Success),
-        );
+        let success = outcome == Some(Outcome::Success);
+        self.last_terms = self.reward(d, alpha, beta, d_obs, action, success);
         self.action_before = self.previous_action;
         self.previous_action = *action;
         self.observe(pose, obs);
@@ -269,27 +272,21 @@ impl FootstepTask {
     /// The reward of SPEC §4 (thesis §5.5).
     fn reward(
         &self,
-        pose: &Pose2,
         d: f64,
         alpha: f64,
         beta: f64,
+        d_obs: f64,
         action: &[f64; ACTION_DIM],
         success: bool,
     ) -> RewardTerms {
         let w = self.config.weights();
         let distance = (-0.5 * d).exp();
-        let angle = (-5.0 * d).exp() * (-alpha.abs()).exp();
+        let angle = (-5.0 * d - alpha.abs()).exp();
         let orientation = if d >= ORIENTATION_REWARD_RADIUS {
             (-beta.abs()).exp()
         } else {
             1.0
         };
-        let d_obs = self
-            .scenario
-            .obstacles
-            .iter()
-            .map(|c| c.surface_distance(pose.x, pose.y))
-            .fold(f64::INFINITY, f64::min);
         let obstacle = if d_obs > 0.0 {
             (-0.0015 * (1.0 / d_obs).powi(2)).exp()
         } else {
@@ -337,9 +334,20 @@ impl FootstepTask {
     /// Writes the observation of SPEC §3 for the robot at `pose` (the true pose).
     fn observe(&mut self, pose: &Pose2, obs: &mut [f32]) {
         let seen = self.observed_pose(pose);
-        let (d, alpha, beta) = goal_geometry(&seen, &self.scenario.goal);
-        let (sa, ca) = alpha.sin_cos();
-        let (sb, cb) = beta.sin_cos();
+        let goal = &self.scenario.goal;
+        // sin/cos of α = goal θ − θ and β = bearing − θ by rotating into the robot frame,
+        // which is the same as sin/cos of the wrapped angles without any atan2.
+        let (s, c) = seen.theta.sin_cos();
+        let (sg, cg) = self.goal_sin_cos;
+        let (sa, ca) = (sg * c - cg * s, cg * c + sg * s);
+        let (dx, dy) = (goal.x - seen.x, goal.y - seen.y);
+        let d = (dx * dx + dy * dy).sqrt();
+        // At d = 0 the bearing is atan2(0, 0) = 0, so β = −θ.
+        let (sb, cb) = if d > 0.0 {
+            ((dy * c - dx * s) / d, (dx * c + dy * s) / d)
+        } else {
+            (-s, c)
+        };
         let head = [d.tanh(), sa, ca, sb, cb];
         for (o, v) in obs[..5].iter_mut().zip(head) {
             *o = v as f32;
@@ -353,8 +361,9 @@ impl FootstepTask {
         if self.config.obstacles {
             let mut rays = [0.0; NUM_RAYS];
             cast_rays(pose, self.scenario.circles(), &mut rays);
+            let miss = (RAY_RANGE).tanh();
             for (o, r) in obs[BASE_OBSERVATION_DIM..].iter_mut().zip(rays) {
-                *o = r.tanh() as f32;
+                *o = if r == RAY_RANGE { miss } else { r.tanh() };
             }
         }
     }
