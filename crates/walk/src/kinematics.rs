@@ -1,0 +1,695 @@
+//! Forward and inverse kinematics of the Wolfgang-OP's two 6-DoF legs.
+//!
+//! The chain torso → hip yaw → hip roll → hip pitch → knee → ankle pitch → ankle roll → sole
+//! is taken joint by joint from the thesis-era URDF (`reference/wolfgang/robot.urdf`, 2022):
+//! each joint is `Trans(xyz) · Rot(rpy) · Rot(axis, q)`, exactly as URDF defines it, and the
+//! sole frame (`l_sole` / `r_sole`) is the IK tip, as in the Bit-Bots walking engine.
+//!
+//! Inverse kinematics is closed-form on an idealised copy of the chain measured from the URDF at
+//! zero angles (vertical yaw axis, hip roll and pitch meeting 0.0231 m in front of the yaw axis,
+//! three parallel pitch axes, ankle pitch and roll meeting in one point), followed by a few
+//! Newton steps on the exact chain. The hip-pitch direction p must be perpendicular to the
+//! foot's roll axis u and must hold the ankle at the leg's lateral offset d from the hip
+//! (p·(A − Y) = d for any point Y of the yaw axis, because the 0.0231 m offset is perpendicular
+//! to p), which fixes yaw and roll; the knee and hip pitch follow from the triangle of thigh and
+//! shank, the ankle from the remaining rotation. A target out of reach is clamped to the
+//! nearest reachable pose of that construction, joints to the URDF limits, and the solution
+//! says so; no output is ever NaN.
+
+use crate::footstep::Foot;
+use crate::pose::wrap_angle;
+use nalgebra::{
+    Isometry3, Matrix6, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3, Vector6,
+};
+use thiserror::Error;
+
+/// Leg joint names in the order of a joint vector: left leg first, each leg from hip to ankle.
+pub const LEG_JOINT_NAMES: [&str; 12] = [
+    "LHipYaw",
+    "LHipRoll",
+    "LHipPitch",
+    "LKnee",
+    "LAnklePitch",
+    "LAnkleRoll",
+    "RHipYaw",
+    "RHipRoll",
+    "RHipPitch",
+    "RKnee",
+    "RAnklePitch",
+    "RAnkleRoll",
+];
+
+/// Arm and head joints with the angles they hold while walking [rad]: the `walkready_sim`
+/// animation of the Wolfgang-OP (`reference/wolfgang/animations/walkready_sim.json`, given there
+/// in degrees). The walking engine does not move them.
+pub const UPPER_BODY_WALKING_POSE: [(&str, f64); 8] = [
+    ("HeadPan", 0.0),
+    ("HeadTilt", 0.0),
+    ("LShoulderPitch", 75.279_102_668_062_22 * DEG),
+    ("LShoulderRoll", -0.020_062_925_889_149_368 * DEG),
+    ("LElbow", 35.864_714_335_529_32 * DEG),
+    ("RShoulderPitch", -75.589_265_475_301_99 * DEG),
+    ("RShoulderRoll", 0.019_571_467_194_590_405 * DEG),
+    ("RElbow", -36.103_752_374_469_14 * DEG),
+];
+
+const DEG: f64 = std::f64::consts::PI / 180.0;
+
+/// Newton iterations after the closed-form solution (it is already within ~1e-4 of the goal).
+const NEWTON_ITERATIONS: usize = 6;
+/// Newton stops once position [m] plus orientation [rad] error is below this.
+const NEWTON_TOLERANCE: f64 = 1e-13;
+/// Errors up to this count as reaching the target.
+pub const REACH_TOLERANCE: f64 = 1e-6;
+
+/// One revolute joint as the URDF gives it.
+struct JointSpec {
+    xyz: [f64; 3],
+    rpy: [f64; 3],
+    axis: [f64; 3],
+    lower: f64,
+    upper: f64,
+}
+
+/// A leg as the URDF gives it: six joints, hip to ankle, then the fixed sole frame.
+struct LegSpec {
+    joints: [JointSpec; 6],
+    sole_xyz: [f64; 3],
+    sole_rpy: [f64; 3],
+}
+
+const fn joint(xyz: [f64; 3], rpy: [f64; 3], axis: [f64; 3], lower: f64, upper: f64) -> JointSpec {
+    JointSpec {
+        xyz,
+        rpy,
+        axis,
+        lower,
+        upper,
+    }
+}
+
+/// `robot.urdf` (2022): LHipYaw, LHipRoll, LHipPitch, LKnee, LAnklePitch, LAnkleRoll, l_sole.
+const LEFT_LEG: LegSpec = LegSpec {
+    joints: [
+        joint(
+            [1.82493e-15, 0.055, -4.22839e-18],
+            [-1.5708, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            -1.5708,
+            1.5708,
+        ),
+        joint(
+            [-0.046, 0.0414, 6.93889e-18],
+            [3.14159, 1.5708, 0.0],
+            [0.0, 0.0, -1.0],
+            -1.5708,
+            1.5708,
+        ),
+        joint(
+            [0.026, 6.93889e-18, -0.0691],
+            [2.67116e-16, -1.5708, 0.0],
+            [7.95491e-17, -3.00167e-16, -1.0],
+            -1.91986,
+            2.0944,
+        ),
+        joint(
+            [0.00435596, -0.168793, 0.049],
+            [1.5708, -4.90478e-17, 2.87979],
+            [0.0, 1.0, 0.0],
+            0.0,
+            2.96706,
+        ),
+        joint(
+            [1.11022e-16, -0.0505, -0.17],
+            [-1.5708, -1.45847e-15, 3.14159],
+            [0.0, 0.0, -1.0],
+            -1.22173,
+            1.74533,
+        ),
+        joint(
+            [0.0691, 1.66533e-16, -0.026],
+            [1.5708, -1.5708, 0.0],
+            [0.0, -1.0, 0.0],
+            -1.0472,
+            1.0472,
+        ),
+    ],
+    sole_xyz: [-0.0152219, 0.0907683, -0.0529],
+    sole_rpy: [-5.77818e-15, -6.98371e-15, 1.5708],
+};
+
+/// `robot.urdf` (2022): RHipYaw, RHipRoll, RHipPitch, RKnee, RAnklePitch, RAnkleRoll, r_sole.
+/// (This file's RAnkleRoll origin pitch is 1.54833 rather than π/2; we keep the thesis-era
+/// geometry, which the Newton refinement handles like any other.)
+const RIGHT_LEG: LegSpec = LegSpec {
+    joints: [
+        joint(
+            [7.99361e-15, -0.055, 4.68375e-17],
+            [-1.5708, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            -1.5708,
+            1.5708,
+        ),
+        joint(
+            [-0.046, 0.0414, 6.93889e-18],
+            [-3.14159, 1.5708, 0.0],
+            [0.0, 0.0, -1.0],
+            -1.5708,
+            1.5708,
+        ),
+        joint(
+            [-0.0265, -9.71445e-17, -0.0691],
+            [-1.5708, 1.5708, 0.0],
+            [0.0, 1.0, 0.0],
+            -2.0944,
+            1.91986,
+        ),
+        joint(
+            [-0.00392295, -0.051, -0.169043],
+            [1.05132e-15, -0.261799, -2.52921e-15],
+            [0.0, -1.0, 0.0],
+            -2.96706,
+            0.0,
+        ),
+        joint(
+            [4.16334e-16, 0.0505, -0.17],
+            [-1.5708, 4.23642e-15, 1.2925e-15],
+            [0.0, 0.0, -1.0],
+            -1.74533,
+            1.22173,
+        ),
+        joint(
+            [-0.0691, -1.11022e-16, -0.026],
+            [-1.46564e-14, 1.54833, -1.5708],
+            [0.0, -1.0, 0.0],
+            -1.0472,
+            1.0472,
+        ),
+    ],
+    sole_xyz: [0.0152219, 0.0907683, -0.0529],
+    sole_rpy: [-4.1858e-16, 2.36866e-15, 1.5708],
+};
+
+/// Why the inverse kinematics refused a target.
+#[derive(Debug, Error, PartialEq)]
+pub enum IkError {
+    /// The target pose holds NaN or an infinity.
+    #[error("IK target for the {0:?} leg is not finite")]
+    NonFinite(Foot),
+}
+
+/// The joint angles found for a target and how well they reach it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IkSolution {
+    /// Hip yaw, hip roll, hip pitch, knee, ankle pitch, ankle roll [rad], within the URDF limits.
+    pub joints: [f64; 6],
+    /// Distance between the reached and the wanted sole position [m].
+    pub position_error: f64,
+    /// Angle between the reached and the wanted sole orientation [rad].
+    pub orientation_error: f64,
+    /// Whether the target was out of reach (beyond the leg's length or the joint limits), so
+    /// that the joints reach the nearest pose instead.
+    pub clamped: bool,
+}
+
+impl IkSolution {
+    /// Whether the target was reached within [`REACH_TOLERANCE`].
+    pub fn reached(&self) -> bool {
+        !self.clamped
+            && self.position_error <= REACH_TOLERANCE
+            && self.orientation_error <= REACH_TOLERANCE
+    }
+}
+
+/// The idealised chain used by the closed-form solution, measured at zero joint angles.
+#[derive(Clone, Debug)]
+struct Ideal {
+    /// Signs mapping canonical rotations (yaw about +z, roll about +x, pitches about +y,
+    /// ankle roll about the foot's forward axis) to joint angles.
+    sign: [f64; 6],
+    /// A point on the hip yaw axis.
+    yaw_point: Vector3<f64>,
+    /// Hip roll/pitch centre relative to `yaw_point` at zero yaw.
+    hip_offset: Vector3<f64>,
+    /// Lateral offset of the ankle from the hip along the pitch axis [m].
+    lateral: f64,
+    /// Thigh (hip → knee) and shank (knee → ankle) in the sagittal (x, z) plane.
+    thigh: [f64; 2],
+    shank: [f64; 2],
+    /// The ankle point (pitch ∩ roll axes) in the sole frame.
+    ankle_in_sole: Vector3<f64>,
+    /// The ankle roll axis (pointing forward) in the sole frame.
+    roll_axis_in_sole: Vector3<f64>,
+    /// Tilt of the ankle roll axis in the sagittal plane: that axis is Ry(β)·x.
+    roll_axis_tilt: f64,
+    /// Sole orientation at zero angles.
+    sole_rotation: Rotation3<f64>,
+}
+
+/// One leg's kinematics: forward kinematics of the URDF chain and its inverse.
+#[derive(Clone, Debug)]
+pub struct LegKinematics {
+    foot: Foot,
+    origins: [Isometry3<f64>; 6],
+    axes: [Unit<Vector3<f64>>; 6],
+    limits: [(f64, f64); 6],
+    sole: Isometry3<f64>,
+    ideal: Ideal,
+}
+
+fn iso(xyz: [f64; 3], rpy: [f64; 3]) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::new(xyz[0], xyz[1], xyz[2]),
+        UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]),
+    )
+}
+
+fn signum(x: f64) -> f64 {
+    if x < 0.0 { -1.0 } else { 1.0 }
+}
+
+/// The closest point to the line (`p`, `d`) on the line (`q`, `e`) and vice versa, averaged:
+/// the "intersection" of two nearly intersecting axes.
+fn axes_meet(p: Vector3<f64>, d: Vector3<f64>, q: Vector3<f64>, e: Vector3<f64>) -> Vector3<f64> {
+    let w = p - q;
+    let (a, b, c) = (d.dot(&d), d.dot(&e), e.dot(&e));
+    let (dd, ee) = (d.dot(&w), e.dot(&w));
+    let den = a * c - b * b;
+    let s = (b * ee - c * dd) / den;
+    let t = (a * ee - b * dd) / den;
+    0.5 * ((p + d * s) + (q + e * t))
+}
+
+/// Canonical pitch rotation about +y acting on (x, z): adds θ to atan2(x, z).
+fn rot_xz(v: [f64; 2], theta: f64) -> [f64; 2] {
+    let (s, c) = theta.sin_cos();
+    [v[0] * c + v[1] * s, -v[0] * s + v[1] * c]
+}
+
+impl LegKinematics {
+    /// The left or the right leg of the Wolfgang-OP.
+    pub fn new(foot: Foot) -> Self {
+        let spec = match foot {
+            Foot::Left => &LEFT_LEG,
+            Foot::Right => &RIGHT_LEG,
+        };
+        let origins = spec.joints.each_ref().map(|j| iso(j.xyz, j.rpy));
+        let axes = spec
+            .joints
+            .each_ref()
+            .map(|j| Unit::new_normalize(Vector3::new(j.axis[0], j.axis[1], j.axis[2])));
+        let limits = spec.joints.each_ref().map(|j| (j.lower, j.upper));
+        let sole = iso(spec.sole_xyz, spec.sole_rpy);
+        let mut leg = LegKinematics {
+            foot,
+            origins,
+            axes,
+            limits,
+            sole,
+            ideal: Ideal {
+                sign: [1.0; 6],
+                yaw_point: Vector3::zeros(),
+                hip_offset: Vector3::zeros(),
+                lateral: 0.0,
+                thigh: [0.0; 2],
+                shank: [0.0; 2],
+                ankle_in_sole: Vector3::zeros(),
+                roll_axis_in_sole: Vector3::x(),
+                roll_axis_tilt: 0.0,
+                sole_rotation: Rotation3::identity(),
+            },
+        };
+        leg.ideal = leg.measure();
+        leg
+    }
+
+    /// Measures the idealised chain from the URDF chain at zero joint angles.
+    fn measure(&self) -> Ideal {
+        let (frames, tip) = self.frames(&[0.0; 6]);
+        let axis = |i: usize| frames[i].rotation * self.axes[i].into_inner();
+        let point = |i: usize| frames[i].translation.vector;
+        let canonical = [
+            Vector3::z(),
+            Vector3::x(),
+            Vector3::y(),
+            Vector3::y(),
+            Vector3::y(),
+            Vector3::x(),
+        ];
+        let sign: [f64; 6] = std::array::from_fn(|i| signum(axis(i).dot(&canonical[i])));
+        let hip = axes_meet(point(1), axis(1), point(2), axis(2));
+        let knee = point(3);
+        let ankle = axes_meet(point(4), axis(4), point(5), axis(5));
+        // The yaw axis is vertical: take its point at the hip's height.
+        let yaw_point = Vector3::new(point(0).x, point(0).y, hip.z);
+        let pitch_dir = axis(2) * sign[2];
+        // Knee point measured in the sagittal plane through the hip.
+        let knee_plane = knee - pitch_dir * (knee - hip).dot(&pitch_dir);
+        let roll_dir = axis(5) * sign[5];
+        let sole_inv = tip.inverse();
+        Ideal {
+            sign,
+            yaw_point,
+            hip_offset: hip - yaw_point,
+            lateral: (ankle - hip).dot(&pitch_dir),
+            thigh: [knee_plane.x - hip.x, knee_plane.z - hip.z],
+            shank: [ankle.x - knee_plane.x, ankle.z - knee_plane.z],
+            ankle_in_sole: sole_inv.transform_point(&Point3::from(ankle)).coords,
+            roll_axis_in_sole: sole_inv.rotation * roll_dir,
+            roll_axis_tilt: (-roll_dir.z).atan2(roll_dir.x),
+            sole_rotation: tip.rotation.to_rotation_matrix(),
+        }
+    }
+
+    /// Which leg this is.
+    pub fn foot(&self) -> Foot {
+        self.foot
+    }
+
+    /// The URDF limits (lower, upper) of the six joints [rad].
+    pub fn limits(&self) -> &[(f64, f64); 6] {
+        &self.limits
+    }
+
+    /// Each joint's frame (after its rotation) and the sole, in the torso frame.
+    fn frames(&self, q: &[f64; 6]) -> ([Isometry3<f64>; 6], Isometry3<f64>) {
+        let mut frames = [Isometry3::identity(); 6];
+        let mut t = Isometry3::identity();
+        for i in 0..6 {
+            t *= self.origins[i];
+            frames[i] = t;
+            t *= UnitQuaternion::from_axis_angle(&self.axes[i], q[i]);
+        }
+        (frames, t * self.sole)
+    }
+
+    /// The sole pose in the torso frame for the given joint angles (forward kinematics).
+    pub fn forward(&self, q: &[f64; 6]) -> Isometry3<f64> {
+        self.frames(q).1
+    }
+
+    /// Joint angles that put the sole at `target` (in the torso frame).
+    pub fn inverse(&self, target: &Isometry3<f64>) -> Result<IkSolution, IkError> {
+        let finite = target.translation.vector.iter().all(|v| v.is_finite())
+            && target.rotation.coords.iter().all(|v| v.is_finite());
+        if !finite {
+            return Err(IkError::NonFinite(self.foot));
+        }
+        // Refine only what the closed form could reach; the joint limits are applied last.
+        let (mut q, mut clamped) = self.closed_form(target);
+        if !clamped {
+            self.refine(target, &mut q);
+        }
+        clamped |= self.clamp_to_limits(&mut q);
+        let reached = self.forward(&q);
+        Ok(IkSolution {
+            joints: q,
+            position_error: (reached.translation.vector - target.translation.vector).norm(),
+            orientation_error: reached.rotation.angle_to(&target.rotation),
+            clamped,
+        })
+    }
+
+    /// Clamps the joints to their limits; true if any was outside.
+    fn clamp_to_limits(&self, q: &mut [f64; 6]) -> bool {
+        let mut clamped = false;
+        for (v, &(lo, hi)) in q.iter_mut().zip(&self.limits) {
+            let c = v.clamp(lo, hi);
+            clamped |= c != *v;
+            *v = c;
+        }
+        clamped
+    }
+
+    /// The closed-form solution on the idealised chain; true if the target had to be clamped.
+    ///
+    /// Two hip-pitch directions satisfy the constraints (the hip roll can be traded against the
+    /// ankle roll); the one whose joints violate the limits least wins, and of two within the
+    /// limits the one nearer the neutral pitch axis (+y).
+    fn closed_form(&self, target: &Isometry3<f64>) -> ([f64; 6], bool) {
+        let id = &self.ideal;
+        let rot = target.rotation.to_rotation_matrix();
+        let ankle = target.translation.vector + rot * id.ankle_in_sole;
+        let u = rot * id.roll_axis_in_sole;
+        // The pitch axis p: p·u = 0 and p·(ankle − yaw point) = lateral offset.
+        let w = ankle - id.yaw_point;
+        let w_perp = w - u * w.dot(&u);
+        let wn = w_perp.norm();
+        if wn <= 1e-9 {
+            return (
+                self.solve_with_pitch_axis(&rot, &ankle, &Vector3::y()).0,
+                true,
+            );
+        }
+        let e1 = w_perp / wn;
+        let e2 = u.cross(&e1);
+        let c = id.lateral / wn;
+        let out_of_reach = c.abs() > 1.0;
+        let c = c.clamp(-1.0, 1.0);
+        let s = (1.0 - c * c).sqrt();
+        let score = |q: &[f64; 6], p: &Vector3<f64>| {
+            let miss: f64 = q
+                .iter()
+                .zip(&self.limits)
+                .map(|(v, (lo, hi))| (lo - v).max(0.0) + (v - hi).max(0.0))
+                .sum();
+            (miss, -p.y)
+        };
+        let (pa, pb) = (e1 * c + e2 * s, e1 * c - e2 * s);
+        let (qa, ca) = self.solve_with_pitch_axis(&rot, &ankle, &pa);
+        let (qb, cb) = self.solve_with_pitch_axis(&rot, &ankle, &pb);
+        let a_wins = score(&qa, &pa)
+            .partial_cmp(&score(&qb, &pb))
+            .is_none_or(|o| o.is_le());
+        if a_wins {
+            (qa, ca || out_of_reach)
+        } else {
+            (qb, cb || out_of_reach)
+        }
+    }
+
+    /// The closed-form joints once the hip-pitch direction `p` is chosen; true if the leg could
+    /// not reach the ankle point.
+    fn solve_with_pitch_axis(
+        &self,
+        rot: &Rotation3<f64>,
+        ankle: &Vector3<f64>,
+        p: &Vector3<f64>,
+    ) -> ([f64; 6], bool) {
+        let id = &self.ideal;
+        let roll = p.z.clamp(-1.0, 1.0).asin();
+        let yaw = (-p.x).atan2(p.y);
+        let r_yaw = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
+        let r_roll = Rotation3::from_axis_angle(&Vector3::x_axis(), roll);
+        let r_hip = r_yaw * r_roll;
+        // The ankle in the leg plane, relative to the hip centre.
+        let hip = id.yaw_point + r_yaw * id.hip_offset;
+        let d = r_hip.inverse() * (ankle - hip);
+        let (dx, dz) = (d.x, d.z);
+        let lt = id.thigh[0].hypot(id.thigh[1]);
+        let ls = id.shank[0].hypot(id.shank[1]);
+        let dist2 = dx * dx + dz * dz;
+        let cos_knee = (dist2 - lt * lt - ls * ls) / (2.0 * lt * ls);
+        let clamped = !(-1.0..=1.0).contains(&cos_knee);
+        let delta = cos_knee.clamp(-1.0, 1.0).acos();
+        let alpha_t = id.thigh[0].atan2(id.thigh[1]);
+        let alpha_s = id.shank[0].atan2(id.shank[1]);
+        // Two knee bends ±δ; take the one the knee's limits allow (or the closer one), and of two
+        // allowed ones the forward bend (the knee's zero is hyperextended by ~0.29 rad).
+        let knee_for = |dl: f64| wrap_angle(dl + alpha_t - alpha_s);
+        let (lo, hi) = self.limits[3];
+        let miss = |theta: f64| {
+            let q = id.sign[3] * theta;
+            (lo - q).max(0.0) + (q - hi).max(0.0)
+        };
+        let knee = [knee_for(delta), knee_for(-delta)]
+            .into_iter()
+            .min_by(|a, b| {
+                (miss(*a), -a.abs())
+                    .partial_cmp(&(miss(*b), -b.abs()))
+                    .unwrap_or(std::cmp::Ordering::Equal)
+            })
+            .unwrap_or(0.0);
+        let leg = {
+            let s = rot_xz(id.shank, knee);
+            [id.thigh[0] + s[0], id.thigh[1] + s[1]]
+        };
+        let hip_pitch = wrap_angle(dx.atan2(dz) - leg[0].atan2(leg[1]));
+        // Remaining rotation: Ry(Θ + β)·Rx(γ) with Θ the summed pitch.
+        let beta = id.roll_axis_tilt;
+        let rest = r_hip.inverse()
+            * rot
+            * id.sole_rotation.inverse()
+            * Rotation3::from_axis_angle(&Vector3::y_axis(), beta);
+        let m = rest.matrix();
+        let gamma = (-m[(1, 2)]).atan2(m[(1, 1)]);
+        let alpha = (-m[(2, 0)]).atan2(m[(0, 0)]);
+        let ankle_pitch = wrap_angle(alpha - beta - hip_pitch - knee);
+        let canonical = [yaw, roll, hip_pitch, knee, ankle_pitch, gamma];
+        let q = std::array::from_fn(|i| wrap_angle(id.sign[i] * canonical[i]));
+        (q, clamped)
+    }
+
+    /// Newton steps on the exact chain.
+    fn refine(&self, target: &Isometry3<f64>, q: &mut [f64; 6]) {
+        for _ in 0..NEWTON_ITERATIONS {
+            let (frames, tip) = self.frames(q);
+            let e_pos = target.translation.vector - tip.translation.vector;
+            let e_rot = (target.rotation * tip.rotation.inverse()).scaled_axis();
+            if e_pos.norm() + e_rot.norm() < NEWTON_TOLERANCE {
+                break;
+            }
+            let mut jac = Matrix6::zeros();
+            for i in 0..6 {
+                let w = frames[i].rotation * self.axes[i].into_inner();
+                let v = w.cross(&(tip.translation.vector - frames[i].translation.vector));
+                jac.fixed_view_mut::<3, 1>(0, i).copy_from(&v);
+                jac.fixed_view_mut::<3, 1>(3, i).copy_from(&w);
+            }
+            let err = Vector6::new(e_pos.x, e_pos.y, e_pos.z, e_rot.x, e_rot.y, e_rot.z);
+            let Some(dq) = jac.lu().solve(&err) else {
+                break;
+            };
+            if !dq.iter().all(|v| v.is_finite()) {
+                break;
+            }
+            for (v, d) in q.iter_mut().zip(dq.iter()) {
+                *v += d;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    #[test]
+    fn walkready_pose_puts_the_soles_under_the_hips() {
+        // The walkready_sim animation (degrees); NOTES-bitbots: soles at (0, ±0.10, −0.40).
+        let left = [
+            -0.000_144_9,
+            5.843_57,
+            16.921_44,
+            63.779_9,
+            -31.858_23,
+            5.843_64,
+        ]
+        .map(|d| d * DEG);
+        let right = [
+            0.000_309, -5.563_11, -16.845_42, -63.811_66, 31.965_93, -6.850_94,
+        ]
+        .map(|d| d * DEG);
+        for (foot, q, y) in [(Foot::Left, left, 0.10), (Foot::Right, right, -0.10)] {
+            let p = LegKinematics::new(foot).forward(&q).translation.vector;
+            assert!(
+                (p.x).abs() < 2e-3 && (p.y - y).abs() < 2e-3 && (p.z + 0.40).abs() < 2e-3,
+                "{foot:?}: {p:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn measured_geometry_matches_the_notes() {
+        let leg = LegKinematics::new(Foot::Left);
+        let id = &leg.ideal;
+        // Hip roll/pitch centre 0.0231 in front of the yaw axis, 0.0414 below the torso origin.
+        assert!(
+            (id.hip_offset.x - 0.0231).abs() < 1e-4,
+            "{:?}",
+            id.hip_offset
+        );
+        assert!((id.yaw_point.z + 0.0414).abs() < 1e-4);
+        let lt = id.thigh[0].hypot(id.thigh[1]);
+        let ls = id.shank[0].hypot(id.shank[1]);
+        assert!(
+            (lt - 0.16885).abs() < 5e-4 && (ls - 0.17).abs() < 5e-4,
+            "{lt} {ls}"
+        );
+        // Zero knee angle bends the leg backwards by 15° + 1.5° (NOTES-bitbots).
+        let straight = straight_knee(&leg);
+        assert!((straight - 16.5 * DEG).abs() < 0.5 * DEG, "{straight}");
+    }
+
+    /// The knee angle of the straight leg (the knee's zero is hyperextended).
+    fn straight_knee(leg: &LegKinematics) -> f64 {
+        let id = &leg.ideal;
+        wrap_angle(id.sign[3] * (id.thigh[0].atan2(id.thigh[1]) - id.shank[0].atan2(id.shank[1])))
+    }
+
+    /// Random joint angles inside the limits, away from the straight-knee singularity.
+    fn sample(rng: &mut Xoshiro256PlusPlus, leg: &LegKinematics) -> [f64; 6] {
+        let side = leg.ideal.sign[3];
+        let straight = straight_knee(leg).abs();
+        let mut q: [f64; 6] = std::array::from_fn(|i| {
+            let (lo, hi) = leg.limits[i];
+            rng.random_range(lo..=hi)
+        });
+        // Keep to the workspace a walking leg uses: yaw and roll within ±1 rad, the knee bent
+        // by 0.1–2.2 rad from straight, the hip pitch within ±1.4 rad, ankle roll within ±0.8 rad.
+        q[0] = rng.random_range(-1.0..=1.0);
+        q[1] = rng.random_range(-0.6..=0.6);
+        q[2] = rng.random_range(-1.4..=1.4);
+        q[3] = side * (straight + rng.random_range(0.1..=2.2));
+        q[5] = rng.random_range(-0.8..=0.8);
+        q
+    }
+
+    #[test]
+    fn ik_inverts_fk_across_the_workspace() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+        for foot in [Foot::Left, Foot::Right] {
+            let leg = LegKinematics::new(foot);
+            let mut worst: f64 = 0.0;
+            for _ in 0..3000 {
+                let q = sample(&mut rng, &leg);
+                let target = leg.forward(&q);
+                let sol = leg.inverse(&target).unwrap();
+                let reached = leg.forward(&sol.joints);
+                let dp = (reached.translation.vector - target.translation.vector).norm();
+                let da = reached.rotation.angle_to(&target.rotation);
+                worst = worst.max(dp + da);
+                assert!(sol.reached(), "{foot:?} q={q:?} -> {sol:?}");
+                assert!(dp < 1e-6 && da < 1e-6, "{foot:?} q={q:?}: dp={dp} da={da}");
+                assert_eq!((sol.position_error, sol.orientation_error), (dp, da));
+            }
+            assert!(worst < 1e-9, "{foot:?} worst error {worst}");
+        }
+    }
+
+    #[test]
+    fn unreachable_targets_are_clamped_and_reported_never_nan() {
+        let leg = LegKinematics::new(Foot::Left);
+        let targets = [
+            // A metre below the hip: beyond the straight leg.
+            Isometry3::translation(0.0, 0.055, -1.0),
+            // Inside the hip.
+            Isometry3::translation(0.0, 0.055, -0.04),
+            // Far away and twisted.
+            Isometry3::from_parts(
+                Translation3::new(30.0, -40.0, 5.0),
+                UnitQuaternion::from_euler_angles(2.0, -1.0, 3.0),
+            ),
+            // Reachable height but the foot yawed beyond the hip yaw limit.
+            Isometry3::from_parts(
+                Translation3::new(0.0, 0.09, -0.36),
+                UnitQuaternion::from_euler_angles(0.0, 0.0, 2.5),
+            ),
+        ];
+        for t in &targets {
+            let sol = leg.inverse(t).unwrap();
+            assert!(sol.clamped && !sol.reached(), "{t:?}: {sol:?}");
+            for (v, (lo, hi)) in sol.joints.iter().zip(leg.limits()) {
+                assert!(v.is_finite() && lo <= v && v <= hi, "{t:?}: {sol:?}");
+            }
+            assert!(sol.position_error.is_finite() && sol.orientation_error.is_finite());
+        }
+        // The leg stretched toward a far target ends nearer to it than the walking pose does.
+        let stretched = leg.inverse(&targets[0]).unwrap();
+        assert!(stretched.position_error < 0.62, "{stretched:?}");
+        let nan = Isometry3::translation(f64::NAN, 0.0, 0.0);
+        assert_eq!(leg.inverse(&nan), Err(IkError::NonFinite(Foot::Left)));
+    }
+}
