@@ -28,6 +28,9 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use std::collections::VecDeque;
 use thiserror::Error;
 
+/// Times closer than this [s] count as equal when an update reaches a step's end.
+const TIME_EPS: f64 = 1e-12;
+
 /// Why the engine refused a command or an update.
 #[derive(Debug, Error, PartialEq)]
 pub enum EngineError {
@@ -359,8 +362,12 @@ impl WalkEngine {
                 break;
             }
             let left = self.half - self.t;
-            if remaining >= left {
+            if remaining + TIME_EPS >= left {
+                // Rounding never leaves a step a hair short or starts the next one a hair in.
                 remaining -= left;
+                if remaining < TIME_EPS {
+                    remaining = 0.0;
+                }
                 self.t = self.half;
             } else {
                 self.t += remaining;
@@ -625,16 +632,30 @@ impl WalkEngine {
                 from_start(start[5], &[r(t_next, 0.5 * next.theta)])?,
             ]
         } else {
-            let x_knots: Vec<Knot> = if first {
-                vec![Knot::moving(t_next, apex_n[0], next.x / half)]
-            } else {
-                vec![
-                    Knot::moving(t_support, apex_s[0], (next.x - last.x) / period),
-                    Knot::moving(t_next, apex_n[0], next.x / half),
-                ]
-            };
-            let mut y_knots = apex_y(t_support, apex_s[1]);
-            y_knots.extend(apex_y(t_next, apex_n[1]));
+            // The first step's support apex falls into its double support (first_step_trunk_phase
+            // −0.5), where the start movement has already brought the trunk: it heads straight
+            // for the apex over the next support instead.
+            let support_apex = !first;
+            let mut x_knots = vec![Knot::moving(t_next, apex_n[0], next.x / half)];
+            let mut y_knots = apex_y(t_next, apex_n[1]);
+            let mut roll_knots = vec![r(t_next, 0.0)];
+            let mut pitch_knots = vec![r(t_next, pitch)];
+            let mut yaw_knots = vec![Knot::moving(t_next, last.theta + turn, turn / period)];
+            if support_apex {
+                x_knots.push(Knot::moving(
+                    t_support,
+                    apex_s[0],
+                    (next.x - last.x) / period,
+                ));
+                y_knots.extend(apex_y(t_support, apex_s[1]));
+                roll_knots.push(r(t_support, 0.0));
+                pitch_knots.push(r(t_support, pitch));
+                yaw_knots.push(Knot::moving(
+                    t_support,
+                    last.theta + 0.5 * turn,
+                    turn / period,
+                ));
+            }
             let z_knots = [
                 r(0.5 * ds, h),
                 r(ds + 0.5 * ss, h + zm),
@@ -646,15 +667,9 @@ impl WalkEngine {
                 from_start(start[0], &x_knots)?,
                 from_start(start[1], &y_knots)?,
                 from_start(start[2], &z_knots)?,
-                from_start(start[3], &[r(t_support, 0.0), r(t_next, 0.0)])?,
-                from_start(start[4], &[r(t_support, pitch), r(t_next, pitch)])?,
-                from_start(
-                    start[5],
-                    &[
-                        Knot::moving(t_support, last.theta + 0.5 * turn, turn / period),
-                        Knot::moving(t_next, last.theta + turn, turn / period),
-                    ],
-                )?,
+                from_start(start[3], &roll_knots)?,
+                from_start(start[4], &pitch_knots)?,
+                from_start(start[5], &yaw_knots)?,
             ]
         };
         Ok(PoseSplines(splines))

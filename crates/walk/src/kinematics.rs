@@ -89,6 +89,9 @@ const fn joint(xyz: [f64; 3], rpy: [f64; 3], axis: [f64; 3], lower: f64, upper: 
 }
 
 /// `robot.urdf` (2022): LHipYaw, LHipRoll, LHipPitch, LKnee, LAnklePitch, LAnkleRoll, l_sole.
+// The URDF's own rounded numbers (1.5708, 3.14159), kept as they are: the physics model
+// reads the same file.
+#[allow(clippy::approx_constant)]
 const LEFT_LEG: LegSpec = LegSpec {
     joints: [
         joint(
@@ -141,6 +144,7 @@ const LEFT_LEG: LegSpec = LegSpec {
 /// `robot.urdf` (2022): RHipYaw, RHipRoll, RHipPitch, RKnee, RAnklePitch, RAnkleRoll, r_sole.
 /// (This file's RAnkleRoll origin pitch is 1.54833 rather than π/2; we keep the thesis-era
 /// geometry, which the Newton refinement handles like any other.)
+#[allow(clippy::approx_constant)]
 const RIGHT_LEG: LegSpec = LegSpec {
     joints: [
         joint(
@@ -540,9 +544,9 @@ impl LegKinematics {
                 break;
             }
             let mut jac = Matrix6::zeros();
-            for i in 0..6 {
-                let w = frames[i].rotation * self.axes[i].into_inner();
-                let v = w.cross(&(tip.translation.vector - frames[i].translation.vector));
+            for (i, (frame, axis)) in frames.iter().zip(&self.axes).enumerate() {
+                let w = frame.rotation * axis.into_inner();
+                let v = w.cross(&(tip.translation.vector - frame.translation.vector));
                 jac.fixed_view_mut::<3, 1>(0, i).copy_from(&v);
                 jac.fixed_view_mut::<3, 1>(3, i).copy_from(&w);
             }

@@ -293,7 +293,8 @@ mod tests {
 
     #[test]
     fn invalid_values_name_the_field_value_and_range() {
-        let cases: [(fn(&mut WalkParams), &str); 6] = [
+        type Case = (fn(&mut WalkParams), &'static str);
+        let cases: [Case; 6] = [
             (|p| p.freq = 0.0, "freq"),
             (|p| p.double_support_ratio = 1.0, "double_support_ratio"),
             (|p| p.double_support_ratio = -0.1, "double_support_ratio"),
@@ -309,8 +310,10 @@ mod tests {
             let msg = err.to_string();
             assert!(msg.contains(field) && msg.contains("must be"), "{msg}");
         }
-        let mut p = WalkParams::default();
-        p.freq = -2.0;
+        let p = WalkParams {
+            freq: -2.0,
+            ..WalkParams::default()
+        };
         assert_eq!(
             p.validate().unwrap_err().to_string(),
             "walking parameter `freq` = -2 is invalid: it must be a finite number > 0"
