@@ -401,11 +401,15 @@ impl LegKinematics {
         }
         // Refine only what the closed form could reach; the joint limits are applied last.
         let (mut q, mut clamped) = self.closed_form(target);
+        let mut reached = None;
         if !clamped {
-            self.refine(target, &mut q);
+            reached = self.refine(target, &mut q);
         }
-        clamped |= self.clamp_to_limits(&mut q);
-        let reached = self.forward(&q);
+        if self.clamp_to_limits(&mut q) {
+            clamped = true;
+            reached = None;
+        }
+        let reached = reached.unwrap_or_else(|| self.forward(&q));
         Ok(IkSolution {
             joints: q,
             position_error: (reached.translation.vector - target.translation.vector).norm(),
@@ -459,13 +463,19 @@ impl LegKinematics {
                 .sum();
             (miss, -p.y)
         };
+        // The neutral candidate first: if it is within the limits the other need not be tried.
         let (pa, pb) = (e1 * c + e2 * s, e1 * c - e2 * s);
+        let (pa, pb) = if pa.y >= pb.y { (pa, pb) } else { (pb, pa) };
         let (qa, ca) = self.solve_with_pitch_axis(&rot, &ankle, &pa);
+        let score_a = score(&qa, &pa);
+        if score_a.0 == 0.0 {
+            return (qa, ca || out_of_reach);
+        }
         let (qb, cb) = self.solve_with_pitch_axis(&rot, &ankle, &pb);
-        let a_wins = score(&qa, &pa)
+        if score_a
             .partial_cmp(&score(&qb, &pb))
-            .is_none_or(|o| o.is_le());
-        if a_wins {
+            .is_none_or(|o| o.is_le())
+        {
             (qa, ca || out_of_reach)
         } else {
             (qb, cb || out_of_reach)
@@ -534,14 +544,14 @@ impl LegKinematics {
         (q, clamped)
     }
 
-    /// Newton steps on the exact chain.
-    fn refine(&self, target: &Isometry3<f64>, q: &mut [f64; 6]) {
+    /// Newton steps on the exact chain; returns the sole pose of the final `q` if it converged.
+    fn refine(&self, target: &Isometry3<f64>, q: &mut [f64; 6]) -> Option<Isometry3<f64>> {
         for _ in 0..NEWTON_ITERATIONS {
             let (frames, tip) = self.frames(q);
             let e_pos = target.translation.vector - tip.translation.vector;
             let e_rot = (target.rotation * tip.rotation.inverse()).scaled_axis();
             if e_pos.norm() + e_rot.norm() < NEWTON_TOLERANCE {
-                break;
+                return Some(tip);
             }
             let mut jac = Matrix6::zeros();
             for (i, (frame, axis)) in frames.iter().zip(&self.axes).enumerate() {
@@ -551,16 +561,15 @@ impl LegKinematics {
                 jac.fixed_view_mut::<3, 1>(3, i).copy_from(&w);
             }
             let err = Vector6::new(e_pos.x, e_pos.y, e_pos.z, e_rot.x, e_rot.y, e_rot.z);
-            let Some(dq) = jac.lu().solve(&err) else {
-                break;
-            };
-            if !dq.iter().all(|v| v.is_finite()) {
-                break;
-            }
+            let dq = jac
+                .lu()
+                .solve(&err)
+                .filter(|d| d.iter().all(|v| v.is_finite()))?;
             for (v, d) in q.iter_mut().zip(dq.iter()) {
                 *v += d;
             }
         }
+        None
     }
 }
 
