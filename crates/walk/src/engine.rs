@@ -28,6 +28,9 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use std::collections::VecDeque;
 use thiserror::Error;
 
+/// The longest time one update may cover [s] (a control loop ticks far more often).
+pub const MAX_UPDATE: f64 = 10.0;
+
 /// Times closer than this [s] count as equal when an update reaches a step's end.
 const TIME_EPS: f64 = 1e-12;
 
@@ -48,8 +51,8 @@ pub enum EngineError {
         /// The foot the command was for.
         got: Foot,
     },
-    /// The time step is negative or not finite.
-    #[error("update time step {0} s is invalid: it must be finite and >= 0")]
+    /// The time step is negative, not finite or longer than [`MAX_UPDATE`].
+    #[error("update time step {0} s is invalid: it must be in [0, 10] s")]
     BadTimeStep(f64),
     /// A trajectory could not be built (a command too large to be represented).
     #[error("trajectory could not be built: {0}")]
@@ -350,10 +353,10 @@ impl WalkEngine {
         }
     }
 
-    /// Advances the walk by `dt` seconds (crossing as many step ends as it covers) and returns
-    /// the plan for the new instant.
+    /// Advances the walk by `dt` seconds (crossing as many step ends as it covers, at most
+    /// [`MAX_UPDATE`]) and returns the plan for the new instant.
     pub fn update(&mut self, dt: f64) -> Result<WalkOutput, EngineError> {
-        if !(dt.is_finite() && dt >= 0.0) {
+        if !(0.0..=MAX_UPDATE).contains(&dt) {
             return Err(EngineError::BadTimeStep(dt));
         }
         let mut remaining = dt;

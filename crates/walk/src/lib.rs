@@ -18,6 +18,8 @@
 //! Pure math without physics; the 2D environment uses the footstep model, the 3D environment
 //! and the baseline drive the [`Walker`].
 
+#![warn(missing_docs)]
+
 pub mod engine;
 pub mod footstep;
 pub mod kinematics;

@@ -2,7 +2,9 @@
 
 use crate::engine::{EngineError, WalkEngine, WalkOutput};
 use crate::footstep::Foot;
-use crate::kinematics::{IkError, IkSolution, LegKinematics};
+use crate::kinematics::{
+    IkError, IkSolution, LEG_JOINT_NAMES, LegKinematics, UPPER_BODY_WALKING_POSE,
+};
 use crate::params::WalkParams;
 use thiserror::Error;
 
@@ -28,6 +30,17 @@ pub struct WalkTick {
     pub left: IkSolution,
     /// The right leg's IK result.
     pub right: IkSolution,
+}
+
+impl WalkTick {
+    /// All 20 joint targets by URDF joint name [rad]: the 12 leg joints, then the arms and the
+    /// head in their walking pose.
+    pub fn joint_targets(&self) -> impl Iterator<Item = (&'static str, f64)> + '_ {
+        LEG_JOINT_NAMES
+            .into_iter()
+            .zip(self.leg_joints)
+            .chain(UPPER_BODY_WALKING_POSE)
+    }
 }
 
 /// The walking engine with the Wolfgang-OP's leg kinematics: what a controller runs each tick.
@@ -63,5 +76,48 @@ impl Walker {
             left,
             right,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::velocity::Velocity;
+    use std::collections::HashSet;
+
+    #[test]
+    fn a_tick_names_all_twenty_joints_and_solves_the_planned_poses() {
+        let mut walker = Walker::new(WalkParams::default()).unwrap();
+        walker
+            .engine
+            .set_velocity(Velocity::new(0.1, 0.0, 0.2))
+            .unwrap();
+        let legs = [
+            LegKinematics::new(Foot::Left),
+            LegKinematics::new(Foot::Right),
+        ];
+        for _ in 0..300 {
+            let tick = walker.tick(0.002).unwrap();
+            let targets: Vec<_> = tick.joint_targets().collect();
+            assert_eq!(targets.len(), 20);
+            let names: HashSet<_> = targets.iter().map(|(n, _)| *n).collect();
+            assert_eq!(names.len(), 20, "joint names are distinct");
+            assert_eq!(
+                &targets[..12].iter().map(|t| t.1).collect::<Vec<_>>(),
+                &tick.leg_joints
+            );
+            assert_eq!(&targets[12..], &UPPER_BODY_WALKING_POSE);
+            // Each leg's joints put its sole where the plan wants it, seen from the trunk.
+            for (leg, q) in legs
+                .iter()
+                .zip([&tick.leg_joints[..6], &tick.leg_joints[6..]])
+            {
+                let q: [f64; 6] = q.try_into().unwrap();
+                let want = tick.plan.foot_in_trunk(leg.foot());
+                let got = leg.forward(&q);
+                assert!((got.translation.vector - want.translation.vector).norm() < 1e-9);
+                assert!(got.rotation.angle_to(&want.rotation) < 1e-9);
+            }
+        }
     }
 }

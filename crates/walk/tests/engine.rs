@@ -403,6 +403,11 @@ fn commands_and_parameters_are_checked() {
     let inf = Velocity::new(0.0, f64::INFINITY, 0.0);
     assert_eq!(e.set_velocity(inf), Err(EngineError::NonFinite("velocity")));
     assert_eq!(e.update(-0.1), Err(EngineError::BadTimeStep(-0.1)));
+    assert!(matches!(
+        e.update(f64::NAN),
+        Err(EngineError::BadTimeStep(_))
+    ));
+    assert_eq!(e.update(1e9), Err(EngineError::BadTimeStep(1e9)));
     let bad = WalkParams {
         double_support_ratio: 1.0,
         ..WalkParams::default()
