@@ -474,3 +474,48 @@ fn extreme_steps_are_clamped_within_the_urdf_limits() {
     let share = walk_and_check_joints(4, 1.0, 12);
     assert!(share > 0.8 && share < 1.0, "{share}");
 }
+
+#[test]
+fn walk_cycle_passes_the_parameter_set_s_knots() {
+    let mut e = engine();
+    let p = *e.params();
+    let step = Footstep {
+        x: 0.1,
+        y: 0.0,
+        theta: 0.0,
+    };
+    for foot in [Foot::Left, Foot::Right, Foot::Left, Foot::Right] {
+        e.push_footstep(foot, step).unwrap();
+    }
+    // Through the start movement and the first step: the next step is a regular one.
+    run_until_landed(&mut e, Foot::Left);
+    run_to_step_end(&mut e);
+    let half = p.half_period();
+    let ds = p.double_support_ratio * half;
+    let ss = half - ds;
+    // At the trunk's support apex (half + shift): lateral swing toward the support foot by
+    // trunk_swing of the way, pitch from trunk_pitch and the forward coefficient.
+    let shift = -0.5 * half + 0.5 * ds + p.trunk_phase * half;
+    let apex = e.update(half + shift).unwrap();
+    assert_eq!(
+        (apex.state, apex.flying()),
+        (WalkState::Walking, Foot::Left)
+    );
+    let target_y = p.foot_distance; // left foot lands at +d_s beside the right support
+    let mid = 0.5 * target_y + p.trunk_y_offset;
+    let want_y = mid + p.trunk_swing * (p.trunk_y_offset - mid);
+    let trunk = apex.support_to_trunk;
+    assert!(
+        (trunk.translation.vector.y - want_y).abs() < 1e-9,
+        "{trunk:?}"
+    );
+    let (_, pitch, _) = trunk.rotation.euler_angles();
+    let want_pitch = p.trunk_pitch + p.trunk_pitch_p_coef_forward * step.x;
+    assert!((pitch - want_pitch).abs() < 1e-9, "{pitch} vs {want_pitch}");
+    // Mid single support (foot_apex_phase 0.5): foot at its apex, trunk at its highest.
+    let mid_step = e.update(ds + 0.5 * ss - (half + shift)).unwrap();
+    assert!((mid_step.support_to_flying.translation.vector.z - p.foot_rise).abs() < 1e-9);
+    let trunk_z = mid_step.support_to_trunk.translation.vector.z;
+    assert!((trunk_z - (p.trunk_height + p.trunk_z_movement)).abs() < 1e-9);
+    assert!(!apex.double_support && mid_step.phase > 0.5);
+}
