@@ -200,9 +200,8 @@ pub struct WalkEngine {
     support: Foot,
     /// Time since the current single step began [s], in [0, half].
     t: f64,
-    /// The flying foot's pose at the start and at the end of the current step, in the
-    /// support frame.
-    last: Pose2,
+    /// The flying foot's target: its pose at the end of the current step, in the support
+    /// frame.
     next: Pose2,
     support_in_world: Pose2,
     flying_splines: PoseSplines,
@@ -228,7 +227,6 @@ impl WalkEngine {
             state: WalkState::Idle,
             support: Foot::Right,
             t: half,
-            last: rest,
             next: rest,
             support_in_world: Pose2::new(0.0, -0.5 * params.foot_distance, 0.0),
             flying_splines: PoseSplines::constant([rest.x, rest.y, 0.0, 0.0, 0.0, rest.theta]),
@@ -471,7 +469,6 @@ impl WalkEngine {
         self.flying_splines = self.flying_trajectory(state, &last, &next)?;
         self.trunk_splines = self.trunk_trajectory(state, &last, &next, trunk_start)?;
         self.state = state;
-        self.last = last;
         self.next = next;
         self.t = 0.0;
         Ok(())

@@ -55,7 +55,8 @@ pub const UPPER_BODY_WALKING_POSE: [(&str, f64); 8] = [
 
 const DEG: f64 = std::f64::consts::PI / 180.0;
 
-/// Newton iterations after the closed-form solution (it is already within ~1e-4 of the goal).
+/// Most Newton iterations after the closed-form solution (which lands within ~1e-5 of a
+/// walking target; two iterations then reach [`NEWTON_TOLERANCE`]).
 const NEWTON_ITERATIONS: usize = 6;
 /// Newton stops once position [m] plus orientation [rad] error is below this.
 const NEWTON_TOLERANCE: f64 = 1e-13;
