@@ -6,6 +6,7 @@
 
 use crate::api::BoxSpace;
 use crate::api::{Env, EnvError, EnvSpec, Transition, check_action, check_observation};
+use crate::evaluation::ScenarioEnv;
 use crate::footstep::task::{ACTION_DIM, FootstepTask, RewardTerms, StepEvents, TaskConfig};
 use crate::footstep::{Scenario, scenario};
 use serde::{Deserialize, Serialize};
@@ -41,7 +42,7 @@ pub struct Footstep2d {
 }
 
 impl Footstep2d {
-    /// An environment with the given options; call [`Env::reset`] or [`Footstep2d::reset_to`].
+    /// An environment with the given options; call [`Env::reset`] or [`ScenarioEnv::reset_to`].
     pub fn new(config: Footstep2dConfig) -> Self {
         let geometry = FootstepGeometry {
             min_foot_separation: config
@@ -63,20 +64,6 @@ impl Footstep2d {
         }
     }
 
-    /// Starts an episode in a given scenario (e.g. from a scenario set), with the generator
-    /// for the noise seeded by `seed`; writes the first observation.
-    pub fn reset_to(
-        &mut self,
-        scenario: Scenario,
-        seed: u64,
-        obs: &mut [f32],
-    ) -> Result<(), EnvError> {
-        check_observation(&self.spec, obs)?;
-        self.task.reseed(seed);
-        self.begin(scenario, obs);
-        Ok(())
-    }
-
     fn begin(&mut self, scenario: Scenario, obs: &mut [f32]) {
         self.feet = Feet::standing(self.geometry.foot_distance);
         self.task.begin(scenario, &self.feet.navigation_pose(), obs);
@@ -93,14 +80,22 @@ impl Footstep2d {
         self.feet.navigation_pose()
     }
 
-    /// The task state: scenario, step count, options.
-    pub fn task(&self) -> &FootstepTask {
-        &self.task
-    }
-
     /// The terms of the last step's reward.
     pub fn last_reward_terms(&self) -> &RewardTerms {
         self.task.last_reward_terms()
+    }
+}
+
+impl ScenarioEnv for Footstep2d {
+    fn reset_to(&mut self, scenario: Scenario, seed: u64, obs: &mut [f32]) -> Result<(), EnvError> {
+        check_observation(&self.spec, obs)?;
+        self.task.reseed(seed);
+        self.begin(scenario, obs);
+        Ok(())
+    }
+
+    fn task(&self) -> &FootstepTask {
+        &self.task
     }
 }
 

@@ -7,9 +7,14 @@
 //!   observation, reward, termination and noise — shared by every robot model.
 //! - [`footstep2d`]: [`Footstep2d`], the fast geometric model of the feet (§5.1.1).
 //! - [`pendulum`]: gymnasium's Pendulum-v1, to validate learners on a task with known results.
+//! - [`evaluation`]: running a scenario set with a batched [`Controller`] and summarising the
+//!   outcomes as in the thesis' Tables 6.1/6.2.
+//! - [`files`]: atomic file writes, so a killed run never leaves a half-written file.
 //! - [`seeding`]: one run seed → independent per-environment and per-scenario streams.
 
 pub mod api;
+pub mod evaluation;
+pub mod files;
 pub mod footstep;
 pub mod footstep2d;
 pub mod pendulum;
@@ -17,6 +22,7 @@ pub mod seeding;
 pub mod vec_env;
 
 pub use api::{BoxSpace, Env, EnvError, EnvSpec, Outcome, Transition};
+pub use evaluation::{Controller, EpisodeResult, Percept, ScenarioEnv, Summary, TaskState};
 pub use footstep::{Scenario, ScenarioSet, ScenarioSetError};
 pub use footstep2d::{Footstep2d, Footstep2dConfig};
 pub use pendulum::Pendulum;

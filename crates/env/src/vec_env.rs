@@ -11,7 +11,7 @@ use crate::seeding::derive_seed;
 use std::sync::Arc;
 
 /// Summary of one finished episode, like stable-baselines3's `Monitor`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EpisodeInfo {
     /// Sum of the episode's rewards.
     pub episode_return: f64,
@@ -107,6 +107,11 @@ impl<E: Env> VecEnv<E> {
     /// Dimension of one action.
     pub fn act_dim(&self) -> usize {
         self.act_dim
+    }
+
+    /// Takes the environments back, in order.
+    pub fn into_envs(self) -> Vec<E> {
+        self.slots.into_iter().map(|s| s.env).collect()
     }
 
     /// The environments, in order.

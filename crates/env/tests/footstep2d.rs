@@ -2,7 +2,7 @@
 
 use env::footstep::Circle;
 use env::seeding::derive_seed;
-use env::{Env, EnvError, Footstep2d, Footstep2dConfig, Outcome, Scenario, VecEnv};
+use env::{Env, EnvError, Footstep2d, Footstep2dConfig, Outcome, Scenario, ScenarioEnv, VecEnv};
 use rand::{RngExt, SeedableRng};
 use walk::Pose2;
 

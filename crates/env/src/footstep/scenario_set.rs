@@ -26,7 +26,6 @@
 use super::scenario::{Scenario, ScenarioProblem};
 use crate::seeding::rng_for;
 use serde::{Deserialize, Serialize};
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
@@ -182,19 +181,12 @@ impl ScenarioSet {
 
     /// Writes the set as pretty JSON, atomically (a temporary file renamed into place).
     pub fn save(&self, path: &Path) -> Result<(), ScenarioSetError> {
-        let io = |source| ScenarioSetError::Io {
+        let mut text = serde_json::to_vec_pretty(self).expect("a scenario set always serialises");
+        text.push(b'\n');
+        crate::files::write_atomic(path, &text).map_err(|source| ScenarioSetError::Io {
             path: path.to_path_buf(),
             source,
-        };
-        let dir = match path.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p,
-            _ => Path::new("."),
-        };
-        let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(io)?;
-        serde_json::to_writer_pretty(&mut tmp, self).map_err(|e| io(e.into()))?;
-        tmp.write_all(b"\n").map_err(io)?;
-        tmp.persist(path).map_err(|e| io(e.error))?;
-        Ok(())
+        })
     }
 }
 

@@ -24,6 +24,9 @@ pub const OBSTACLE_OBSERVATION_DIM: usize = BASE_OBSERVATION_DIM + NUM_RAYS;
 pub const TRAINING_MAX_STEPS: u32 = 100;
 /// Episode length in evaluation: 100 s of walking at T = 0.5093 s per double step (SPEC §8).
 pub const EVALUATION_MAX_STEPS: u32 = 196;
+/// Duration of one environment step, a double step: 1 / 1.9633 Hz, the walking engine's
+/// cycle frequency in the 2022 Wolfgang simulator set (SPEC §1) [s].
+pub const DOUBLE_STEP_PERIOD: f64 = 1.0 / 1.9633;
 /// The success bonus counts the steps left of this horizon (SPEC §4).
 pub const SUCCESS_BONUS_HORIZON: u32 = 100;
 /// Success: closer than this to the goal position [m] (SPEC §2)…
@@ -166,6 +169,7 @@ pub struct FootstepTask {
     action_before: [f64; ACTION_DIM],
     last_terms: RewardTerms,
     goal_sin_cos: (f64, f64),
+    observed: Pose2,
     rng: EnvRng,
 }
 
@@ -180,6 +184,7 @@ impl FootstepTask {
             action_before: [0.0; ACTION_DIM],
             last_terms: RewardTerms::default(),
             goal_sin_cos: (0.0, 1.0),
+            observed: Pose2::IDENTITY,
             rng: EnvRng::seed_from_u64(0),
         }
     }
@@ -202,6 +207,12 @@ impl FootstepTask {
     /// The terms of the last step's reward.
     pub fn last_reward_terms(&self) -> &RewardTerms {
         &self.last_terms
+    }
+
+    /// The pose the last observation was computed from: the true pose, or with noise the
+    /// robot's noisy estimate of it (what a classical planner on the robot would use).
+    pub fn observed_pose(&self) -> Pose2 {
+        self.observed
     }
 
     /// Reseeds the task's generator (scenario sampling and noise).
@@ -322,7 +333,7 @@ impl FootstepTask {
 
     /// The pose the robot believes it has: with noise, `pose ∘ (n_x, n_y, n_θ)` with
     /// n ~ N(0, σ) drawn anew each call, in the robot frame (SPEC §3, thesis §6.1).
-    fn observed_pose(&mut self, pose: &Pose2) -> Pose2 {
+    fn sample_observed_pose(&mut self, pose: &Pose2) -> Pose2 {
         if !self.config.noise {
             return *pose;
         }
@@ -333,7 +344,8 @@ impl FootstepTask {
 
     /// Writes the observation of SPEC §3 for the robot at `pose` (the true pose).
     fn observe(&mut self, pose: &Pose2, obs: &mut [f32]) {
-        let seen = self.observed_pose(pose);
+        let seen = self.sample_observed_pose(pose);
+        self.observed = seen;
         let goal = &self.scenario.goal;
         // sin/cos of α = goal θ − θ and β = bearing − θ by rotating into the robot frame,
         // which is the same as sin/cos of the wrapped angles without any atan2.
@@ -589,7 +601,7 @@ mod tests {
         let n = 40_000;
         let (mut sum, mut sq) = ([0.0f64; 3], [0.0f64; 3]);
         for _ in 0..n {
-            let local = pose.to_local(&task.observed_pose(&pose));
+            let local = pose.to_local(&task.sample_observed_pose(&pose));
             for (k, v) in [local.x, local.y, local.theta].into_iter().enumerate() {
                 sum[k] += v;
                 sq[k] += v * v;
@@ -606,7 +618,7 @@ mod tests {
         }
         // Heading π/2: the robot's x noise (σ 0.05) shows up along the world's y axis.
         let world_dy: Vec<f64> = (0..n)
-            .map(|_| task.observed_pose(&pose).y - pose.y)
+            .map(|_| task.sample_observed_pose(&pose).y - pose.y)
             .collect();
         let sd_y = (world_dy.iter().map(|v| v * v).sum::<f64>() / n as f64).sqrt();
         assert!((sd_y / 0.05 - 1.0).abs() < 0.03, "{sd_y}");

@@ -1,0 +1,407 @@
+//! `cli train`: train a PPO policy, with a progress bar, logs, evaluations and checkpoints.
+//!
+//! A run directory holds `config.toml` (the resolved hyperparameters), `progress.csv` (one row
+//! per update, stable-baselines3's figures), `evaluations.csv`, `checkpoint/` (to resume),
+//! `best/` (the best evaluated policy) and `final/` (the policy at the end).
+
+use super::EnvName;
+use crate::config;
+use anyhow::{Context, anyhow, bail};
+use env::evaluation::run_seeded;
+use env::{Env, Footstep2d, Footstep2dConfig, Pendulum};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use ppo::checkpoint::saved_config;
+use ppo::saved::{EnvOptions, load_policy, save_policy};
+use ppo::{IterationLog, Trainer};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// Options of `cli train`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The environment to train on.
+    #[arg(long, value_enum, default_value = "footstep2d")]
+    pub env: EnvName,
+    /// Footstep task with obstacles (36 rays observed, obstacle reward).
+    #[arg(long)]
+    pub obstacles: bool,
+    /// Footstep task with localization noise on the observed pose.
+    #[arg(long)]
+    pub noise: bool,
+    /// Hyperparameters as TOML with stable-baselines3 / rl-zoo keys (learning_rate, n_steps,
+    /// batch_size, n_epochs, gamma, gae_lambda, clip_range, ent_coef, vf_coef, max_grad_norm,
+    /// target_kl, n_envs, normalize, net_arch, activation_fn, distribution, …); keys left out
+    /// keep the environment's tuned defaults (`crates/cli/configs/`).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Total environment steps (overrides the configuration's n_timesteps).
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// Seed of the weights, the environments and the action sampling.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Parallel environments (overrides the configuration's n_envs).
+    #[arg(long)]
+    pub envs: Option<usize>,
+    /// Run directory [default: runs/<env>[-obstacles][-noise]_<k>, the first free k].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Continue the run in --out from its checkpoint.
+    #[arg(long, requires = "out")]
+    pub resume: bool,
+    /// Start from the weights of this policy (a run directory or a policy directory).
+    #[arg(long)]
+    pub init_from: Option<PathBuf>,
+    /// Evaluate the deterministic policy every this many steps (0: only at the end).
+    #[arg(long, default_value_t = 100_000)]
+    pub eval_freq: u64,
+    /// Episodes per evaluation.
+    #[arg(long, default_value_t = 100)]
+    pub eval_episodes: usize,
+    /// No progress bar; print a line per evaluation instead.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Trains on the chosen environment.
+pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
+    match args.env {
+        EnvName::Footstep2d => {
+            let (obstacles, noise) = (args.obstacles, args.noise);
+            train(
+                args,
+                move || Footstep2d::new(Footstep2dConfig::new(obstacles, noise)),
+                out,
+            )
+        }
+        EnvName::Pendulum => {
+            if args.obstacles || args.noise {
+                bail!(
+                    "--obstacles and --noise are options of the footstep environments, not of pendulum"
+                );
+            }
+            train(args, Pendulum::new, out)
+        }
+    }
+}
+
+/// The policy directory inside `path`: the path itself if it holds a policy, else its
+/// `final/`, `best/` or `checkpoint/` (in that order).
+pub fn policy_dir(path: &Path) -> anyhow::Result<PathBuf> {
+    for candidate in [
+        path.to_path_buf(),
+        path.join("final"),
+        path.join("best"),
+        path.join("checkpoint"),
+    ] {
+        if candidate.join(ppo::saved::META_FILE).is_file() {
+            return Ok(candidate);
+        }
+    }
+    bail!(
+        "{} holds no policy ({} not found there, nor in its final/, best/ or checkpoint/)",
+        path.display(),
+        ppo::saved::META_FILE
+    )
+}
+
+fn default_run_dir(args: &Args) -> PathBuf {
+    let mut name = args.env.name().to_string();
+    if args.obstacles {
+        name += "-obstacles";
+    }
+    if args.noise {
+        name += "-noise";
+    }
+    (1..)
+        .map(|k| PathBuf::from("runs").join(format!("{name}_{k}")))
+        .find(|p| !p.exists())
+        .expect("some k is free")
+}
+
+fn train<E: Env + 'static>(
+    args: &Args,
+    make: impl Fn() -> E,
+    out: &mut dyn Write,
+) -> anyhow::Result<()> {
+    let env_options = EnvOptions {
+        name: args.env.name().into(),
+        obstacles: args.obstacles,
+        noise: args.noise,
+    };
+    let run_dir = args.out.clone().unwrap_or_else(|| default_run_dir(args));
+    let checkpoint_dir = run_dir.join("checkpoint");
+    let mut trainer = if args.resume {
+        if args.config.is_some()
+            || args.init_from.is_some()
+            || args.steps.is_some()
+            || args.envs.is_some()
+        {
+            bail!(
+                "--resume continues a run as it was configured: leave out --config, --init-from, --steps and --envs"
+            );
+        }
+        let config = saved_config(&checkpoint_dir)
+            .with_context(|| format!("{} has no checkpoint to resume", run_dir.display()))?;
+        let envs = (0..config.n_envs).map(|_| make()).collect();
+        Trainer::resume(&checkpoint_dir, envs)?
+    } else {
+        if run_dir.exists() {
+            bail!(
+                "{} already exists: pass --resume to continue that run, or choose another --out",
+                run_dir.display()
+            );
+        }
+        let mut config = config::resolve(args.env, args.config.as_deref())?;
+        if let Some(steps) = args.steps {
+            config.n_timesteps = steps;
+        }
+        if let Some(n) = args.envs {
+            config.n_envs = n;
+        }
+        config
+            .validate()
+            .map_err(|e| anyhow!("invalid hyperparameter {e}"))?;
+        let envs: Vec<E> = (0..config.n_envs).map(|_| make()).collect();
+        let trainer = match &args.init_from {
+            None => Trainer::new(config.clone(), envs, args.seed)?,
+            Some(path) => {
+                let dir = policy_dir(path)?;
+                let (model, meta) = load_policy(&dir, &config.backend.device())?;
+                let spec = make().spec().clone();
+                if meta.spec.obs_dim != spec.observation.dim()
+                    || meta.spec.act_dim != spec.action.dim()
+                {
+                    bail!(
+                        "--init-from {}: the policy takes {} observations and gives {} actions, {} needs {} and {}",
+                        dir.display(),
+                        meta.spec.obs_dim,
+                        meta.spec.act_dim,
+                        spec.name,
+                        spec.observation.dim(),
+                        spec.action.dim()
+                    );
+                }
+                if meta.spec.net_arch != config.net_arch
+                    || meta.spec.distribution != config.distribution
+                {
+                    eprintln!(
+                        "note: --init-from keeps the policy's net_arch {:?} and distribution {}",
+                        meta.spec.net_arch,
+                        meta.spec.distribution.name()
+                    );
+                }
+                Trainer::with_policy(config.clone(), envs, args.seed, model)?
+            }
+        };
+        std::fs::create_dir_all(&run_dir)
+            .with_context(|| format!("cannot create {}", run_dir.display()))?;
+        env::files::write_atomic(
+            &run_dir.join("config.toml"),
+            config::to_toml(&config).as_bytes(),
+        )
+        .with_context(|| format!("cannot write {}", run_dir.join("config.toml").display()))?;
+        trainer
+    };
+    let total = trainer.config().n_timesteps;
+
+    let interrupted = Arc::new(AtomicBool::new(false));
+    {
+        let flag = interrupted.clone();
+        // A second handler cannot be installed in the same process (tests train twice); the
+        // first one keeps working for the process's lifetime.
+        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    }
+    let bar = ProgressBar::with_draw_target(
+        Some(total),
+        if args.quiet {
+            ProgressDrawTarget::hidden()
+        } else {
+            ProgressDrawTarget::stderr()
+        },
+    );
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:30}] {pos}/{len} steps, {per_sec}, ETA {eta} {msg}",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    bar.set_position(trainer.num_timesteps());
+
+    let progress_path = run_dir.join("progress.csv");
+    let mut progress = open_csv(&progress_path, &PROGRESS_COLUMNS)?;
+    let evaluations_path = run_dir.join("evaluations.csv");
+    let mut evaluations = open_csv(
+        &evaluations_path,
+        &[
+            "time/total_timesteps",
+            "eval/mean_reward",
+            "eval/success_rate",
+        ],
+    )?;
+    let mut best = f64::NEG_INFINITY;
+    let next_eval_after = |t: u64| {
+        t.checked_div(args.eval_freq)
+            .map_or(u64::MAX, |q| (q + 1) * args.eval_freq)
+    };
+    let mut next_eval = next_eval_after(trainer.num_timesteps());
+    let mut last_checkpoint = Instant::now();
+    let mut last_log = IterationLog::default();
+    while trainer.num_timesteps() < total && !interrupted.load(Ordering::SeqCst) {
+        let log = match trainer.iterate() {
+            Ok(log) => log,
+            Err(e) => {
+                bar.abandon();
+                return Err(anyhow!(e)).with_context(|| {
+                    format!(
+                        "training stopped; the last good checkpoint is in {}",
+                        checkpoint_dir.display()
+                    )
+                });
+            }
+        };
+        write_progress(&mut progress, &log)
+            .with_context(|| format!("cannot write {}", progress_path.display()))?;
+        bar.set_position(log.timesteps);
+        bar.set_message(format!(
+            "return {:.1}, success {:.2}",
+            log.ep_rew_mean, log.success_rate
+        ));
+        if log.timesteps >= next_eval || log.timesteps >= total {
+            next_eval = next_eval_after(log.timesteps);
+            let (mean, success) = evaluate(&trainer, &make, args.eval_episodes, args.seed)?;
+            writeln!(evaluations, "{},{mean},{success}", log.timesteps)?;
+            evaluations.flush()?;
+            if mean > best {
+                best = mean;
+                save_policy(
+                    &run_dir.join("best"),
+                    trainer.policy(),
+                    &trainer.policy_meta(&env_options),
+                )?;
+            }
+            if args.quiet {
+                writeln!(
+                    out,
+                    "{} steps: eval return {mean:.2}, success {success:.3}",
+                    log.timesteps
+                )?;
+            }
+        }
+        if last_checkpoint.elapsed() > Duration::from_secs(30) {
+            trainer.save_checkpoint(&checkpoint_dir, &env_options)?;
+            last_checkpoint = Instant::now();
+        }
+        last_log = log;
+    }
+    trainer.save_checkpoint(&checkpoint_dir, &env_options)?;
+    bar.finish_and_clear();
+    if interrupted.load(Ordering::SeqCst) {
+        writeln!(
+            out,
+            "interrupted at {} steps; checkpoint saved. Continue with: cli train --out {} --resume",
+            trainer.num_timesteps(),
+            run_dir.display()
+        )?;
+        return Ok(());
+    }
+    save_policy(
+        &run_dir.join("final"),
+        trainer.policy(),
+        &trainer.policy_meta(&env_options),
+    )?;
+    writeln!(
+        out,
+        "trained {} steps in {:.1} s ({:.0} steps/s); last 100 episodes: return {:.2}, success {:.3}; policy in {}",
+        trainer.num_timesteps(),
+        trainer.elapsed(),
+        last_log.fps,
+        last_log.ep_rew_mean,
+        last_log.success_rate,
+        run_dir.join("final").display()
+    )?;
+    Ok(())
+}
+
+/// Mean return and success rate of the deterministic policy over `episodes` seeded episodes.
+fn evaluate<E: Env>(
+    trainer: &Trainer<E>,
+    make: &impl Fn() -> E,
+    episodes: usize,
+    seed: u64,
+) -> anyhow::Result<(f64, f64)> {
+    let mut policy = trainer.deterministic_policy();
+    let mut envs: Vec<E> = (0..episodes.max(1)).map(|_| make()).collect();
+    let results = run_seeded(
+        &mut envs,
+        env::seeding::derive_seed(seed, 0xE7A1),
+        &mut policy,
+    )?;
+    let summary = env::Summary::new(&results);
+    Ok((summary.mean_return, summary.success_rate()))
+}
+
+const PROGRESS_COLUMNS: [&str; 18] = [
+    "time/total_timesteps",
+    "time/iterations",
+    "rollout/ep_rew_mean",
+    "rollout/ep_len_mean",
+    "rollout/success_rate",
+    "train/policy_gradient_loss",
+    "train/value_loss",
+    "train/entropy_loss",
+    "train/approx_kl",
+    "train/clip_fraction",
+    "train/loss",
+    "train/explained_variance",
+    "train/learning_rate",
+    "train/clip_range",
+    "train/grad_norm",
+    "time/fps",
+    "time/rollout_s",
+    "time/update_s",
+];
+
+fn write_progress(file: &mut std::fs::File, l: &IterationLog) -> std::io::Result<()> {
+    let row = [
+        l.timesteps as f64,
+        l.iteration as f64,
+        l.ep_rew_mean,
+        l.ep_len_mean,
+        l.success_rate,
+        l.policy_gradient_loss,
+        l.value_loss,
+        l.entropy_loss,
+        l.approx_kl,
+        l.clip_fraction,
+        l.loss,
+        l.explained_variance,
+        l.learning_rate,
+        l.clip_range,
+        l.grad_norm,
+        l.fps,
+        l.time_rollout,
+        l.time_update,
+    ];
+    let line: Vec<String> = row.iter().map(|v| v.to_string()).collect();
+    writeln!(file, "{}", line.join(","))?;
+    file.flush()
+}
+
+/// Opens a CSV log for appending, writing the header if the file is new.
+fn open_csv(path: &Path, columns: &[&str]) -> anyhow::Result<std::fs::File> {
+    let fresh = !path.exists();
+    let mut file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .with_context(|| format!("cannot open {}", path.display()))?;
+    if fresh {
+        writeln!(file, "{}", columns.join(","))?;
+    }
+    Ok(file)
+}

@@ -1,0 +1,57 @@
+//! The footstep-rl command line: every job a user runs, one subcommand each.
+//!
+//! [`Cli`] is the clap definition (its doc comments are the `--help`); [`run`] executes a
+//! parsed command line, writing its regular output to the given writer so that tests can
+//! run commands in-process. Each subcommand lives in its own module under [`commands`].
+
+pub mod commands;
+pub mod config;
+
+use clap::{Parser, Subcommand};
+use std::io::Write;
+
+/// Learn footstep plans for the Wolfgang-OP humanoid with reinforcement learning.
+#[derive(Debug, Parser)]
+#[command(name = "cli", version, about, long_about = None)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Generate a scenario set (goals, obstacles, ball) from a seed and write it as JSON.
+    Scenarios(commands::scenarios::Args),
+    /// Run one scenario with a given action sequence and print every step as a JSON line.
+    Replay(commands::replay::Args),
+    /// Train a PPO policy (footstep2d without obstacles on tuned defaults if no options).
+    Train(commands::train::Args),
+    /// Evaluate a policy on a scenario set: outcome rates and success times (Tables 6.1/6.2).
+    Eval(commands::eval::Args),
+}
+
+/// Runs a parsed command line; regular output goes to `out`, progress and notes to stderr.
+pub fn run(cli: Cli, out: &mut dyn Write) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Scenarios(args) => commands::scenarios::run(&args, out),
+        Command::Replay(args) => commands::replay::run(&args, out),
+        Command::Train(args) => commands::train::run(&args, out),
+        Command::Eval(args) => commands::eval::run(&args, out),
+    }
+}
+
+/// The error and its causes on one line, `a: b: c`, leaving out a cause whose text an outer
+/// message already quotes (many libraries repeat their source in their own message).
+pub fn error_message(err: &anyhow::Error) -> String {
+    let mut message = err.to_string();
+    for cause in err.chain().skip(1) {
+        let text = cause.to_string();
+        if !message.contains(&text) {
+            message.push_str(": ");
+            message.push_str(&text);
+        }
+    }
+    message
+}

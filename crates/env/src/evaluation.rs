@@ -1,0 +1,354 @@
+//! Evaluation over a scenario set (SPEC §8, thesis §6.2): every scenario run once with a
+//! deterministic controller, outcomes counted, success times summarised as in Tables 6.1/6.2.
+//!
+//! Episodes run side by side so that a controller sees all active observations as one batch
+//! (one forward pass of a policy per step instead of one per episode).
+
+use crate::api::{Env, EnvError, Outcome};
+use crate::footstep::task::DOUBLE_STEP_PERIOD;
+use crate::footstep::{FootstepTask, Scenario};
+use crate::seeding::derive_seed;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use walk::Pose2;
+
+/// An environment of the footstep task that can start an episode in a given scenario.
+pub trait ScenarioEnv: Env {
+    /// Starts an episode in `scenario`, with `seed` for the noise; writes the first observation.
+    fn reset_to(&mut self, scenario: Scenario, seed: u64, obs: &mut [f32]) -> Result<(), EnvError>;
+
+    /// The task state: scenario, steps, the pose behind the last observation.
+    fn task(&self) -> &FootstepTask;
+}
+
+/// What a controller is told about one episode besides its observation: the state a robot
+/// would know (its pose estimate, the goal and the obstacles), for classical planners.
+#[derive(Clone, Copy, Debug)]
+pub struct TaskState<'a> {
+    /// The pose the observation was computed from (noisy if the task has noise).
+    pub pose_estimate: Pose2,
+    /// The episode's scenario.
+    pub scenario: &'a Scenario,
+    /// Steps taken so far.
+    pub steps: u32,
+}
+
+/// One episode's input to a controller at one step.
+#[derive(Clone, Copy, Debug)]
+pub struct Percept<'a> {
+    /// Index of the episode in the batch run (the scenario index in a scenario set).
+    pub episode: usize,
+    /// The observation vector.
+    pub observation: &'a [f32],
+    /// The task state, for footstep environments.
+    pub task: Option<TaskState<'a>>,
+}
+
+/// Decides the actions of a batch of episodes: a learned policy or a classical planner.
+pub trait Controller {
+    /// Writes one action per percept (row-major, the environment's action dimension each).
+    fn act(&mut self, percepts: &[Percept<'_>], actions: &mut [f32]);
+}
+
+/// How one scenario's episode went.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeResult {
+    /// Index of the scenario in the set.
+    pub scenario: usize,
+    /// How it ended.
+    pub outcome: Outcome,
+    /// Environment steps (double steps) taken.
+    pub steps: u32,
+    /// Walking time: steps × the double-step period [s].
+    pub time: f64,
+    /// Sum of rewards.
+    pub episode_return: f64,
+}
+
+/// Runs every scenario once with `controller`, `envs[i]` for scenario `i`; the noise of
+/// scenario `i` is seeded with `derive_seed(seed, i)`. Environments step in parallel.
+pub fn run_scenarios<E: ScenarioEnv>(
+    envs: &mut [E],
+    scenarios: &[Scenario],
+    seed: u64,
+    controller: &mut dyn Controller,
+) -> Result<Vec<EpisodeResult>, EnvError> {
+    assert_eq!(envs.len(), scenarios.len(), "one environment per scenario");
+    run_batch(
+        envs,
+        |i, env, obs| env.reset_to(scenarios[i].clone(), derive_seed(seed, i as u64), obs),
+        |env| {
+            let task = env.task();
+            Some(TaskState {
+                pose_estimate: task.observed_pose(),
+                scenario: task.scenario(),
+                steps: task.steps(),
+            })
+        },
+        controller,
+    )
+}
+
+/// Runs one episode in each environment, environment `i` reset with `derive_seed(seed, i)`
+/// (for the footstep task this samples the scenario from that seed).
+pub fn run_seeded<E: Env>(
+    envs: &mut [E],
+    seed: u64,
+    controller: &mut dyn Controller,
+) -> Result<Vec<EpisodeResult>, EnvError> {
+    run_batch(
+        envs,
+        |i, env, obs| env.reset(Some(derive_seed(seed, i as u64)), obs),
+        |_| None,
+        controller,
+    )
+}
+
+/// Resets environment `i` with `reset(i, env, obs)`, then steps all of them with one batched
+/// controller call per step until every episode has ended; `state` tells the controller
+/// what the environment knows beyond the observation.
+fn run_batch<E: Env>(
+    envs: &mut [E],
+    mut reset: impl FnMut(usize, &mut E, &mut [f32]) -> Result<(), EnvError>,
+    state: impl for<'e> Fn(&'e E) -> Option<TaskState<'e>>,
+    controller: &mut dyn Controller,
+) -> Result<Vec<EpisodeResult>, EnvError> {
+    let Some(first) = envs.first() else {
+        return Ok(Vec::new());
+    };
+    let (obs_dim, act_dim) = (first.spec().observation.dim(), first.spec().action.dim());
+    let n = envs.len();
+    let mut obs = vec![0.0f32; n * obs_dim];
+    for (i, (env, o)) in envs
+        .iter_mut()
+        .zip(obs.chunks_exact_mut(obs_dim))
+        .enumerate()
+    {
+        reset(i, env, o)?;
+    }
+    let mut results: Vec<Option<EpisodeResult>> = vec![None; n];
+    let mut returns = vec![0.0f64; n];
+    let mut steps = vec![0u32; n];
+    let mut actions = vec![0.0f32; n * act_dim];
+    loop {
+        let percepts: Vec<Percept<'_>> = envs
+            .iter()
+            .zip(obs.chunks_exact(obs_dim))
+            .enumerate()
+            .filter(|(i, _)| results[*i].is_none())
+            .map(|(episode, (env, observation))| Percept {
+                episode,
+                observation,
+                task: state(env),
+            })
+            .collect();
+        let active = percepts.len();
+        if active == 0 {
+            break;
+        }
+        let batch_actions = &mut actions[..active * act_dim];
+        controller.act(&percepts, batch_actions);
+        drop(percepts);
+        // Step the active environments in parallel; each writes only its own slots.
+        let slots: Vec<(usize, &mut E, &mut [f32])> = envs
+            .iter_mut()
+            .zip(obs.chunks_exact_mut(obs_dim))
+            .enumerate()
+            .filter(|(i, _)| results[*i].is_none())
+            .map(|(i, (env, o))| (i, env, o))
+            .collect();
+        let transitions: Vec<(usize, crate::Transition)> = slots
+            .into_par_iter()
+            .zip(batch_actions.par_chunks(act_dim))
+            .map(|((i, env, o), a)| env.step(a, o).map(|t| (i, t)))
+            .collect::<Result<_, _>>()?;
+        for (i, t) in transitions {
+            returns[i] += f64::from(t.reward);
+            steps[i] += 1;
+            if let Some(outcome) = t.outcome {
+                results[i] = Some(EpisodeResult {
+                    scenario: i,
+                    outcome,
+                    steps: steps[i],
+                    time: f64::from(steps[i]) * DOUBLE_STEP_PERIOD,
+                    episode_return: returns[i],
+                });
+            }
+        }
+    }
+    Ok(results.into_iter().flatten().collect())
+}
+
+/// Mean and (population) standard deviation.
+fn mean_std(values: &[f64]) -> (f64, f64) {
+    if values.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    (
+        mean,
+        (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt(),
+    )
+}
+
+/// The figures of one row of Tables 6.1/6.2.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// Number of episodes.
+    pub episodes: usize,
+    /// Share of each outcome, in [`Outcome::ALL`] order: success, timeout, fall, collision.
+    pub rates: [f64; 4],
+    /// Mean and standard deviation of the walking time of successful episodes [s].
+    pub success_time: (f64, f64),
+    /// Mean and standard deviation of the steps of successful episodes.
+    pub success_steps: (f64, f64),
+    /// Mean return over all episodes.
+    pub mean_return: f64,
+}
+
+impl Summary {
+    /// Summarises a list of episode results.
+    pub fn new(results: &[EpisodeResult]) -> Self {
+        let n = results.len().max(1) as f64;
+        let rates =
+            Outcome::ALL.map(|o| results.iter().filter(|r| r.outcome == o).count() as f64 / n);
+        let successes: Vec<&EpisodeResult> = results
+            .iter()
+            .filter(|r| r.outcome == Outcome::Success)
+            .collect();
+        let times: Vec<f64> = successes.iter().map(|r| r.time).collect();
+        let steps: Vec<f64> = successes.iter().map(|r| f64::from(r.steps)).collect();
+        Summary {
+            episodes: results.len(),
+            rates,
+            success_time: mean_std(&times),
+            success_steps: mean_std(&steps),
+            mean_return: results.iter().map(|r| r.episode_return).sum::<f64>() / n,
+        }
+    }
+
+    /// The share of successful episodes.
+    pub fn success_rate(&self) -> f64 {
+        self.rates[0]
+    }
+
+    /// The markdown table header matching [`Summary::markdown_row`].
+    pub fn markdown_header() -> &'static str {
+        "| approach | episodes | success | timeout | fall | collision | success time [s] | success steps |\n\
+         |---|---|---|---|---|---|---|---|"
+    }
+
+    /// One markdown table row, labelled `label`.
+    pub fn markdown_row(&self, label: &str) -> String {
+        let [s, t, f, c] = self.rates;
+        format!(
+            "| {label} | {} | {s:.3} | {t:.3} | {f:.3} | {c:.3} | {:.2} ± {:.2} | {:.1} ± {:.1} |",
+            self.episodes,
+            self.success_time.0,
+            self.success_time.1,
+            self.success_steps.0,
+            self.success_steps.1
+        )
+    }
+}
+
+/// Writes per-episode results as CSV (scenario, outcome, steps, time, return), atomically.
+pub fn write_episodes_csv(path: &Path, results: &[EpisodeResult]) -> std::io::Result<()> {
+    let mut text = String::from("scenario,outcome,steps,time,return\n");
+    for r in results {
+        text += &format!(
+            "{},{},{},{:.4},{:.4}\n",
+            r.scenario,
+            r.outcome.name(),
+            r.steps,
+            r.time,
+            r.episode_return
+        );
+    }
+    crate::files::write_atomic(path, text.as_bytes())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Footstep2d, Footstep2dConfig};
+    use walk::Pose2;
+
+    /// Always full speed ahead.
+    struct Forward;
+    impl Controller for Forward {
+        fn act(&mut self, percepts: &[Percept<'_>], actions: &mut [f32]) {
+            assert_eq!(percepts.len(), actions.len() / 6);
+            assert!(
+                percepts
+                    .iter()
+                    .all(|p| p.observation.len() == 17 && p.task.is_some())
+            );
+            for a in actions.chunks_exact_mut(6) {
+                a.copy_from_slice(&[1.0, 0.0, 0.0, 1.0, 0.0, 0.0]);
+            }
+        }
+    }
+
+    #[test]
+    fn scenarios_end_as_scripted_and_the_summary_counts_them() {
+        // One full forward double step advances the robot 0.312 after the first (0.234).
+        let scenarios = vec![
+            Scenario::open(Pose2::new(0.234, 0.0, 0.0)), // success after 1 step
+            Scenario::open(Pose2::new(0.234 + 0.312, 0.0, 0.0)), // success after 2 steps
+            Scenario::open(Pose2::new(-1.0, 0.0, 0.0)),  // behind: timeout
+            Scenario {
+                obstacles: vec![crate::footstep::Circle {
+                    x: 0.5,
+                    y: 0.0,
+                    radius: 0.2,
+                }],
+                ..Scenario::open(Pose2::new(2.0, 0.0, 0.0))
+            }, // collision at step 1
+        ];
+        let mut config = Footstep2dConfig::new(false, false);
+        config.task.max_steps = 5;
+        let mut envs: Vec<Footstep2d> = (0..4).map(|_| Footstep2d::new(config)).collect();
+        let results = run_scenarios(&mut envs, &scenarios, 0, &mut Forward).unwrap();
+        let outcomes: Vec<(Outcome, u32)> = results.iter().map(|r| (r.outcome, r.steps)).collect();
+        assert_eq!(
+            outcomes,
+            [
+                (Outcome::Success, 1),
+                (Outcome::Success, 2),
+                (Outcome::Timeout, 5),
+                (Outcome::Collision, 1)
+            ]
+        );
+        let s = Summary::new(&results);
+        assert_eq!(s.rates, [0.5, 0.25, 0.0, 0.25]);
+        assert!((s.success_steps.0 - 1.5).abs() < 1e-12 && (s.success_steps.1 - 0.5).abs() < 1e-12);
+        assert!((s.success_time.0 - 1.5 * DOUBLE_STEP_PERIOD).abs() < 1e-12);
+        assert!(
+            s.markdown_row("forward")
+                .starts_with("| forward | 4 | 0.500 | 0.250 | 0.000 | 0.250 | 0.76 ± 0.25 |")
+        );
+        let dir = tempfile::tempdir().unwrap();
+        let csv = dir.path().join("e.csv");
+        write_episodes_csv(&csv, &results).unwrap();
+        let text = std::fs::read_to_string(csv).unwrap();
+        assert_eq!(
+            text.lines().next(),
+            Some("scenario,outcome,steps,time,return")
+        );
+        assert!(
+            text.lines()
+                .nth(3)
+                .unwrap()
+                .starts_with("2,timeout,5,2.5467,")
+        );
+        assert!(
+            text.lines()
+                .nth(4)
+                .unwrap()
+                .starts_with("3,collision,1,0.5093,")
+        );
+    }
+}

@@ -1,0 +1,199 @@
+//! Checkpoints: everything a training run needs to continue — weights, optimiser state,
+//! normaliser, hyperparameters, counters, the sampling generator and the episode statistics.
+//!
+//! A checkpoint is a directory written as a whole: into `<dir>.tmp`, then swapped in by two
+//! renames, so a run killed at any moment leaves either the old or the new checkpoint. On
+//! resume the environments start fresh episodes, seeded from the run seed and the iteration.
+
+use crate::config::PpoConfig;
+use crate::normalize::ObsNormalizer;
+use crate::saved::{EnvOptions, FORMAT, PolicyIoError, PolicyMeta, load_policy, save_policy};
+use crate::trainer::{TrainError, Trainer};
+use burn::optim::AdamConfig;
+use env::{Env, EpisodeInfo, VecEnv};
+use rand_xoshiro::Xoshiro256PlusPlus;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// The optimiser state file in a checkpoint.
+pub const OPTIMIZER_FILE: &str = "optimizer.bpk";
+/// The trainer state file in a checkpoint.
+pub const STATE_FILE: &str = "trainer.json";
+
+/// `trainer.json`.
+#[derive(Serialize, Deserialize)]
+struct TrainerState {
+    config: PpoConfig,
+    seed: u64,
+    num_timesteps: u64,
+    iteration: u64,
+    rng: Xoshiro256PlusPlus,
+    normalizer: Option<ObsNormalizer>,
+    episodes: Vec<EpisodeInfo>,
+    elapsed: f64,
+}
+
+/// A checkpoint that cannot be written or used.
+#[derive(Debug, thiserror::Error)]
+pub enum CheckpointError {
+    /// Reading or writing a file failed, or a file is malformed.
+    #[error(transparent)]
+    Io(#[from] PolicyIoError),
+    /// The checkpoint does not fit the environments given.
+    #[error("{}: {message}", path.display())]
+    Mismatch {
+        /// The checkpoint.
+        path: PathBuf,
+        /// What does not fit.
+        message: String,
+    },
+    /// Rebuilding the trainer failed.
+    #[error(transparent)]
+    Train(#[from] TrainError),
+}
+
+fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> PolicyIoError + '_ {
+    move |source| PolicyIoError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+impl<E: Env> Trainer<E> {
+    /// The policy directory description for this trainer's current policy.
+    pub fn policy_meta(&self, env: &EnvOptions) -> PolicyMeta {
+        PolicyMeta {
+            format: FORMAT.into(),
+            version: 1,
+            spec: self.policy.spec().clone(),
+            normalizer: self.normalizer.clone(),
+            env: env.clone(),
+            timesteps: self.num_timesteps,
+        }
+    }
+
+    /// Writes a checkpoint to `dir`, replacing any previous one there as a whole.
+    pub fn save_checkpoint(&self, dir: &Path, env: &EnvOptions) -> Result<(), CheckpointError> {
+        let tmp = dir.with_extension("tmp");
+        let old = dir.with_extension("old");
+        if tmp.exists() {
+            std::fs::remove_dir_all(&tmp).map_err(io_error(&tmp))?;
+        }
+        save_policy(&tmp, &self.policy, &self.policy_meta(env))?;
+        let optimizer = tmp.join(OPTIMIZER_FILE);
+        let bytes = self.optim.into_bytes().map_err(|e| PolicyIoError::Format {
+            path: optimizer.clone(),
+            message: e.to_string(),
+        })?;
+        env::files::write_atomic(&optimizer, &bytes).map_err(io_error(&optimizer))?;
+        let state = TrainerState {
+            config: self.config.clone(),
+            seed: self.seed,
+            num_timesteps: self.num_timesteps,
+            iteration: self.iteration,
+            rng: self.rng.clone(),
+            normalizer: self.normalizer.clone(),
+            episodes: self.episodes.iter().copied().collect(),
+            elapsed: self.elapsed(),
+        };
+        let state_path = tmp.join(STATE_FILE);
+        let json = serde_json::to_vec_pretty(&state).expect("trainer state always serialises");
+        env::files::write_atomic(&state_path, &json).map_err(io_error(&state_path))?;
+        if dir.exists() {
+            if old.exists() {
+                std::fs::remove_dir_all(&old).map_err(io_error(&old))?;
+            }
+            std::fs::rename(dir, &old).map_err(io_error(dir))?;
+        }
+        std::fs::rename(&tmp, dir).map_err(io_error(dir))?;
+        if old.exists() {
+            std::fs::remove_dir_all(&old).map_err(io_error(&old))?;
+        }
+        Ok(())
+    }
+
+    /// Continues the run checkpointed in `dir` with fresh `envs` of the same kind.
+    pub fn resume(dir: &Path, envs: Vec<E>) -> Result<Self, CheckpointError> {
+        // A run killed between the two renames of a save leaves only `<dir>.old`.
+        let old = dir.with_extension("old");
+        let dir = if !dir.exists() && old.exists() {
+            old.as_path()
+        } else {
+            dir
+        };
+        let state_path = dir.join(STATE_FILE);
+        let text = std::fs::read_to_string(&state_path).map_err(io_error(&state_path))?;
+        let state: TrainerState =
+            serde_json::from_str(&text).map_err(|e| PolicyIoError::Format {
+                path: state_path.clone(),
+                message: format!("not a trainer state: {e}"),
+            })?;
+        let device = state.config.backend.device().autodiff();
+        let (policy, meta) = load_policy(dir, &device)?;
+        let spec = envs
+            .first()
+            .ok_or(env::EnvError::NoEnvironments)
+            .map_err(TrainError::from)?
+            .spec();
+        if spec.observation.dim() != meta.spec.obs_dim || spec.action.dim() != meta.spec.act_dim {
+            return Err(CheckpointError::Mismatch {
+                path: dir.to_path_buf(),
+                message: format!(
+                    "the checkpoint's policy takes {} observations and gives {} actions, the environment has {} and {}",
+                    meta.spec.obs_dim,
+                    meta.spec.act_dim,
+                    spec.observation.dim(),
+                    spec.action.dim()
+                ),
+            });
+        }
+        if envs.len() != state.config.n_envs {
+            return Err(CheckpointError::Mismatch {
+                path: dir.to_path_buf(),
+                message: format!(
+                    "the run used n_envs = {}, not {}",
+                    state.config.n_envs,
+                    envs.len()
+                ),
+            });
+        }
+        let optimizer_path = dir.join(OPTIMIZER_FILE);
+        let bytes = std::fs::read(&optimizer_path).map_err(io_error(&optimizer_path))?;
+        let optim = AdamConfig::new()
+            .with_epsilon(1e-5)
+            .init()
+            .from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes))
+            .map_err(|e| PolicyIoError::Format {
+                path: optimizer_path,
+                message: e.to_string(),
+            })?;
+        let env_seed = env::seeding::derive_seed(state.seed, state.iteration);
+        let mut trainer = Trainer::with_policy(state.config, envs, state.seed, policy)?;
+        trainer.venv = VecEnv::new(trainer.venv.into_envs(), env_seed).map_err(TrainError::from)?;
+        trainer.optim = optim;
+        trainer.rng = state.rng;
+        trainer.normalizer = state.normalizer;
+        trainer.episodes = state.episodes.into_iter().collect();
+        trainer.num_timesteps = state.num_timesteps;
+        trainer.iteration = state.iteration;
+        trainer.elapsed_before = state.elapsed;
+        Ok(trainer)
+    }
+}
+
+/// The hyperparameters a checkpoint was trained with (to build its environments).
+pub fn saved_config(dir: &Path) -> Result<PpoConfig, CheckpointError> {
+    let old = dir.with_extension("old");
+    let dir = if !dir.exists() && old.exists() {
+        old.as_path()
+    } else {
+        dir
+    };
+    let state_path = dir.join(STATE_FILE);
+    let text = std::fs::read_to_string(&state_path).map_err(io_error(&state_path))?;
+    let state: TrainerState = serde_json::from_str(&text).map_err(|e| PolicyIoError::Format {
+        path: state_path.clone(),
+        message: format!("not a trainer state: {e}"),
+    })?;
+    Ok(state.config)
+}

@@ -1,0 +1,210 @@
+//! The actor–critic: separate actor and critic MLPs (thesis §5.3, Fig. 5.4) and the action
+//! distribution the actor parameterises.
+
+use crate::distribution::{ActionDistribution, DistributionKind};
+use crate::init::orthogonal;
+use burn::module::{Module, Param};
+use burn::nn::Linear;
+use burn::tensor::activation::relu;
+use burn::tensor::{Device, Tensor, TensorData};
+use rand::SeedableRng;
+use serde::{Deserialize, Serialize};
+
+/// The hidden layers' activation function.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Activation {
+    /// Hyperbolic tangent (stable-baselines3's default).
+    Tanh,
+    /// Rectified linear unit.
+    Relu,
+}
+
+impl Activation {
+    fn apply<const D: usize>(self, x: Tensor<D>) -> Tensor<D> {
+        match self {
+            Activation::Tanh => x.tanh(),
+            Activation::Relu => relu(x),
+        }
+    }
+
+    /// The name used in configuration files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Activation::Tanh => "tanh",
+            Activation::Relu => "relu",
+        }
+    }
+}
+
+/// Everything that fixes a policy's shape and meaning; saved with every checkpoint and export.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PolicySpec {
+    /// Observation dimension.
+    pub obs_dim: usize,
+    /// Action dimension.
+    pub act_dim: usize,
+    /// Hidden layer sizes, the same for actor and critic.
+    pub net_arch: Vec<usize>,
+    /// Hidden activation.
+    pub activation: Activation,
+    /// The action distribution.
+    pub distribution: DistributionKind,
+    /// Lower bound of each environment action.
+    pub action_low: Vec<f32>,
+    /// Upper bound of each environment action.
+    pub action_high: Vec<f32>,
+}
+
+impl PolicySpec {
+    /// Maps distribution-space actions (row-major, `act_dim` per row) to environment actions.
+    pub fn to_env_actions(&self, actions: &[f32]) -> Vec<f32> {
+        actions
+            .iter()
+            .enumerate()
+            .map(|(i, &a)| {
+                let d = i % self.act_dim;
+                self.distribution
+                    .to_env(a, self.action_low[d], self.action_high[d])
+            })
+            .collect()
+    }
+}
+
+/// A multilayer perceptron with the activation between layers and a linear output.
+#[derive(Module, Debug)]
+pub struct Mlp {
+    layers: Vec<Linear>,
+    #[module(skip)]
+    activation: Activation,
+}
+
+impl Mlp {
+    /// Layers of the given sizes, orthogonally initialised with gain √2 for hidden layers and
+    /// `out_gain` for the output, zero biases (stable-baselines3's `ortho_init`).
+    fn new(
+        sizes: &[usize],
+        activation: Activation,
+        out_gain: f64,
+        rng: &mut impl rand::Rng,
+        device: &Device,
+    ) -> Self {
+        let last = sizes.len() - 2;
+        let layers = sizes
+            .windows(2)
+            .enumerate()
+            .map(|(i, w)| {
+                let gain = if i == last {
+                    out_gain
+                } else {
+                    std::f64::consts::SQRT_2
+                };
+                let weight = orthogonal(w[0], w[1], gain, rng);
+                Linear {
+                    weight: Param::from_tensor(Tensor::from_data(
+                        TensorData::new(weight, [w[0], w[1]]),
+                        device,
+                    )),
+                    bias: Some(Param::from_tensor(Tensor::zeros([w[1]], device))),
+                }
+            })
+            .collect();
+        Mlp { layers, activation }
+    }
+
+    /// The network's output for a batch `[batch, inputs]`.
+    pub fn forward(&self, mut x: Tensor<2>) -> Tensor<2> {
+        let last = self.layers.len() - 1;
+        for (i, layer) in self.layers.iter().enumerate() {
+            x = layer.forward(x);
+            if i < last {
+                x = self.activation.apply(x);
+            }
+        }
+        x
+    }
+
+    /// The layers' weights `[inputs, outputs]` and biases, row-major, for export.
+    pub fn weights(&self) -> Vec<(Vec<f32>, [usize; 2], Vec<f32>)> {
+        self.layers
+            .iter()
+            .map(|l| {
+                let w = l.weight.val();
+                let dims = w.dims();
+                let b = l.bias.as_ref().map_or_else(
+                    || vec![0.0; dims[1]],
+                    |b| crate::distribution::to_vec(&b.val()),
+                );
+                (crate::distribution::to_vec(&w), [dims[0], dims[1]], b)
+            })
+            .collect()
+    }
+}
+
+/// Actor and critic, plus the Gaussian head's state-independent log σ.
+#[derive(Module, Debug)]
+pub struct ActorCritic {
+    actor: Mlp,
+    critic: Mlp,
+    log_std: Option<Param<Tensor<1>>>,
+    #[module(skip)]
+    spec: PolicySpec,
+}
+
+impl ActorCritic {
+    /// A freshly initialised policy; `seed` fixes the weights.
+    pub fn new(spec: PolicySpec, seed: u64, device: &Device) -> Self {
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
+        let sizes = |out: usize| [&[spec.obs_dim][..], &spec.net_arch, &[out]].concat();
+        let actor = Mlp::new(
+            &sizes(spec.distribution.param_dim(spec.act_dim)),
+            spec.activation,
+            0.01,
+            &mut rng,
+            device,
+        );
+        let critic = Mlp::new(&sizes(1), spec.activation, 1.0, &mut rng, device);
+        let log_std = (spec.distribution == DistributionKind::Gaussian)
+            .then(|| Param::from_tensor(Tensor::zeros([spec.act_dim], device)));
+        ActorCritic {
+            actor,
+            critic,
+            log_std,
+            spec,
+        }
+    }
+
+    /// The policy's shape and meaning.
+    pub fn spec(&self) -> &PolicySpec {
+        &self.spec
+    }
+
+    /// The action distribution for a batch of (normalised) observations.
+    pub fn distribution(&self, obs: Tensor<2>) -> ActionDistribution {
+        let out = self.actor.forward(obs);
+        match &self.log_std {
+            None => ActionDistribution::beta_from_logits(out),
+            Some(log_std) => ActionDistribution::Gaussian {
+                mean: out,
+                log_std: log_std.val().unsqueeze_dim(0),
+            },
+        }
+    }
+
+    /// The state values for a batch of (normalised) observations, `[batch]`.
+    pub fn value(&self, obs: Tensor<2>) -> Tensor<1> {
+        self.critic.forward(obs).squeeze_dim::<1>(1)
+    }
+
+    /// The actor network.
+    pub fn actor(&self) -> &Mlp {
+        &self.actor
+    }
+
+    /// The Gaussian log σ, if the policy is Gaussian.
+    pub fn log_std(&self) -> Option<Vec<f32>> {
+        self.log_std
+            .as_ref()
+            .map(|p| crate::distribution::to_vec(&p.val()))
+    }
+}

@@ -1,0 +1,191 @@
+//! Saved policies: a directory with the weights (`policy.bpk`, burn's burnpack format) and a
+//! description (`policy.json`: the policy's shape, the observation normaliser, the
+//! environment it was trained on). Evaluation, `--init-from` and export read these.
+
+use crate::distribution::to_vec;
+use crate::normalize::ObsNormalizer;
+use crate::policy::{ActorCritic, PolicySpec};
+use burn::module::Module;
+use burn::store::ModuleRecord;
+use burn::tensor::{Device, Tensor, TensorData};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// The value of `policy.json`'s `format` field.
+pub const FORMAT: &str = "footstep-rl policy";
+/// The weights file in a policy directory.
+pub const WEIGHTS_FILE: &str = "policy.bpk";
+/// The description file in a policy directory.
+pub const META_FILE: &str = "policy.json";
+
+/// The environment a policy was trained on, as the command line names it.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct EnvOptions {
+    /// `footstep2d`, `pendulum`, …
+    pub name: String,
+    /// Obstacles observed (footstep environments).
+    pub obstacles: bool,
+    /// Localization noise in training (footstep environments).
+    pub noise: bool,
+}
+
+/// `policy.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PolicyMeta {
+    /// Always [`FORMAT`].
+    pub format: String,
+    /// Format version, 1.
+    pub version: u32,
+    /// The network's shape and action mapping.
+    pub spec: PolicySpec,
+    /// Observation statistics, if training normalised observations.
+    pub normalizer: Option<ObsNormalizer>,
+    /// The training environment.
+    pub env: EnvOptions,
+    /// Environment steps the policy was trained for.
+    pub timesteps: u64,
+}
+
+/// A policy directory that cannot be read or written.
+#[derive(Debug, thiserror::Error)]
+pub enum PolicyIoError {
+    /// A file could not be read or written.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The system's error.
+        source: std::io::Error,
+    },
+    /// A file's content is not what a policy directory holds.
+    #[error("{}: {message}", path.display())]
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// Writes `model` and `meta` into `dir` (created if needed); each file is written atomically.
+pub fn save_policy(
+    dir: &Path,
+    model: &ActorCritic,
+    meta: &PolicyMeta,
+) -> Result<(), PolicyIoError> {
+    let io = |path: PathBuf| move |source| PolicyIoError::Io { path, source };
+    std::fs::create_dir_all(dir).map_err(io(dir.to_path_buf()))?;
+    let weights = dir.join(WEIGHTS_FILE);
+    let bytes = model
+        .clone()
+        .into_record()
+        .into_bytes()
+        .map_err(|e| PolicyIoError::Format {
+            path: weights.clone(),
+            message: e.to_string(),
+        })?;
+    env::files::write_atomic(&weights, &bytes).map_err(io(weights.clone()))?;
+    let meta_path = dir.join(META_FILE);
+    let json = serde_json::to_vec_pretty(meta).expect("policy metadata always serialises");
+    env::files::write_atomic(&meta_path, &json).map_err(io(meta_path))?;
+    Ok(())
+}
+
+/// Reads a policy directory onto `device`.
+pub fn load_policy(
+    dir: &Path,
+    device: &Device,
+) -> Result<(ActorCritic, PolicyMeta), PolicyIoError> {
+    let meta_path = dir.join(META_FILE);
+    let text = std::fs::read_to_string(&meta_path).map_err(|source| PolicyIoError::Io {
+        path: meta_path.clone(),
+        source,
+    })?;
+    let meta: PolicyMeta = serde_json::from_str(&text).map_err(|e| PolicyIoError::Format {
+        path: meta_path.clone(),
+        message: format!("not a policy description: {e}"),
+    })?;
+    if meta.format != FORMAT || meta.version != 1 {
+        return Err(PolicyIoError::Format {
+            path: meta_path,
+            message: format!(
+                "format {:?} version {} is not {FORMAT:?} version 1",
+                meta.format, meta.version
+            ),
+        });
+    }
+    let weights = dir.join(WEIGHTS_FILE);
+    let bytes = std::fs::read(&weights).map_err(|source| PolicyIoError::Io {
+        path: weights.clone(),
+        source,
+    })?;
+    let record =
+        ModuleRecord::from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes)).map_err(|e| {
+            PolicyIoError::Format {
+                path: weights.clone(),
+                message: e.to_string(),
+            }
+        })?;
+    let model = ActorCritic::new(meta.spec.clone(), 0, device)
+        .try_load_record(record)
+        .map_err(|e| PolicyIoError::Format {
+            path: weights,
+            message: format!("weights do not fit {META_FILE}: {e}"),
+        })?;
+    Ok((model, meta))
+}
+
+/// A policy acting deterministically (Beta mode or Gaussian mean) on raw observations:
+/// normalises them as in training and maps actions to the environment's box.
+pub struct DeterministicPolicy {
+    model: ActorCritic,
+    normalizer: Option<ObsNormalizer>,
+    device: Device,
+}
+
+impl DeterministicPolicy {
+    /// Wraps a model (moved to `device`) and its normaliser.
+    pub fn new(model: ActorCritic, normalizer: Option<ObsNormalizer>, device: Device) -> Self {
+        DeterministicPolicy {
+            model: model.to_device(&device),
+            normalizer,
+            device,
+        }
+    }
+
+    /// Loads a policy directory for inference.
+    pub fn load(dir: &Path, device: Device) -> Result<(Self, PolicyMeta), PolicyIoError> {
+        let (model, meta) = load_policy(dir, &device)?;
+        Ok((
+            DeterministicPolicy::new(model, meta.normalizer.clone(), device),
+            meta,
+        ))
+    }
+
+    /// The policy's shape.
+    pub fn spec(&self) -> &PolicySpec {
+        self.model.spec()
+    }
+
+    /// Environment actions for a batch of raw observations (row-major).
+    pub fn actions(&self, obs: &[f32]) -> Vec<f32> {
+        let spec = self.model.spec();
+        let mut x = obs.to_vec();
+        if let Some(n) = &self.normalizer {
+            n.normalize(&mut x);
+        }
+        let rows = x.len() / spec.obs_dim;
+        let t = Tensor::<2>::from_data(TensorData::new(x, [rows, spec.obs_dim]), &self.device);
+        spec.to_env_actions(&to_vec(&self.model.distribution(t).mode()))
+    }
+}
+
+impl env::Controller for DeterministicPolicy {
+    fn act(&mut self, percepts: &[env::Percept<'_>], actions: &mut [f32]) {
+        let obs: Vec<f32> = percepts
+            .iter()
+            .flat_map(|p| p.observation.iter().copied())
+            .collect();
+        actions.copy_from_slice(&self.actions(&obs));
+    }
+}

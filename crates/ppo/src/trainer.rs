@@ -1,0 +1,490 @@
+//! The PPO loop (SPEC §5): collect a rollout from a `VecEnv`, compute GAE, and run the
+//! clipped-surrogate update over shuffled minibatches — stable-baselines3's algorithm.
+//!
+//! Reading order: [`Trainer::iterate`] = [`Trainer::collect_rollout`] then
+//! [`Trainer::update`]. During a rollout only the actor runs, on the plain (non-autodiff)
+//! device; values and log-probabilities of the whole rollout are then computed in large
+//! batches before the update, which gives the same numbers as computing them step by step
+//! (the policy does not change during a rollout) at a fraction of the per-call overhead.
+
+use crate::buffer::RolloutBuffer;
+use crate::config::PpoConfig;
+use crate::distribution::to_vec;
+use crate::grad_clip::clip_global_norm;
+use crate::normalize::ObsNormalizer;
+use crate::policy::{ActorCritic, PolicySpec};
+use burn::module::Module;
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::tensor::{Device, Tensor, TensorData};
+use env::{Env, EpisodeInfo, Outcome, VecEnv};
+use rand::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use std::collections::VecDeque;
+use std::time::Instant;
+
+/// Episodes kept for the running statistics, as stable-baselines3's `ep_info_buffer`.
+const EPISODE_WINDOW: usize = 100;
+/// Transitions per batched forward pass outside the minibatch loop.
+const EVAL_CHUNK: usize = 8192;
+
+/// What one iteration logged: stable-baselines3's `rollout/`, `train/` and `time/` figures.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct IterationLog {
+    /// Environment steps so far.
+    pub timesteps: u64,
+    /// Iterations so far.
+    pub iteration: u64,
+    /// Mean return of the last 100 episodes.
+    pub ep_rew_mean: f64,
+    /// Mean length of the last 100 episodes.
+    pub ep_len_mean: f64,
+    /// Share of successes among the last 100 episodes.
+    pub success_rate: f64,
+    /// Mean clipped-surrogate loss.
+    pub policy_gradient_loss: f64,
+    /// Mean value loss.
+    pub value_loss: f64,
+    /// Mean entropy loss (−entropy).
+    pub entropy_loss: f64,
+    /// Mean approximate KL divergence between the rollout and the updated policy.
+    pub approx_kl: f64,
+    /// Share of samples whose ratio was clipped.
+    pub clip_fraction: f64,
+    /// The last minibatch's total loss.
+    pub loss: f64,
+    /// 1 − Var(returns − values) / Var(returns) over the rollout.
+    pub explained_variance: f64,
+    /// Learning rate used in this update.
+    pub learning_rate: f64,
+    /// Clip range used in this update.
+    pub clip_range: f64,
+    /// Environment steps per second of wall time over the whole run so far.
+    pub fps: f64,
+    /// Seconds spent collecting this rollout.
+    pub time_rollout: f64,
+    /// Seconds spent in this update.
+    pub time_update: f64,
+    /// Mean global gradient norm before clipping.
+    pub grad_norm: f64,
+    /// Whether the target KL stopped the epochs early.
+    pub early_stopped: bool,
+}
+
+/// Failure of a training run.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    /// Invalid hyperparameters.
+    #[error("invalid hyperparameter: {0}")]
+    Config(#[from] crate::config::ConfigError),
+    /// The environments refused an action.
+    #[error(transparent)]
+    Env(#[from] env::EnvError),
+    /// A loss became NaN or infinite.
+    #[error(
+        "the {what} became {value} at iteration {iteration}: training diverged (try a lower learning_rate or max_grad_norm)"
+    )]
+    NonFinite {
+        /// Which quantity.
+        what: &'static str,
+        /// Its value.
+        value: f64,
+        /// The iteration.
+        iteration: u64,
+    },
+}
+
+/// A PPO learner bound to its environments.
+pub struct Trainer<E: Env> {
+    pub(crate) config: PpoConfig,
+    pub(crate) seed: u64,
+    pub(crate) device: Device,
+    pub(crate) policy: ActorCritic,
+    pub(crate) optim: ModuleOptimizer,
+    pub(crate) venv: VecEnv<E>,
+    pub(crate) normalizer: Option<ObsNormalizer>,
+    pub(crate) rng: Xoshiro256PlusPlus,
+    buffer: RolloutBuffer,
+    final_obs: Vec<(usize, Vec<f32>)>,
+    pub(crate) episodes: VecDeque<EpisodeInfo>,
+    pub(crate) num_timesteps: u64,
+    pub(crate) iteration: u64,
+    started: Instant,
+    pub(crate) elapsed_before: f64,
+}
+
+impl<E: Env> Trainer<E> {
+    /// A learner with a fresh policy; `seed` fixes the weights, the environments and sampling.
+    pub fn new(config: PpoConfig, envs: Vec<E>, seed: u64) -> Result<Self, TrainError> {
+        config.validate()?;
+        let spec = {
+            let s = envs.first().ok_or(env::EnvError::NoEnvironments)?.spec();
+            PolicySpec {
+                obs_dim: s.observation.dim(),
+                act_dim: s.action.dim(),
+                net_arch: config.net_arch.clone(),
+                activation: config.activation_fn,
+                distribution: config.distribution,
+                action_low: s.action.low.clone(),
+                action_high: s.action.high.clone(),
+            }
+        };
+        let device = config.backend.device().autodiff();
+        let policy = ActorCritic::new(spec, seed, &device);
+        Self::with_policy(config, envs, seed, policy)
+    }
+
+    /// A learner starting from an existing policy (for `--init-from`).
+    pub fn with_policy(
+        config: PpoConfig,
+        envs: Vec<E>,
+        seed: u64,
+        policy: ActorCritic,
+    ) -> Result<Self, TrainError> {
+        config.validate()?;
+        let device = config.backend.device().autodiff();
+        let policy = policy.fork(&device).train();
+        let venv = VecEnv::new(envs, seed)?;
+        let normalizer = config.normalize.then(|| ObsNormalizer::new(venv.obs_dim()));
+        Ok(Trainer {
+            buffer: RolloutBuffer::new(config.n_steps, venv.num_envs()),
+            optim: AdamConfig::new().with_epsilon(1e-5).init(),
+            rng: Xoshiro256PlusPlus::seed_from_u64(env::seeding::derive_seed(seed, u64::MAX)),
+            config,
+            seed,
+            device,
+            policy,
+            venv,
+            normalizer,
+            final_obs: Vec::new(),
+            episodes: VecDeque::with_capacity(EPISODE_WINDOW),
+            num_timesteps: 0,
+            iteration: 0,
+            started: Instant::now(),
+            elapsed_before: 0.0,
+        })
+    }
+
+    /// Seconds of training so far, across resumes.
+    pub fn elapsed(&self) -> f64 {
+        self.elapsed_before + self.started.elapsed().as_secs_f64()
+    }
+
+    /// The hyperparameters.
+    pub fn config(&self) -> &PpoConfig {
+        &self.config
+    }
+
+    /// Environment steps taken so far.
+    pub fn num_timesteps(&self) -> u64 {
+        self.num_timesteps
+    }
+
+    /// The current policy (on the training device).
+    pub fn policy(&self) -> &ActorCritic {
+        &self.policy
+    }
+
+    /// The current policy as a deterministic controller for evaluation.
+    pub fn deterministic_policy(&self) -> crate::saved::DeterministicPolicy {
+        crate::saved::DeterministicPolicy::new(
+            self.policy.valid(),
+            self.normalizer.clone(),
+            self.config.backend.device(),
+        )
+    }
+
+    /// The observation normaliser, if enabled.
+    pub fn normalizer(&self) -> Option<&ObsNormalizer> {
+        self.normalizer.as_ref()
+    }
+
+    /// 1 at the start of training, 0 at `n_timesteps`.
+    fn progress_remaining(&self) -> f64 {
+        (1.0 - self.num_timesteps as f64 / self.config.n_timesteps as f64).max(0.0)
+    }
+
+    /// Normalises (a copy of) observations with the current statistics.
+    fn normalized(&self, obs: &[f32]) -> Vec<f32> {
+        let mut out = obs.to_vec();
+        if let Some(n) = &self.normalizer {
+            n.normalize(&mut out);
+        }
+        out
+    }
+
+    /// Collects `n_steps` steps from every environment into the buffer and computes GAE.
+    pub fn collect_rollout(&mut self) -> Result<(), TrainError> {
+        let n = self.venv.num_envs();
+        let (obs_dim, act_dim) = (self.venv.obs_dim(), self.venv.act_dim());
+        let inference = self.policy.valid();
+        let plain = self.device.clone().inner();
+        self.buffer.clear();
+        self.final_obs.clear();
+        for step in 0..self.config.n_steps {
+            if let Some(norm) = &mut self.normalizer {
+                norm.update(self.venv.observations());
+            }
+            let obs = self.normalized(self.venv.observations());
+            let obs_t = Tensor::<2>::from_data(TensorData::new(obs.clone(), [n, obs_dim]), &plain);
+            let actions = inference.distribution(obs_t).sample(&mut self.rng);
+            let env_actions = inference.spec().to_env_actions(&actions);
+            self.venv.step(&env_actions)?;
+            self.buffer.observations.extend_from_slice(&obs);
+            self.buffer.actions.extend_from_slice(&actions);
+            for (e, t) in self.venv.transitions().enumerate() {
+                self.buffer.rewards.push(t.reward);
+                self.buffer.dones.push(t.done());
+                if t.truncated {
+                    let fin = self.venv.final_observation(e).unwrap_or_default();
+                    self.final_obs.push((step * n + e, self.normalized(fin)));
+                }
+            }
+            for (_, info) in self.venv.finished_episodes() {
+                if self.episodes.len() == EPISODE_WINDOW {
+                    self.episodes.pop_front();
+                }
+                self.episodes.push_back(*info);
+            }
+        }
+        debug_assert_eq!(self.buffer.actions.len(), self.buffer.len() * act_dim);
+        self.num_timesteps += (self.config.n_steps * n) as u64;
+
+        // Values and log-probabilities of the whole rollout under the rollout policy.
+        let gamma = self.config.gamma as f32;
+        self.buffer.values = self.batched_values(&inference, &self.buffer.observations, obs_dim);
+        self.buffer.log_probs = self.batched_log_probs(&inference, obs_dim, act_dim);
+        let finals: Vec<f32> = self
+            .final_obs
+            .iter()
+            .flat_map(|(_, o)| o.iter().copied())
+            .collect();
+        let final_values = self.batched_values(&inference, &finals, obs_dim);
+        for ((i, _), v) in self.final_obs.iter().zip(final_values) {
+            self.buffer.rewards[*i] += gamma * v;
+        }
+        let last = self.normalized(self.venv.observations());
+        let last_values = self.batched_values(&inference, &last, obs_dim);
+        self.buffer
+            .compute_advantages(&last_values, gamma, self.config.gae_lambda as f32);
+        Ok(())
+    }
+
+    fn batched_values(&self, policy: &ActorCritic, obs: &[f32], obs_dim: usize) -> Vec<f32> {
+        let plain = self.device.clone().inner();
+        obs.chunks(EVAL_CHUNK * obs_dim)
+            .flat_map(|chunk| {
+                let t = Tensor::<2>::from_data(
+                    TensorData::new(chunk.to_vec(), [chunk.len() / obs_dim, obs_dim]),
+                    &plain,
+                );
+                to_vec(&policy.value(t))
+            })
+            .collect()
+    }
+
+    fn batched_log_probs(&self, policy: &ActorCritic, obs_dim: usize, act_dim: usize) -> Vec<f32> {
+        let plain = self.device.clone().inner();
+        self.buffer
+            .observations
+            .chunks(EVAL_CHUNK * obs_dim)
+            .zip(self.buffer.actions.chunks(EVAL_CHUNK * act_dim))
+            .flat_map(|(o, a)| {
+                let rows = o.len() / obs_dim;
+                let o =
+                    Tensor::<2>::from_data(TensorData::new(o.to_vec(), [rows, obs_dim]), &plain);
+                let a =
+                    Tensor::<2>::from_data(TensorData::new(a.to_vec(), [rows, act_dim]), &plain);
+                to_vec(&policy.distribution(o).log_prob(a))
+            })
+            .collect()
+    }
+
+    /// `n_epochs` passes of clipped-surrogate minibatch updates over the buffer.
+    pub fn update(&mut self) -> Result<IterationLog, TrainError> {
+        let c = &self.config;
+        let progress = self.progress_remaining();
+        let lr = c.learning_rate.value(progress);
+        let clip = c.clip_range.value(progress) as f32;
+        let (obs_dim, act_dim) = (self.venv.obs_dim(), self.venv.act_dim());
+        let len = self.buffer.len();
+        let mut indices: Vec<usize> = (0..len).collect();
+        let mut sums = [0.0f64; 6]; // pg, value, entropy, kl, clip fraction, grad norm
+        let mut batches = 0usize;
+        let mut last_loss = 0.0;
+        let mut early_stopped = false;
+        'epochs: for _ in 0..c.n_epochs {
+            shuffle(&mut indices, &mut self.rng);
+            for mb in indices.chunks(c.batch_size) {
+                let m = mb.len();
+                let gather = |src: &[f32], width: usize| -> Vec<f32> {
+                    mb.iter()
+                        .flat_map(|&i| src[i * width..(i + 1) * width].iter().copied())
+                        .collect()
+                };
+                let mut adv = gather(&self.buffer.advantages, 1);
+                if c.normalize_advantage && m > 1 {
+                    let mean = adv.iter().sum::<f32>() / m as f32;
+                    let std = (adv.iter().map(|a| (a - mean).powi(2)).sum::<f32>()
+                        / (m - 1) as f32)
+                        .sqrt();
+                    adv.iter_mut().for_each(|a| *a = (*a - mean) / (std + 1e-8));
+                }
+                let tensor1 =
+                    |v: Vec<f32>| Tensor::<1>::from_data(TensorData::new(v, [m]), &self.device);
+                let obs = Tensor::<2>::from_data(
+                    TensorData::new(gather(&self.buffer.observations, obs_dim), [m, obs_dim]),
+                    &self.device,
+                );
+                let actions = Tensor::<2>::from_data(
+                    TensorData::new(gather(&self.buffer.actions, act_dim), [m, act_dim]),
+                    &self.device,
+                );
+                let old_log_prob = tensor1(gather(&self.buffer.log_probs, 1));
+                let old_values = tensor1(gather(&self.buffer.values, 1));
+                let returns = tensor1(gather(&self.buffer.returns, 1));
+                let adv = tensor1(adv);
+
+                let dist = self.policy.distribution(obs.clone());
+                let log_prob = dist.log_prob(actions);
+                let entropy = dist.entropy();
+                let log_ratio = log_prob - old_log_prob;
+                let ratio = log_ratio.clone().exp();
+                let surrogate = adv.clone() * ratio.clone();
+                let clipped = adv * ratio.clone().clamp(1.0 - clip, 1.0 + clip);
+                let pg_loss = surrogate.min_pair(clipped).mean().neg();
+                let values = self.policy.value(obs);
+                let values = match c.clip_range_vf {
+                    Some(vf) => old_values.clone() + (values - old_values).clamp(-vf, vf),
+                    None => values,
+                };
+                let value_loss = (returns - values).square().mean();
+                let entropy_loss = entropy.mean().neg();
+                let loss = pg_loss.clone()
+                    + entropy_loss.clone().mul_scalar(c.ent_coef)
+                    + value_loss.clone().mul_scalar(c.vf_coef);
+
+                // Backward first: reading values out of the graph before it would consume its tape.
+                let mut grads = GradientsParams::from_grads(loss.backward(), &self.policy);
+                // Diagnostics: approx KL (Schulman's k3 estimator) and the clip fraction.
+                let ratio_v = to_vec(&ratio);
+                let log_ratio_v = to_vec(&log_ratio);
+                let approx_kl = ratio_v
+                    .iter()
+                    .zip(&log_ratio_v)
+                    .map(|(r, l)| f64::from((r - 1.0) - l))
+                    .sum::<f64>()
+                    / m as f64;
+                let clip_frac =
+                    ratio_v.iter().filter(|r| (*r - 1.0).abs() > clip).count() as f64 / m as f64;
+                let loss_v = f64::from(loss.into_scalar::<f32>());
+                if !loss_v.is_finite() {
+                    return Err(TrainError::NonFinite {
+                        what: "loss",
+                        value: loss_v,
+                        iteration: self.iteration + 1,
+                    });
+                }
+                // As stable-baselines3: past 1.5 × target_kl this minibatch's step is not taken.
+                if let Some(target) = c.target_kl
+                    && approx_kl > 1.5 * target
+                {
+                    early_stopped = true;
+                    break 'epochs;
+                }
+                let grad_norm = clip_global_norm(&self.policy, &mut grads, c.max_grad_norm);
+                self.policy = self.optim.step(lr, self.policy.clone(), grads);
+
+                sums[0] += f64::from(pg_loss.into_scalar::<f32>());
+                sums[1] += f64::from(value_loss.into_scalar::<f32>());
+                sums[2] += f64::from(entropy_loss.into_scalar::<f32>());
+                sums[3] += approx_kl;
+                sums[4] += clip_frac;
+                sums[5] += grad_norm;
+                last_loss = loss_v;
+                batches += 1;
+            }
+        }
+        self.iteration += 1;
+        let per = |s: f64| if batches > 0 { s / batches as f64 } else { 0.0 };
+        let (ep_rew_mean, ep_len_mean, success_rate) = self.episode_stats();
+        Ok(IterationLog {
+            timesteps: self.num_timesteps,
+            iteration: self.iteration,
+            ep_rew_mean,
+            ep_len_mean,
+            success_rate,
+            policy_gradient_loss: per(sums[0]),
+            value_loss: per(sums[1]),
+            entropy_loss: per(sums[2]),
+            approx_kl: per(sums[3]),
+            clip_fraction: per(sums[4]),
+            loss: last_loss,
+            explained_variance: explained_variance(&self.buffer.values, &self.buffer.returns),
+            learning_rate: lr,
+            clip_range: f64::from(clip),
+            grad_norm: per(sums[5]),
+            early_stopped,
+            ..Default::default()
+        })
+    }
+
+    /// One rollout and one update, timed.
+    pub fn iterate(&mut self) -> Result<IterationLog, TrainError> {
+        let t0 = Instant::now();
+        self.collect_rollout()?;
+        let t1 = Instant::now();
+        let mut log = self.update()?;
+        log.time_rollout = (t1 - t0).as_secs_f64();
+        log.time_update = t1.elapsed().as_secs_f64();
+        log.fps = self.num_timesteps as f64 / self.elapsed();
+        Ok(log)
+    }
+
+    /// Mean return, mean length and success rate of the last 100 episodes.
+    pub fn episode_stats(&self) -> (f64, f64, f64) {
+        let k = self.episodes.len();
+        if k == 0 {
+            return (f64::NAN, f64::NAN, f64::NAN);
+        }
+        let k = k as f64;
+        (
+            self.episodes.iter().map(|e| e.episode_return).sum::<f64>() / k,
+            self.episodes
+                .iter()
+                .map(|e| f64::from(e.length))
+                .sum::<f64>()
+                / k,
+            self.episodes
+                .iter()
+                .filter(|e| e.outcome == Outcome::Success)
+                .count() as f64
+                / k,
+        )
+    }
+}
+
+/// Fisher–Yates shuffle with our generator (portable and reproducible).
+fn shuffle(v: &mut [usize], rng: &mut Xoshiro256PlusPlus) {
+    use rand::RngExt;
+    for i in (1..v.len()).rev() {
+        let j = rng.random_range(0..=i);
+        v.swap(i, j);
+    }
+}
+
+/// 1 − Var(y − ŷ) / Var(y); NaN when the targets have no variance.
+pub fn explained_variance(predicted: &[f32], targets: &[f32]) -> f64 {
+    let n = targets.len() as f64;
+    let mean = |it: &mut dyn Iterator<Item = f64>| it.sum::<f64>() / n;
+    let var = |xs: &dyn Fn(usize) -> f64| {
+        let m = mean(&mut (0..targets.len()).map(xs));
+        (0..targets.len()).map(|i| (xs(i) - m).powi(2)).sum::<f64>() / n
+    };
+    let var_y = var(&|i| f64::from(targets[i]));
+    let var_res = var(&|i| f64::from(targets[i] - predicted[i]));
+    if var_y == 0.0 {
+        f64::NAN
+    } else {
+        1.0 - var_res / var_y
+    }
+}
