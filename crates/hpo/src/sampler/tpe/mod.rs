@@ -1,0 +1,375 @@
+//! [`TpeSampler`]: the Tree-structured Parzen Estimator with Optuna's algorithm and defaults.
+//!
+//! After `n_startup_trials` finished (complete or pruned) trials sampled at random, each
+//! suggestion splits the finished trials into the γ(n) best ("below": complete ones by value,
+//! then pruned ones by how far they got and their last report) and the rest ("above"), fits a
+//! [`ParzenEstimator`] to each with the trial weights, draws `n_ei_candidates` points from the
+//! "below" density l and keeps the one maximising ln l(x) − ln g(x). With `multivariate`, all
+//! parameters every finished trial has are drawn jointly from product kernels; with
+//! `constant_liar`, running trials count as "above", so parallel workers avoid each other.
+
+mod parzen;
+pub mod truncnorm;
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use serde_json::{Map, Value};
+
+pub use parzen::{Kernels, ParzenEstimator, ParzenOptions};
+
+use super::{Context, RandomSampler, Sampler, SearchSpace, entropy_seed, rng_for};
+use crate::distributions::{Choice, Distribution, ParamValue};
+use crate::error::Result;
+use crate::frozen::{Direction, FrozenTrial, TrialState};
+
+/// Optuna's default γ: the best 10 % of finished trials, at most 25.
+pub fn default_gamma(n: usize) -> usize {
+    n.div_ceil(10).min(25)
+}
+
+/// hyperopt's γ: ⌈¼ √n⌉, at most 25.
+pub fn hyperopt_gamma(n: usize) -> usize {
+    ((0.25 * (n as f64).sqrt()).ceil() as usize).min(25)
+}
+
+/// Optuna's default trial weights: equal for fewer than 25 trials, otherwise a linear ramp from
+/// 1/n for the oldest trials up to 1 for the newest 25.
+pub fn default_weights(n: usize) -> Vec<f64> {
+    if n < 25 {
+        return vec![1.0; n];
+    }
+    let ramp = n - 25;
+    let mut w: Vec<f64> = (0..ramp)
+        .map(|i| {
+            if ramp == 1 {
+                1.0 / n as f64
+            } else {
+                1.0 / n as f64 + (1.0 - 1.0 / n as f64) * i as f64 / (ramp - 1) as f64
+            }
+        })
+        .collect();
+    w.extend(std::iter::repeat_n(1.0, 25));
+    w
+}
+
+/// The options of [`TpeSampler`]; `Default` gives Optuna's defaults.
+#[derive(Debug, Clone)]
+pub struct TpeOptions {
+    /// Kernel shapes: prior, prior weight, magic clip, endpoints.
+    pub parzen: ParzenOptions,
+    /// Random trials before TPE starts (Optuna: 10).
+    pub n_startup_trials: usize,
+    /// Candidates drawn from l(x) per suggestion (Optuna: 24).
+    pub n_ei_candidates: usize,
+    /// γ: how many of n finished trials form the "below" group.
+    pub gamma: fn(usize) -> usize,
+    /// Weights of the trials of a group, oldest first, given the group's size.
+    pub weights: fn(usize) -> Vec<f64>,
+    /// Seed of the random generator; `None` seeds from the clock.
+    pub seed: Option<u64>,
+    /// Sample the parameters every finished trial has jointly (Optuna's `multivariate`).
+    pub multivariate: bool,
+    /// Treat running trials as "above" (bad), for parallel workers (Optuna's `constant_liar`).
+    pub constant_liar: bool,
+}
+
+impl Default for TpeOptions {
+    fn default() -> Self {
+        Self {
+            parzen: ParzenOptions::default(),
+            n_startup_trials: 10,
+            n_ei_candidates: 24,
+            gamma: default_gamma,
+            weights: default_weights,
+            seed: None,
+            multivariate: false,
+            constant_liar: false,
+        }
+    }
+}
+
+/// The TPE sampler.
+#[derive(Debug, Clone)]
+pub struct TpeSampler {
+    opts: TpeOptions,
+    seed: u64,
+    random: RandomSampler,
+}
+
+/// The system attribute prefix under which Optuna's TPE records relative samples.
+pub const RELATIVE_PARAMS_KEY: &str = "tpe:relative_params";
+
+impl TpeSampler {
+    /// A sampler with the given options.
+    pub fn new(opts: TpeOptions) -> Self {
+        let seed = opts.seed.unwrap_or_else(entropy_seed);
+        Self {
+            opts,
+            seed,
+            random: RandomSampler::new(seed),
+        }
+    }
+
+    /// A sampler with Optuna's defaults and a seed.
+    pub fn seeded(seed: u64) -> Self {
+        Self::new(TpeOptions {
+            seed: Some(seed),
+            ..TpeOptions::default()
+        })
+    }
+
+    /// The options in use.
+    pub fn options(&self) -> &TpeOptions {
+        &self.opts
+    }
+
+    fn n_finished(ctx: &Context<'_>) -> usize {
+        ctx.trials
+            .iter()
+            .filter(|t| matches!(t.state, TrialState::Complete | TrialState::Pruned))
+            .count()
+    }
+
+    /// One TPE suggestion for `space`, jointly.
+    fn sample(
+        &self,
+        ctx: &Context<'_>,
+        trial: &FrozenTrial,
+        space: &[(&str, &Distribution)],
+        label: &str,
+    ) -> BTreeMap<String, f64> {
+        let trials: Vec<&FrozenTrial> = ctx
+            .trials
+            .iter()
+            .map(Arc::as_ref)
+            .filter(|t| match t.state {
+                TrialState::Complete | TrialState::Pruned => true,
+                TrialState::Running => self.opts.constant_liar && t.number != trial.number,
+                _ => false,
+            })
+            .collect();
+        let n = trials
+            .iter()
+            .filter(|t| t.state != TrialState::Running)
+            .count();
+        let (below, above) = split_trials(&trials, (self.opts.gamma)(n), ctx.direction);
+        let dists: Vec<&Distribution> = space.iter().map(|(_, d)| *d).collect();
+        let build = |group: &[&FrozenTrial]| {
+            let obs = observations(group, space);
+            let w = (self.opts.weights)(obs.first().map_or(0, Vec::len));
+            ParzenEstimator::new(&obs, &dists, &w, &self.opts.parzen)
+        };
+        let (l, g) = (build(&below), build(&above));
+        let mut rng = rng_for(self.seed, trial.number, label);
+        let candidates = l.sample(&mut rng, self.opts.n_ei_candidates.max(1));
+        let (ll, lg) = (l.log_pdf(&candidates), g.log_pdf(&candidates));
+        let mut best = 0;
+        for i in 1..candidates.len() {
+            if ll[i] - lg[i] > ll[best] - lg[best] {
+                best = i;
+            }
+        }
+        space
+            .iter()
+            .zip(&candidates[best])
+            .map(|((name, _), &v)| ((*name).to_owned(), v))
+            .collect()
+    }
+}
+
+/// A running trial's parameters including the relative sample it recorded, if any.
+fn effective_params(t: &FrozenTrial, space: &[(&str, &Distribution)]) -> BTreeMap<String, f64> {
+    let mut params = t.params.clone();
+    if t.state != TrialState::Running {
+        return params;
+    }
+    let mut chunks: Vec<(usize, &str)> = t
+        .system_attrs
+        .iter()
+        .filter_map(|(k, v)| {
+            let i = k
+                .strip_prefix(RELATIVE_PARAMS_KEY)?
+                .strip_prefix(':')?
+                .parse()
+                .ok()?;
+            Some((i, v.as_str()?))
+        })
+        .collect();
+    if chunks.is_empty() {
+        return params;
+    }
+    chunks.sort_unstable();
+    let text: String = chunks.iter().map(|(_, s)| *s).collect();
+    if let Ok(Value::Object(map)) = serde_json::from_str::<Value>(&text) {
+        for (name, d) in space {
+            if params.contains_key(*name) {
+                continue;
+            }
+            if let Some(internal) = map.get(*name).and_then(|v| internal_from_json(d, v)) {
+                params.insert((*name).to_owned(), internal);
+            }
+        }
+    }
+    params
+}
+
+fn internal_from_json(d: &Distribution, v: &Value) -> Option<f64> {
+    let value = match d {
+        Distribution::Float(_) => ParamValue::Float(v.as_f64()?),
+        Distribution::Int(_) => ParamValue::Int(v.as_i64()?),
+        Distribution::Categorical(_) => {
+            ParamValue::Choice(serde_json::from_value::<Choice>(v.clone()).ok()?)
+        }
+    };
+    d.to_internal(&value).ok()
+}
+
+/// Internal values per parameter of the trials that have every parameter of `space`.
+fn observations(trials: &[&FrozenTrial], space: &[(&str, &Distribution)]) -> Vec<Vec<f64>> {
+    let mut obs = vec![Vec::new(); space.len()];
+    for t in trials {
+        let params = effective_params(t, space);
+        let row: Option<Vec<f64>> = space.iter().map(|(n, _)| params.get(*n).copied()).collect();
+        if let Some(row) = row {
+            for (o, v) in obs.iter_mut().zip(row) {
+                o.push(v);
+            }
+        }
+    }
+    obs
+}
+
+/// Optuna's split: the `n_below` best complete trials, then pruned trials that got furthest
+/// (and reported best at their last step) fill "below"; the rest and running trials are
+/// "above". Both groups are returned by trial number.
+pub fn split_trials<'a>(
+    trials: &[&'a FrozenTrial],
+    n_below: usize,
+    direction: Direction,
+) -> (Vec<&'a FrozenTrial>, Vec<&'a FrozenTrial>) {
+    let mut complete: Vec<&FrozenTrial> = Vec::new();
+    let mut pruned: Vec<&FrozenTrial> = Vec::new();
+    let mut running: Vec<&FrozenTrial> = Vec::new();
+    for t in trials {
+        match t.state {
+            TrialState::Complete => complete.push(t),
+            TrialState::Pruned => pruned.push(t),
+            TrialState::Running => running.push(t),
+            _ => {}
+        }
+    }
+    let loss = |t: &FrozenTrial| direction.as_loss(t.value().unwrap_or(f64::NAN));
+    complete.sort_by(|a, b| loss(a).total_cmp(&loss(b)));
+    let pruned_score = |t: &FrozenTrial| -> (f64, f64) {
+        match t.intermediate_values.iter().next_back() {
+            Some((&step, &v)) if v.is_nan() => (-(step as f64), f64::INFINITY),
+            Some((&step, &v)) => (-(step as f64), direction.as_loss(v)),
+            None => (1.0, 0.0),
+        }
+    };
+    pruned.sort_by(|a, b| {
+        let (x, y) = (pruned_score(a), pruned_score(b));
+        x.0.total_cmp(&y.0).then(x.1.total_cmp(&y.1))
+    });
+    let nc = n_below.min(complete.len());
+    let np = (n_below - nc).min(pruned.len());
+    let mut below: Vec<&FrozenTrial> = complete[..nc]
+        .iter()
+        .chain(&pruned[..np])
+        .copied()
+        .collect();
+    let mut above: Vec<&FrozenTrial> = complete[nc..]
+        .iter()
+        .chain(&pruned[np..])
+        .chain(&running)
+        .copied()
+        .collect();
+    below.sort_by_key(|t| t.number);
+    above.sort_by_key(|t| t.number);
+    (below, above)
+}
+
+/// The parameters with one and the same distribution in every finished trial (Optuna's
+/// `IntersectionSearchSpace` with pruned trials included), single-valued ones left out.
+pub fn intersection_search_space(trials: &[Arc<FrozenTrial>]) -> SearchSpace {
+    let mut space: Option<SearchSpace> = None;
+    for t in trials
+        .iter()
+        .filter(|t| matches!(t.state, TrialState::Complete | TrialState::Pruned))
+    {
+        match &mut space {
+            None => space = Some(t.distributions.clone()),
+            Some(s) => s.retain(|k, d| t.distributions.get(k) == Some(d)),
+        }
+    }
+    let mut space = space.unwrap_or_default();
+    space.retain(|_, d| !d.single());
+    space
+}
+
+impl Sampler for TpeSampler {
+    fn infer_relative_search_space(&self, ctx: &Context<'_>, _trial: &FrozenTrial) -> SearchSpace {
+        if !self.opts.multivariate {
+            return SearchSpace::new();
+        }
+        intersection_search_space(ctx.trials)
+    }
+
+    fn sample_relative(
+        &self,
+        ctx: &Context<'_>,
+        trial: &FrozenTrial,
+        space: &SearchSpace,
+    ) -> Result<BTreeMap<String, f64>> {
+        if space.is_empty() || Self::n_finished(ctx) < self.opts.n_startup_trials {
+            return Ok(BTreeMap::new());
+        }
+        let space: Vec<(&str, &Distribution)> =
+            space.iter().map(|(k, d)| (k.as_str(), d)).collect();
+        Ok(self.sample(ctx, trial, &space, "tpe:relative"))
+    }
+
+    fn sample_independent(
+        &self,
+        ctx: &Context<'_>,
+        trial: &FrozenTrial,
+        name: &str,
+        distribution: &Distribution,
+    ) -> Result<f64> {
+        if Self::n_finished(ctx) < self.opts.n_startup_trials {
+            return Ok(self.random.draw(trial.number, name, distribution));
+        }
+        let space = [(name, distribution)];
+        let label = format!("tpe:{name}");
+        Ok(self.sample(ctx, trial, &space, &label)[name])
+    }
+
+    fn records_relative_params(&self) -> bool {
+        self.opts.multivariate && self.opts.constant_liar
+    }
+}
+
+/// The system attributes Optuna's TPE writes for a relative sample: its JSON (external values,
+/// names sorted) cut into chunks of at most 2045 characters under `tpe:relative_params:N`.
+pub fn relative_params_attrs(
+    params: &BTreeMap<String, f64>,
+    space: &SearchSpace,
+) -> Map<String, Value> {
+    let obj: Map<String, Value> = params
+        .iter()
+        .filter_map(|(k, &v)| Some((k.clone(), space.get(k)?.to_external(v).to_json())))
+        .collect();
+    let text = serde_json::to_string(&Value::Object(obj)).unwrap_or_default();
+    let chars: Vec<char> = text.chars().collect();
+    chars
+        .chunks(2045)
+        .enumerate()
+        .map(|(i, c)| {
+            (
+                format!("{RELATIVE_PARAMS_KEY}:{i}"),
+                Value::String(c.iter().collect()),
+            )
+        })
+        .collect()
+}

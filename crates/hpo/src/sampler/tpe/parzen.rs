@@ -1,0 +1,327 @@
+//! The Parzen estimator of TPE: a mixture with one kernel per observation plus a prior kernel,
+//! each kernel a product over parameters of a truncated normal (numbers, in the sampling space of
+//! [`NumericSpace`]) or a smoothed one-hot distribution (categoricals), as Optuna builds it.
+
+use rand::RngExt;
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+use super::truncnorm;
+use crate::distributions::{Distribution, NumericSpace};
+
+/// How kernels are shaped (Optuna's `_ParzenEstimatorParameters`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ParzenOptions {
+    /// Add a prior kernel (wide normal at the interval's centre; uniform for categoricals).
+    pub consider_prior: bool,
+    /// The prior kernel's weight relative to an observation's (before normalisation).
+    pub prior_weight: f64,
+    /// Bound bandwidths below by the range over min(100, 1 + number of kernels).
+    pub consider_magic_clip: bool,
+    /// Let the outermost kernels' bandwidths reach to the interval's ends.
+    pub consider_endpoints: bool,
+}
+
+impl Default for ParzenOptions {
+    fn default() -> Self {
+        Self {
+            consider_prior: true,
+            prior_weight: 1.0,
+            consider_magic_clip: true,
+            consider_endpoints: false,
+        }
+    }
+}
+
+/// The kernels of one parameter.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Kernels {
+    /// Truncated normals in the sampling space (log applied; stepped values widened by half a
+    /// step at each end and integrated over their cell).
+    Numeric {
+        /// The parameter's space.
+        space: NumericSpace,
+        /// Kernel centres.
+        mu: Vec<f64>,
+        /// Kernel bandwidths.
+        sigma: Vec<f64>,
+        /// ln of each kernel's mass on the sampling interval (its normaliser).
+        log_mass: Vec<f64>,
+    },
+    /// One probability vector over the choices per kernel.
+    Categorical {
+        /// `weights[k][c]`: kernel k's probability of choice c.
+        weights: Vec<Vec<f64>>,
+    },
+}
+
+/// A TPE density l(x) or g(x) over a search space.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParzenEstimator {
+    /// Mixture weights of the kernels (observations in the given order, then the prior).
+    pub weights: Vec<f64>,
+    /// Per parameter, in the search space's order, its kernels.
+    pub kernels: Vec<Kernels>,
+}
+
+impl ParzenEstimator {
+    /// Builds the estimator. `observations[p]` holds parameter p's internal values, one per
+    /// observation; `obs_weights` (one per observation) come from the weights function.
+    pub fn new(
+        observations: &[Vec<f64>],
+        space: &[&Distribution],
+        obs_weights: &[f64],
+        opts: &ParzenOptions,
+    ) -> Self {
+        let n = obs_weights.len();
+        // Without observations only the prior is left, whatever the options say.
+        let prior = opts.consider_prior || n == 0;
+        let mut weights: Vec<f64> = obs_weights.to_vec();
+        if n == 0 {
+            weights = vec![1.0];
+        } else if prior {
+            weights.push(opts.prior_weight);
+        }
+        let total: f64 = weights.iter().sum();
+        for w in &mut weights {
+            *w /= total;
+        }
+        let kernels = space
+            .iter()
+            .zip(observations)
+            .map(|(d, obs)| match d.numeric_space() {
+                Some(s) => numeric_kernels(s, obs, prior, opts),
+                None => {
+                    let Distribution::Categorical(c) = d else {
+                        unreachable!("only categoricals lack a numeric space")
+                    };
+                    categorical_kernels(c.choices.len(), obs, prior, opts)
+                }
+            })
+            .collect();
+        Self { weights, kernels }
+    }
+
+    /// Draws `n` points (internal values, one row per point).
+    pub fn sample(&self, rng: &mut Xoshiro256PlusPlus, n: usize) -> Vec<Vec<f64>> {
+        let cumulative: Vec<f64> = self
+            .weights
+            .iter()
+            .scan(0.0, |acc, w| {
+                *acc += w;
+                Some(*acc)
+            })
+            .collect();
+        (0..n)
+            .map(|_| {
+                let u: f64 = rng.random();
+                let k = cumulative
+                    .iter()
+                    .position(|&c| u < c)
+                    .unwrap_or(self.weights.len() - 1);
+                self.kernels
+                    .iter()
+                    .map(|kern| match kern {
+                        Kernels::Numeric {
+                            space, mu, sigma, ..
+                        } => {
+                            let (lo, hi) = (space.adapted_low(), space.adapted_high());
+                            let (m, s) = (mu[k], sigma[k]);
+                            let u: f64 = rng.random();
+                            let z = truncnorm::ppf(
+                                u.max(f64::MIN_POSITIVE),
+                                (lo - m) / s,
+                                (hi - m) / s,
+                            );
+                            space.round(m + s * z)
+                        }
+                        Kernels::Categorical { weights } => {
+                            let u: f64 = rng.random();
+                            let row = &weights[k];
+                            let mut acc = 0.0;
+                            let last = row.len() - 1;
+                            row.iter()
+                                .position(|p| {
+                                    acc += p;
+                                    u < acc
+                                })
+                                .unwrap_or(last) as f64
+                        }
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// ln of the mixture density at each point (rows of internal values). As in Optuna, a
+    /// log-scaled parameter's density is taken in the log space (no Jacobian), and a stepped
+    /// one's is the probability of its grid cell.
+    pub fn log_pdf(&self, points: &[Vec<f64>]) -> Vec<f64> {
+        let nk = self.weights.len();
+        // acc[i * nk + k]: ln(weight_k · kernel_k(point_i)).
+        let mut acc: Vec<f64> = Vec::with_capacity(points.len() * nk);
+        for _ in points {
+            acc.extend(self.weights.iter().map(|w| w.ln()));
+        }
+        for (p, kern) in self.kernels.iter().enumerate() {
+            match kern {
+                Kernels::Categorical { weights } => {
+                    for (i, x) in points.iter().enumerate() {
+                        let c = x[p] as usize;
+                        for (k, row) in weights.iter().enumerate() {
+                            acc[i * nk + k] += row[c].ln();
+                        }
+                    }
+                }
+                Kernels::Numeric {
+                    space,
+                    mu,
+                    sigma,
+                    log_mass,
+                } => match space.step {
+                    None => {
+                        // Per kernel: −ln σ − ln mass − ln √(2π), then −z²/2 per point.
+                        let c: Vec<f64> = (0..nk)
+                            .map(|k| truncnorm::ln_pdf(0.0) - sigma[k].ln() - log_mass[k])
+                            .collect();
+                        let inv: Vec<f64> = sigma.iter().map(|s| 1.0 / s).collect();
+                        for (i, x) in points.iter().enumerate() {
+                            let t = space.transform(x[p]);
+                            let row = &mut acc[i * nk..(i + 1) * nk];
+                            for k in 0..nk {
+                                let z = (t - mu[k]) * inv[k];
+                                row[k] += c[k] - 0.5 * z * z;
+                            }
+                        }
+                    }
+                    Some(step) => {
+                        // The probability of the cell [x − step/2, x + step/2]; repeated values
+                        // (frequent among candidates) are computed once.
+                        let mut cache: Vec<(f64, Vec<f64>)> = Vec::new();
+                        for (i, x) in points.iter().enumerate() {
+                            let v = x[p];
+                            let idx = match cache.iter().position(|(u, _)| *u == v) {
+                                Some(j) => j,
+                                None => {
+                                    let (l, r) = if space.log {
+                                        ((v - step / 2.0).ln(), (v + step / 2.0).ln())
+                                    } else {
+                                        (v - step / 2.0, v + step / 2.0)
+                                    };
+                                    let row = (0..nk)
+                                        .map(|k| {
+                                            truncnorm::log_gauss_mass(
+                                                (l - mu[k]) / sigma[k],
+                                                (r - mu[k]) / sigma[k],
+                                            ) - log_mass[k]
+                                        })
+                                        .collect();
+                                    cache.push((v, row));
+                                    cache.len() - 1
+                                }
+                            };
+                            for (a, b) in acc[i * nk..(i + 1) * nk].iter_mut().zip(&cache[idx].1) {
+                                *a += b;
+                            }
+                        }
+                    }
+                },
+            }
+        }
+        acc.chunks(nk.max(1))
+            .map(|row| {
+                let m = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                if m == f64::NEG_INFINITY {
+                    return m;
+                }
+                m + row.iter().map(|v| (v - m).exp()).sum::<f64>().ln()
+            })
+            .collect()
+    }
+}
+
+fn numeric_kernels(space: NumericSpace, obs: &[f64], prior: bool, opts: &ParzenOptions) -> Kernels {
+    let (lo, hi) = (space.adapted_low(), space.adapted_high());
+    let mut mu: Vec<f64> = obs.iter().map(|&v| space.transform(v)).collect();
+    let n = mu.len();
+    let mut sigma = vec![0.0; n];
+    if n > 0 {
+        // Bandwidth: the larger gap to the neighbouring centres (or interval ends), sorted.
+        let mut order: Vec<usize> = (0..n).collect();
+        order.sort_by(|&a, &b| mu[a].total_cmp(&mu[b]));
+        let mut ext = Vec::with_capacity(n + 2);
+        ext.push(lo);
+        ext.extend(order.iter().map(|&i| mu[i]));
+        ext.push(hi);
+        let mut sorted: Vec<f64> = (1..=n)
+            .map(|j| (ext[j] - ext[j - 1]).max(ext[j + 1] - ext[j]))
+            .collect();
+        if !opts.consider_endpoints && ext.len() >= 4 {
+            sorted[0] = ext[2] - ext[1];
+            sorted[n - 1] = ext[n] - ext[n - 1];
+        }
+        let max_sigma = hi - lo;
+        let min_sigma = if opts.consider_magic_clip {
+            let kernels = n + usize::from(prior);
+            (hi - lo) / (100f64).min(1.0 + kernels as f64)
+        } else {
+            1e-12
+        };
+        for (j, &i) in order.iter().enumerate() {
+            sigma[i] = sorted[j].clamp(min_sigma, max_sigma);
+        }
+    }
+    if prior {
+        mu.push(0.5 * (lo + hi));
+        sigma.push(hi - lo);
+    }
+    let log_mass = mu
+        .iter()
+        .zip(&sigma)
+        .map(|(m, s)| truncnorm::log_gauss_mass((lo - m) / s, (hi - m) / s))
+        .collect();
+    Kernels::Numeric {
+        space,
+        mu,
+        sigma,
+        log_mass,
+    }
+}
+
+fn categorical_kernels(
+    n_choices: usize,
+    obs: &[f64],
+    prior: bool,
+    opts: &ParzenOptions,
+) -> Kernels {
+    if obs.is_empty() {
+        return Kernels::Categorical {
+            weights: vec![vec![1.0 / n_choices as f64; n_choices]],
+        };
+    }
+    // Every choice gets prior_weight / kernels, the observed one 1 more; rows normalised.
+    let kernels = obs.len() + usize::from(prior);
+    let fill = opts.prior_weight / kernels as f64;
+    let mut weights: Vec<Vec<f64>> = obs
+        .iter()
+        .map(|&c| {
+            let mut row = vec![fill; n_choices];
+            row[(c as usize).min(n_choices - 1)] += 1.0;
+            row
+        })
+        .collect();
+    if prior {
+        weights.push(vec![fill; n_choices]);
+    }
+    for row in &mut weights {
+        let s: f64 = row.iter().sum();
+        for p in row.iter_mut() {
+            // A prior of weight 0 leaves its row empty: make it uniform instead of NaN.
+            *p = if s > 0.0 {
+                *p / s
+            } else {
+                1.0 / n_choices as f64
+            };
+        }
+    }
+    Kernels::Categorical { weights }
+}

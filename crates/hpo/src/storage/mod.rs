@@ -1,0 +1,108 @@
+//! Where studies live. A [`Storage`] records [`JournalOp`]s and serves the [`Replay`] they build:
+//! [`InMemoryStorage`] for one process, [`JournalStorage`] for an append-only file in Optuna's
+//! JournalStorage format that survives kills and is shared between processes.
+
+mod format;
+mod journal;
+mod lock;
+mod memory;
+mod replay;
+
+use std::sync::Arc;
+
+use serde_json::{Map, Value};
+
+pub use journal::JournalStorage;
+pub use memory::InMemoryStorage;
+pub use replay::{Committed, JournalOp, Replay, StudyRecord, TrialTemplate};
+
+use crate::error::Result;
+use crate::frozen::{Direction, FrozenTrial};
+
+/// A store of studies and trials, safe to share between threads.
+pub trait Storage: Send + Sync {
+    /// Catches up with other writers, checks `op` against the current state and, if accepted,
+    /// records and applies it. A refused operation changes nothing and returns its error.
+    fn commit(&self, op: JournalOp) -> Result<Committed>;
+
+    /// Catches up with other writers and calls `f` with the current state.
+    fn view(&self, f: &mut dyn FnMut(&Replay)) -> Result<()>;
+}
+
+impl dyn Storage + '_ {
+    /// Runs `f` on the current state and returns its result.
+    pub fn read<T>(&self, f: impl FnOnce(&Replay) -> T) -> Result<T> {
+        let mut f = Some(f);
+        let mut out = None;
+        self.view(&mut |r| {
+            if let Some(f) = f.take() {
+                out = Some(f(r));
+            }
+        })?;
+        Ok(out.expect("view calls its closure once"))
+    }
+
+    /// The id and direction of the study named `name`, if it exists.
+    pub fn find_study(&self, name: &str) -> Result<Option<(usize, Direction)>> {
+        self.read(|r| {
+            r.studies().find(|s| s.name == name).map(|s| {
+                (
+                    s.study_id,
+                    s.directions.first().copied().unwrap_or(Direction::Minimize),
+                )
+            })
+        })
+    }
+
+    /// A study's trials by number.
+    pub fn trials(&self, study_id: usize) -> Result<Vec<Arc<FrozenTrial>>> {
+        self.read(|r| r.trials(study_id))?
+    }
+
+    /// One trial by id.
+    pub fn trial(&self, trial_id: usize) -> Result<Arc<FrozenTrial>> {
+        self.read(|r| r.trial(trial_id).cloned())?
+    }
+
+    /// A study's user attributes.
+    pub fn study_user_attrs(&self, study_id: usize) -> Result<Map<String, Value>> {
+        self.read(|r| r.study(study_id).map(|s| s.user_attrs.clone()))?
+    }
+}
+
+/// The current time as Optuna 5 writes it: ISO 8601 with microseconds and a UTC offset.
+pub(crate) fn now_iso() -> String {
+    chrono::Utc::now()
+        .format("%Y-%m-%dT%H:%M:%S%.6f+00:00")
+        .to_string()
+}
+
+/// A random worker id prefix in the shape Optuna uses (a UUID 4 and a dash).
+pub(crate) fn worker_prefix() -> String {
+    use rand::{RngExt, SeedableRng};
+    let seed = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64)
+        ^ (u64::from(std::process::id()) << 32);
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
+    let mut b: [u8; 16] = rng.random();
+    b[6] = (b[6] & 0x0f) | 0x40;
+    b[8] = (b[8] & 0x3f) | 0x80;
+    let h: String = b.iter().map(|x| format!("{x:02x}")).collect();
+    format!(
+        "{}-{}-{}-{}-{}-",
+        &h[0..8],
+        &h[8..12],
+        &h[12..16],
+        &h[16..20],
+        &h[20..32]
+    )
+}
+
+/// A number for the calling thread, to finish a worker id as Optuna does.
+pub(crate) fn thread_number() -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    std::thread::current().id().hash(&mut h);
+    h.finish() >> 16
+}
