@@ -514,3 +514,66 @@ pub fn py_float_repr(x: f64) -> String {
         format!("{mantissa}e{sign}{:02}", exp.abs())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn floats_print_as_python_repr() {
+        for (x, s) in [
+            (-10.0, "-10.0"),
+            (1e-5, "1e-05"),
+            (0.01, "0.01"),
+            (1.0, "1.0"),
+            (1e16, "1e+16"),
+            (0.0001, "0.0001"),
+            (123.456, "123.456"),
+        ] {
+            assert_eq!(py_float_repr(x), s);
+        }
+    }
+
+    #[test]
+    fn optuna_json_round_trips_byte_for_byte() {
+        for text in [
+            r#"{"name": "FloatDistribution", "attributes": {"step": null, "low": 1e-05, "high": 1.0, "log": true}}"#,
+            r#"{"name": "FloatDistribution", "attributes": {"step": 0.01, "low": 0.8, "high": 1.0, "log": false}}"#,
+            r#"{"name": "IntDistribution", "attributes": {"log": false, "step": 64, "low": 64, "high": 2048}}"#,
+            r#"{"name": "CategoricalDistribution", "attributes": {"choices": ["tanh", "relu"]}}"#,
+        ] {
+            assert_eq!(
+                Distribution::from_optuna_json(text)
+                    .unwrap()
+                    .to_optuna_json(),
+                text
+            );
+        }
+    }
+
+    #[test]
+    fn invalid_distributions_are_refused_with_the_reason() {
+        let e = FloatDistribution::new("lr", 1.0, 0.5, false, None)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("lr") && e.contains("above"), "{e}");
+        let e = FloatDistribution::new("lr", 0.0, 1.0, true, None)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("low > 0"), "{e}");
+        assert!(FloatDistribution::new("x", 0.0, 1.0, true, Some(0.1)).is_err());
+        assert!(IntDistribution::new("n", 1, 10, true, 2).is_err());
+        assert!(IntDistribution::new("n", 1, 10, false, 0).is_err());
+        assert!(CategoricalDistribution::new("c", vec![]).is_err());
+        // high is lowered onto the grid, as Optuna does.
+        assert_eq!(IntDistribution::new("n", 0, 10, false, 3).unwrap().high, 9);
+        assert!(
+            (FloatDistribution::new("x", 0.0, 1.0, false, Some(0.3))
+                .unwrap()
+                .high
+                - 0.9)
+                .abs()
+                < 1e-12
+        );
+    }
+}

@@ -41,8 +41,7 @@ fn protect_nonfinite(line: &str) -> String {
             .find(|t| rest.starts_with(t));
         match token {
             Some(t) => {
-                out.push('"');
-                out.push(NONFINITE);
+                out.push_str("\"\\u0001");
                 out.push_str(t);
                 out.push('"');
                 rest = &rest[t.len()..];
@@ -86,7 +85,7 @@ fn as_f64(v: &Value) -> Option<f64> {
     }
 }
 
-/// Encodes one operation as a journal line (without the newline).
+/// Encodes one operation as a journal line (without the newline) written by `worker_id`.
 pub fn encode(op: &JournalOp, worker_id: &str) -> String {
     let mut fields: Vec<(&str, Value)> = Vec::new();
     let code = match op {
@@ -308,7 +307,7 @@ fn attrs(obj: &Map<String, Value>, key: &str) -> Result<Map<String, Value>, Stri
     }
 }
 
-/// Decodes one journal line; the error says what is wrong with it.
+/// Decodes one journal line into its operation and worker id; the error says what is wrong.
 pub fn decode(line: &str) -> Result<(JournalOp, String), String> {
     let value: Value =
         serde_json::from_str(&protect_nonfinite(line)).map_err(|e| format!("not JSON: {e}"))?;
@@ -478,4 +477,46 @@ pub fn decode(line: &str) -> Result<(JournalOp, String), String> {
         other => return Err(format!("unknown op_code {other} (allowed 0-9)")),
     };
     Ok((op, worker))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nonfinite_tokens_survive_a_round_trip_but_strings_are_untouched() {
+        let line = r#"{"op_code":7,"worker_id":"NaN-Infinity","trial_id":0,"step":1,"intermediate_value":-Infinity}"#;
+        let (op, worker) = decode(line).unwrap();
+        assert_eq!(worker, "NaN-Infinity");
+        let JournalOp::SetIntermediate { value, .. } = op else {
+            panic!("{op:?}")
+        };
+        assert_eq!(value, f64::NEG_INFINITY);
+        assert_eq!(encode(&op, &worker), line);
+        let nan = r#"{"op_code":6,"worker_id":"w","trial_id":2,"state":1,"values":[NaN],"datetime_complete":"t"}"#;
+        let (op, _) = decode(nan).unwrap();
+        assert_eq!(encode(&op, "w"), nan);
+    }
+
+    #[test]
+    fn decode_names_what_is_wrong() {
+        assert!(
+            decode("{\"op_code\":12,\"worker_id\":\"w\"}")
+                .unwrap_err()
+                .contains("unknown op_code 12")
+        );
+        assert!(
+            decode("{\"op_code\":5,\"worker_id\":\"w\",\"trial_id\":0}")
+                .unwrap_err()
+                .contains("missing field `distribution`")
+        );
+        assert!(decode("not json").unwrap_err().contains("not JSON"));
+        assert!(
+            decode(
+                "{\"op_code\":6,\"worker_id\":\"w\",\"trial_id\":0,\"state\":9,\"values\":null}"
+            )
+            .unwrap_err()
+            .contains("state 9")
+        );
+    }
 }

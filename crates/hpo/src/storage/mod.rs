@@ -12,6 +12,7 @@ use std::sync::Arc;
 
 use serde_json::{Map, Value};
 
+pub use format::{decode as decode_line, encode as encode_line};
 pub use journal::JournalStorage;
 pub use memory::InMemoryStorage;
 pub use replay::{Committed, JournalOp, Replay, StudyRecord, TrialTemplate};
