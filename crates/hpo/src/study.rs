@@ -91,9 +91,21 @@ impl StudyBuilder {
         self
     }
 
+    /// The sampler, chosen at run time (e.g. from a command-line flag).
+    pub fn shared_sampler(mut self, sampler: Arc<dyn Sampler>) -> Self {
+        self.sampler = Some(sampler);
+        self
+    }
+
     /// The pruner.
     pub fn pruner(mut self, pruner: impl Pruner + 'static) -> Self {
         self.pruner = Some(Arc::new(pruner));
+        self
+    }
+
+    /// The pruner, chosen at run time.
+    pub fn shared_pruner(mut self, pruner: Arc<dyn Pruner>) -> Self {
+        self.pruner = Some(pruner);
         self
     }
 

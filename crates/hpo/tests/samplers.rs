@@ -1,0 +1,257 @@
+//! Samplers: every distribution's draws honour bounds, log scale and steps; seeded runs repeat;
+//! TPE beats random search on Branin and Hartmann-6.
+
+use std::sync::Arc;
+
+use hpo::sampler::tpe::TpeOptions;
+use hpo::test_functions::{self, TestFunction};
+use hpo::{NopPruner, RandomSampler, Sampler, Study, TpeSampler};
+
+fn samplers(seed: u64) -> Vec<(&'static str, Box<dyn Fn() -> Study>)> {
+    let study = |s: Arc<dyn Sampler>| {
+        Study::builder()
+            .pruner(NopPruner)
+            .shared_sampler(s)
+            .build()
+            .unwrap()
+    };
+    let tpe = move |multivariate| {
+        Arc::new(TpeSampler::new(TpeOptions {
+            seed: Some(seed),
+            n_startup_trials: 5,
+            multivariate,
+            ..TpeOptions::default()
+        }))
+    };
+    vec![
+        (
+            "random",
+            Box::new(move || study(Arc::new(RandomSampler::new(seed)))),
+        ),
+        ("tpe", Box::new(move || study(tpe(false)))),
+        ("tpe-multivariate", Box::new(move || study(tpe(true)))),
+    ]
+}
+
+#[test]
+fn every_distribution_honours_bounds_log_scale_and_steps() {
+    for (label, make) in samplers(11) {
+        let study = make();
+        study
+            .optimize(
+                |t| {
+                    let u = t.suggest_float("u", -2.0, 3.0)?;
+                    let l = t.suggest_float_log("l", 1e-4, 1.0)?;
+                    let s = t.suggest_float_step("s", 0.1, 1.0, 0.15)?;
+                    let i = t.suggest_int("i", -3, 4)?;
+                    let il = t.suggest_int_log("il", 1, 1000)?;
+                    let is = t.suggest_int_step("is", 2, 20, 3)?;
+                    let c = t.suggest_categorical("c", &[1i64, 5, 9])?;
+                    // Pull TPE somewhere inside, so it does not only sample the prior.
+                    Ok((u - 1.0).abs()
+                        + (l.log10() + 2.0).abs()
+                        + s
+                        + (i as f64 - 1.0).abs()
+                        + il as f64 / 1000.0
+                        + is as f64 / 20.0
+                        + c as f64 / 9.0)
+                },
+                300,
+                1,
+            )
+            .unwrap();
+        let trials = study.trials().unwrap();
+        let vals = |k: &str| -> Vec<f64> {
+            trials
+                .iter()
+                .map(|t| t.param(k).unwrap().as_f64().unwrap())
+                .collect()
+        };
+        assert!(
+            vals("u").iter().all(|v| (-2.0..=3.0).contains(v)),
+            "{label}"
+        );
+        assert!(
+            vals("l").iter().all(|v| (1e-4..=1.0).contains(v)),
+            "{label}"
+        );
+        for v in vals("s") {
+            let k = (v - 0.1) / 0.15;
+            assert!(
+                (0.1..=1.0).contains(&v) && (k - k.round()).abs() < 1e-9,
+                "{label}: s = {v}"
+            );
+        }
+        assert!(
+            vals("i")
+                .iter()
+                .all(|v| (-3.0..=4.0).contains(v) && v.fract() == 0.0),
+            "{label}"
+        );
+        assert!(
+            vals("il")
+                .iter()
+                .all(|v| (1.0..=1000.0).contains(v) && v.fract() == 0.0),
+            "{label}"
+        );
+        // high 20 is lowered onto the grid 2, 5, …, 20.
+        assert!(
+            vals("is")
+                .iter()
+                .all(|v| (2.0..=20.0).contains(v) && (*v as i64 - 2) % 3 == 0),
+            "{label}"
+        );
+        assert!(
+            vals("c").iter().all(|v| [1.0, 5.0, 9.0].contains(v)),
+            "{label}"
+        );
+        if label == "random" {
+            // Uniform in the logarithm: half the draws below the geometric mean 1e-2, and
+            // about a third below 1e-3 (of a 4-decade range, ⅓ of 3 decades = ¼ of the range).
+            let l = vals("l");
+            let below = |x: f64| l.iter().filter(|v| **v < x).count() as f64 / l.len() as f64;
+            assert!(
+                (below(1e-2) - 0.5).abs() < 0.1,
+                "log-uniform: {}",
+                below(1e-2)
+            );
+            assert!(
+                (below(1e-3) - 0.25).abs() < 0.08,
+                "log-uniform: {}",
+                below(1e-3)
+            );
+            // Every grid point of a stepped parameter is drawn, the end points included.
+            let s = vals("s");
+            for k in 0..=6 {
+                let p = 0.1 + 0.15 * k as f64;
+                assert!(
+                    s.iter().any(|v| (v - p).abs() < 1e-9),
+                    "grid point {p} never drawn"
+                );
+            }
+            let il = vals("il");
+            assert!(il.contains(&1.0) && il.iter().filter(|v| **v <= 10.0).count() > 50);
+            let c = vals("c");
+            for choice in [1.0, 5.0, 9.0] {
+                let share = c.iter().filter(|v| **v == choice).count() as f64 / c.len() as f64;
+                assert!((share - 1.0 / 3.0).abs() < 0.1, "choice {choice}: {share}");
+            }
+        }
+    }
+}
+
+fn params_sequence(study: &Study) -> Vec<String> {
+    study
+        .trials()
+        .unwrap()
+        .iter()
+        .map(|t| format!("{:?} {:?}", t.params, t.value()))
+        .collect()
+}
+
+#[test]
+fn seeded_runs_with_one_job_repeat_exactly() {
+    for (label, _) in samplers(0) {
+        let run = |seed: u64| {
+            let (_, make) = samplers(seed)
+                .into_iter()
+                .find(|(l, _)| *l == label)
+                .unwrap();
+            let study = make();
+            study
+                .optimize(test_functions::MIXED.objective, 30, 1)
+                .unwrap();
+            params_sequence(&study)
+        };
+        assert_eq!(run(5), run(5), "{label}");
+        assert_ne!(run(5), run(6), "{label}");
+    }
+}
+
+fn median_best(f: TestFunction, sampler: &str, seeds: u64, trials: usize) -> f64 {
+    let mut best: Vec<f64> = (0..seeds)
+        .map(|seed| {
+            let study = Study::builder().pruner(NopPruner).build_with(sampler, seed);
+            study.optimize(f.objective, trials, 1).unwrap();
+            study.best_value().unwrap().unwrap()
+        })
+        .collect();
+    best.sort_by(f64::total_cmp);
+    let n = best.len();
+    if n % 2 == 1 {
+        best[n / 2]
+    } else {
+        0.5 * (best[n / 2 - 1] + best[n / 2])
+    }
+}
+
+trait BuildWith {
+    fn build_with(self, sampler: &str, seed: u64) -> Study;
+}
+
+impl BuildWith for hpo::StudyBuilder {
+    fn build_with(self, sampler: &str, seed: u64) -> Study {
+        match sampler {
+            "random" => self.sampler(RandomSampler::new(seed)),
+            "tpe" => self.sampler(TpeSampler::seeded(seed)),
+            _ => self.sampler(TpeSampler::new(TpeOptions {
+                seed: Some(seed),
+                multivariate: true,
+                ..TpeOptions::default()
+            })),
+        }
+        .build()
+        .unwrap()
+    }
+}
+
+fn assert_tpe_beats_random(f: TestFunction, seeds: u64) {
+    let random = median_best(f, "random", seeds, 100);
+    let tpe = median_best(f, "tpe", seeds, 100);
+    eprintln!(
+        "{}: median best over {seeds} seeds at 100 trials: TPE {tpe:.5}, random {random:.5}",
+        f.name
+    );
+    assert!(
+        tpe < random,
+        "{}: TPE {tpe} did not beat random {random}",
+        f.name
+    );
+    assert!(tpe >= f.minimum - 1e-9);
+}
+
+#[test]
+fn tpe_beats_random_on_branin_over_20_seeds() {
+    assert_tpe_beats_random(test_functions::BRANIN, 20);
+}
+
+#[test]
+fn tpe_beats_random_on_hartmann6_over_20_seeds() {
+    assert_tpe_beats_random(test_functions::HARTMANN6, 20);
+}
+
+#[test]
+fn multivariate_tpe_also_beats_random_on_hartmann6() {
+    let f = test_functions::HARTMANN6;
+    let random = median_best(f, "random", 10, 100);
+    let mv = median_best(f, "tpe-multivariate", 10, 100);
+    eprintln!("hartmann6, 10 seeds: multivariate TPE {mv:.5}, random {random:.5}");
+    assert!(
+        mv < random,
+        "multivariate TPE {mv} did not beat random {random}"
+    );
+}
+
+#[test]
+fn test_functions_have_their_known_minima() {
+    use std::f64::consts::PI;
+    for (x1, x2) in [(-PI, 12.275), (PI, 2.275), (9.424_78, 2.475)] {
+        assert!((test_functions::branin(x1, x2) - test_functions::BRANIN.minimum).abs() < 1e-5);
+    }
+    let x = [0.20169, 0.150011, 0.476874, 0.275332, 0.311652, 0.6573];
+    assert!((test_functions::hartmann6(&x) - test_functions::HARTMANN6.minimum).abs() < 1e-5);
+    assert!(
+        test_functions::by_name("rosenbrock").is_some()
+            && test_functions::by_name("nope").is_none()
+    );
+}
