@@ -618,7 +618,7 @@ fn process_alive(pid: u64) -> bool {
         // The state follows the parenthesised command name.
         Ok(stat) => stat
             .rsplit_once(')')
-            .is_none_or(|(_, rest)| rest.trim_start().chars().next() != Some('Z')),
+            .is_none_or(|(_, rest)| !rest.trim_start().starts_with('Z')),
         Err(_) => false,
     }
 }

@@ -7,7 +7,10 @@ use hpo::sampler::tpe::TpeOptions;
 use hpo::test_functions::{self, TestFunction};
 use hpo::{NopPruner, RandomSampler, Sampler, Study, TpeSampler};
 
-fn samplers(seed: u64) -> Vec<(&'static str, Box<dyn Fn() -> Study>)> {
+/// A labelled way to make a fresh study.
+type MakeStudy = (&'static str, Box<dyn Fn() -> Study>);
+
+fn samplers(seed: u64) -> Vec<MakeStudy> {
     let study = |s: Arc<dyn Sampler>| {
         Study::builder()
             .pruner(NopPruner)
@@ -254,4 +257,47 @@ fn test_functions_have_their_known_minima() {
         test_functions::by_name("rosenbrock").is_some()
             && test_functions::by_name("nope").is_none()
     );
+}
+
+/// Optuna's split of finished trials into "below" (the γ best) and "above", with pruned trials
+/// ranked by how far they got and running trials (the constant liar's) always above.
+#[test]
+fn tpe_split_ranks_complete_then_pruned_and_puts_running_trials_above() {
+    use hpo::sampler::tpe::split_trials;
+    use hpo::{Direction, FrozenTrial, TrialState};
+    let mk = |n: usize, state: TrialState, value: Option<f64>, reports: &[(i64, f64)]| {
+        let mut t = FrozenTrial::new(n, n, state);
+        t.values = value.map(|v| vec![v]);
+        t.intermediate_values = reports.iter().copied().collect();
+        t
+    };
+    use TrialState::*;
+    let trials = [
+        mk(0, Complete, Some(5.0), &[]),
+        mk(1, Complete, Some(1.0), &[]),
+        mk(2, Complete, Some(3.0), &[]),
+        mk(3, Pruned, None, &[(2, 0.5)]),
+        mk(4, Pruned, None, &[(5, 9.0)]),
+        mk(5, Pruned, None, &[]),
+        mk(6, Running, None, &[]),
+    ];
+    let refs: Vec<&FrozenTrial> = trials.iter().collect();
+    let numbers = |v: Vec<&FrozenTrial>| v.iter().map(|t| t.number).collect::<Vec<_>>();
+    let (below, above) = split_trials(&refs, 4, Direction::Minimize);
+    // All three complete trials, then the pruned trial that got furthest (step 5).
+    assert_eq!(numbers(below), [0, 1, 2, 4]);
+    assert_eq!(numbers(above), [3, 5, 6]);
+    let (below, above) = split_trials(&refs, 2, Direction::Minimize);
+    assert_eq!(numbers(below), [1, 2]);
+    assert_eq!(numbers(above), [0, 3, 4, 5, 6]);
+    let (below, _) = split_trials(&refs, 2, Direction::Maximize);
+    assert_eq!(numbers(below), [0, 2]);
+    // Among pruned trials at the same step, the better last report ranks first.
+    let same_step = [
+        mk(0, Pruned, None, &[(1, 4.0)]),
+        mk(1, Pruned, None, &[(1, 2.0)]),
+    ];
+    let refs: Vec<&FrozenTrial> = same_step.iter().collect();
+    assert_eq!(numbers(split_trials(&refs, 1, Direction::Minimize).0), [1]);
+    assert_eq!(numbers(split_trials(&refs, 1, Direction::Maximize).0), [0]);
 }

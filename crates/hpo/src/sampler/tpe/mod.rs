@@ -178,12 +178,11 @@ impl TpeSampler {
     }
 }
 
-/// A running trial's parameters including the relative sample it recorded, if any.
-fn effective_params(t: &FrozenTrial, space: &[(&str, &Distribution)]) -> BTreeMap<String, f64> {
-    let mut params = t.params.clone();
-    if t.state != TrialState::Running {
-        return params;
-    }
+/// The relative sample a running trial recorded (`tpe:relative_params:N`), in internal values.
+fn recorded_relative_params(
+    t: &FrozenTrial,
+    space: &[(&str, &Distribution)],
+) -> BTreeMap<String, f64> {
     let mut chunks: Vec<(usize, &str)> = t
         .system_attrs
         .iter()
@@ -196,6 +195,7 @@ fn effective_params(t: &FrozenTrial, space: &[(&str, &Distribution)]) -> BTreeMa
             Some((i, v.as_str()?))
         })
         .collect();
+    let mut params = BTreeMap::new();
     if chunks.is_empty() {
         return params;
     }
@@ -203,9 +203,6 @@ fn effective_params(t: &FrozenTrial, space: &[(&str, &Distribution)]) -> BTreeMa
     let text: String = chunks.iter().map(|(_, s)| *s).collect();
     if let Ok(Value::Object(map)) = serde_json::from_str::<Value>(&text) {
         for (name, d) in space {
-            if params.contains_key(*name) {
-                continue;
-            }
             if let Some(internal) = map.get(*name).and_then(|v| internal_from_json(d, v)) {
                 params.insert((*name).to_owned(), internal);
             }
@@ -225,14 +222,26 @@ fn internal_from_json(d: &Distribution, v: &Value) -> Option<f64> {
     d.to_internal(&value).ok()
 }
 
-/// Internal values per parameter of the trials that have every parameter of `space`.
+/// Internal values per parameter of the trials that have every parameter of `space` (a running
+/// trial also by the relative sample it recorded).
 fn observations(trials: &[&FrozenTrial], space: &[(&str, &Distribution)]) -> Vec<Vec<f64>> {
-    let mut obs = vec![Vec::new(); space.len()];
+    let mut obs = vec![Vec::with_capacity(trials.len()); space.len()];
+    let mut row = Vec::with_capacity(space.len());
     for t in trials {
-        let params = effective_params(t, space);
-        let row: Option<Vec<f64>> = space.iter().map(|(n, _)| params.get(*n).copied()).collect();
-        if let Some(row) = row {
-            for (o, v) in obs.iter_mut().zip(row) {
+        let recorded = if t.state == TrialState::Running {
+            recorded_relative_params(t, space)
+        } else {
+            BTreeMap::new()
+        };
+        row.clear();
+        for (name, _) in space {
+            match t.params.get(*name).or_else(|| recorded.get(*name)) {
+                Some(&v) => row.push(v),
+                None => break,
+            }
+        }
+        if row.len() == space.len() {
+            for (o, &v) in obs.iter_mut().zip(&row) {
                 o.push(v);
             }
         }

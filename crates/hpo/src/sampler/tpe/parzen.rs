@@ -158,17 +158,23 @@ impl ParzenEstimator {
     pub fn log_pdf(&self, points: &[Vec<f64>]) -> Vec<f64> {
         let nk = self.weights.len();
         // acc[i * nk + k]: ln(weight_k · kernel_k(point_i)).
+        let log_weights: Vec<f64> = self.weights.iter().map(|w| w.ln()).collect();
         let mut acc: Vec<f64> = Vec::with_capacity(points.len() * nk);
         for _ in points {
-            acc.extend(self.weights.iter().map(|w| w.ln()));
+            acc.extend_from_slice(&log_weights);
         }
         for (p, kern) in self.kernels.iter().enumerate() {
             match kern {
                 Kernels::Categorical { weights } => {
+                    // ln weights[k][c], per choice c, computed once.
+                    let n_choices = weights.first().map_or(0, Vec::len);
+                    let by_choice: Vec<Vec<f64>> = (0..n_choices)
+                        .map(|c| weights.iter().map(|row| row[c].ln()).collect())
+                        .collect();
                     for (i, x) in points.iter().enumerate() {
-                        let c = x[p] as usize;
-                        for (k, row) in weights.iter().enumerate() {
-                            acc[i * nk + k] += row[c].ln();
+                        let column = &by_choice[(x[p] as usize).min(n_choices - 1)];
+                        for (a, b) in acc[i * nk..(i + 1) * nk].iter_mut().zip(column) {
+                            *a += b;
                         }
                     }
                 }
@@ -194,8 +200,10 @@ impl ParzenEstimator {
                         }
                     }
                     Some(step) => {
-                        // The probability of the cell [x − step/2, x + step/2]; repeated values
-                        // (frequent among candidates) are computed once.
+                        // The probability of the cell [x − step/2, x + step/2]. Candidates
+                        // repeat grid values and kernels repeat (centre, bandwidth) pairs, so
+                        // each distinct pair of them is computed once (as Optuna does).
+                        let (kinds, kind_of) = distinct_kernels(mu, sigma, log_mass);
                         let mut cache: Vec<(f64, Vec<f64>)> = Vec::new();
                         for (i, x) in points.iter().enumerate() {
                             let v = x[p];
@@ -207,20 +215,19 @@ impl ParzenEstimator {
                                     } else {
                                         (v - step / 2.0, v + step / 2.0)
                                     };
-                                    let row = (0..nk)
-                                        .map(|k| {
-                                            truncnorm::log_gauss_mass(
-                                                (l - mu[k]) / sigma[k],
-                                                (r - mu[k]) / sigma[k],
-                                            ) - log_mass[k]
+                                    let row = kinds
+                                        .iter()
+                                        .map(|&(m, s, lm)| {
+                                            truncnorm::log_gauss_mass((l - m) / s, (r - m) / s) - lm
                                         })
                                         .collect();
                                     cache.push((v, row));
                                     cache.len() - 1
                                 }
                             };
-                            for (a, b) in acc[i * nk..(i + 1) * nk].iter_mut().zip(&cache[idx].1) {
-                                *a += b;
+                            let per_kind = &cache[idx].1;
+                            for (a, &kind) in acc[i * nk..(i + 1) * nk].iter_mut().zip(&kind_of) {
+                                *a += per_kind[kind];
                             }
                         }
                     }
@@ -233,10 +240,37 @@ impl ParzenEstimator {
                 if m == f64::NEG_INFINITY {
                     return m;
                 }
-                m + row.iter().map(|v| (v - m).exp()).sum::<f64>().ln()
+                // Terms below e⁻⁵⁰ of the largest change nothing at double precision.
+                let sum: f64 = row
+                    .iter()
+                    .map(|v| v - m)
+                    .filter(|d| *d > -50.0)
+                    .map(f64::exp)
+                    .sum();
+                m + sum.ln()
             })
             .collect()
     }
+}
+
+/// The distinct (centre, bandwidth, log-mass) kernels and, per kernel, the index of its kind.
+fn distinct_kernels(
+    mu: &[f64],
+    sigma: &[f64],
+    log_mass: &[f64],
+) -> (Vec<(f64, f64, f64)>, Vec<usize>) {
+    let mut order: Vec<usize> = (0..mu.len()).collect();
+    order.sort_by(|&a, &b| mu[a].total_cmp(&mu[b]).then(sigma[a].total_cmp(&sigma[b])));
+    let mut kinds: Vec<(f64, f64, f64)> = Vec::new();
+    let mut kind_of = vec![0; mu.len()];
+    for k in order {
+        match kinds.last() {
+            Some(&(m, s, _)) if m == mu[k] && s == sigma[k] => {}
+            _ => kinds.push((mu[k], sigma[k], log_mass[k])),
+        }
+        kind_of[k] = kinds.len() - 1;
+    }
+    (kinds, kind_of)
 }
 
 fn numeric_kernels(space: NumericSpace, obs: &[f64], prior: bool, opts: &ParzenOptions) -> Kernels {

@@ -52,10 +52,17 @@ pub fn log_gauss_mass(a: f64, b: f64) -> f64 {
     } else if a > 0.0 {
         log_gauss_mass(-b, -a)
     } else {
-        // Both tails outside [a, b] are at most one half each.
-        let left = 0.5 * libm::erfc(-a * FRAC_1_SQRT_2);
-        let right = 0.5 * libm::erfc(b * FRAC_1_SQRT_2);
-        (-left - right).ln_1p()
+        // Both tails outside [a, b] are at most one half each; beyond 8.5 standard deviations
+        // a tail is below 1e-17 and leaves ln(1 − tail) = 0 at double precision (this spares
+        // most kernels' normalisers the error function).
+        let tail = |z: f64| {
+            if z > 8.5 {
+                0.0
+            } else {
+                0.5 * libm::erfc(z * FRAC_1_SQRT_2)
+            }
+        };
+        (-tail(-a) - tail(b)).ln_1p()
     }
 }
 
