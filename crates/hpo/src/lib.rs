@@ -12,6 +12,8 @@
 //! [`Study::optimize`] runs trials on threads; failures and panics of the objective fail their
 //! trial only. [`test_functions`] holds standard objectives for checking samplers.
 
+#![warn(missing_docs)]
+
 pub mod distributions;
 pub mod error;
 pub mod frozen;

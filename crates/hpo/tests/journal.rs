@@ -3,7 +3,7 @@
 //! ignored test `child_entry` with the role in environment variables.
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command};
+use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -36,6 +36,8 @@ fn spawn_child(role: &str, journal: &Path, tag: &str) -> Child {
         .env("HPO_CHILD_ROLE", role)
         .env("HPO_CHILD_JOURNAL", journal)
         .env("HPO_CHILD_TAG", tag)
+        // The child's test harness would print its own summary among the parent's.
+        .stdout(Stdio::null())
         .spawn()
         .unwrap()
 }

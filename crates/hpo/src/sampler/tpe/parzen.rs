@@ -61,6 +61,8 @@ pub struct ParzenEstimator {
     pub weights: Vec<f64>,
     /// Per parameter, in the search space's order, its kernels.
     pub kernels: Vec<Kernels>,
+    /// Whether the last kernel is the prior (wide enough that no point is far from it).
+    has_prior: bool,
 }
 
 impl ParzenEstimator {
@@ -98,7 +100,11 @@ impl ParzenEstimator {
                 }
             })
             .collect();
-        Self { weights, kernels }
+        Self {
+            weights,
+            kernels,
+            has_prior: prior,
+        }
     }
 
     /// Draws `n` points (internal values, one row per point).
@@ -218,7 +224,14 @@ impl ParzenEstimator {
                                     let row = kinds
                                         .iter()
                                         .map(|&(m, s, lm)| {
-                                            truncnorm::log_gauss_mass((l - m) / s, (r - m) / s) - lm
+                                            let (a, b) = ((l - m) / s, (r - m) / s);
+                                            // A cell 40 bandwidths out has mass below e⁻⁸⁰⁰:
+                                            // beside the prior kernel's share it is nothing.
+                                            if self.has_prior && (a > 40.0 || b < -40.0) {
+                                                f64::NEG_INFINITY
+                                            } else {
+                                                truncnorm::log_gauss_mass(a, b) - lm
+                                            }
                                         })
                                         .collect();
                                     cache.push((v, row));
@@ -240,11 +253,11 @@ impl ParzenEstimator {
                 if m == f64::NEG_INFINITY {
                     return m;
                 }
-                // Terms below e⁻⁵⁰ of the largest change nothing at double precision.
+                // A term below e⁻³⁷ (1e-16) of the largest is under its rounding error.
                 let sum: f64 = row
                     .iter()
                     .map(|v| v - m)
-                    .filter(|d| *d > -50.0)
+                    .filter(|d| *d > -37.0)
                     .map(f64::exp)
                     .sum();
                 m + sum.ln()
