@@ -191,9 +191,13 @@ impl FloatDistribution {
             if !(s > 0.0 && s.is_finite()) {
                 return Err(invalid(param, format!("step must be positive, got {s}")));
             }
-            // Optuna lowers `high` onto the grid low + k·step.
+            // Optuna lowers `high` onto the grid low + k·step (a `high` on the grid already,
+            // up to rounding, is kept as given).
             let k = ((high - low) / s + 1e-9).floor();
-            high = low + k * s;
+            let on_grid = low + k * s;
+            if (on_grid - high).abs() > 1e-9 * high.abs().max(s) {
+                high = on_grid;
+            }
         }
         Ok(Self {
             low,

@@ -11,6 +11,43 @@
 //!
 //! [`Study::optimize`] runs trials on threads; failures and panics of the objective fail their
 //! trial only. [`test_functions`] holds standard objectives for checking samplers.
+//!
+//! ```
+//! use hpo::{Direction, JournalStorage, MedianPruner, Study, TpeSampler, TrialError, TrialState};
+//! # let dir = tempfile::tempdir().unwrap();
+//! # let path = dir.path().join("study.log");
+//! let study = Study::builder()
+//!     .name("demo")
+//!     .direction(Direction::Minimize)
+//!     .storage(JournalStorage::open(&path)?) // resumable, shareable, Optuna-readable
+//!     .sampler(TpeSampler::seeded(1))
+//!     .pruner(MedianPruner::default())
+//!     .load_if_exists(true)
+//!     .build()?;
+//! let progress = |s: &Study, t: &hpo::FrozenTrial| {
+//!     let pruned = s.trials().map_or(0, |ts| ts.iter().filter(|t| t.state == TrialState::Pruned).count());
+//!     eprintln!("trial {} {:?}, best {:?}, pruned {pruned}", t.number, t.state, s.best_value());
+//! };
+//! study.optimize_with_callback(
+//!     |t| {
+//!         let x = t.suggest_float("x", -5.0, 5.0)?;
+//!         let lr = t.suggest_float_log("lr", 1e-5, 1e-1)?;
+//!         for step in 0..3 {
+//!             t.report(x * x + step as f64, step)?;
+//!             if t.should_prune()? {
+//!                 return Err(TrialError::Pruned);
+//!             }
+//!         }
+//!         Ok(x * x + (lr.log10() + 3.0).powi(2))
+//!     },
+//!     40,
+//!     1,
+//!     &progress,
+//! )?;
+//! assert_eq!(study.trials()?.len(), 40);
+//! assert!(study.best_value()?.unwrap() < 1.0);
+//! # Ok::<(), hpo::Error>(())
+//! ```
 
 #![warn(missing_docs)]
 

@@ -152,6 +152,12 @@ impl StudyBuilder {
         let Some((id, stored)) = existing else {
             return Err(Error::StudyNotFound(name));
         };
+        let objectives = storage.read(|r| r.study(id).map(|s| s.directions.len()))??;
+        if objectives != 1 {
+            return Err(Error::InvalidValue(format!(
+                "study `{name}` has {objectives} objectives; only single-objective studies are supported"
+            )));
+        }
         if !self.load_if_exists {
             return Err(Error::StudyExists(name));
         }

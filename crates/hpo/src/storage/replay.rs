@@ -219,10 +219,16 @@ impl Replay {
             JournalOp::SetParam {
                 trial_id,
                 name,
+                internal,
                 distribution,
-                ..
             } => {
                 self.updatable(*trial_id)?;
+                if !distribution.contains(*internal) {
+                    return Err(Error::InvalidValue(format!(
+                        "parameter `{name}`: value {internal} lies outside {}",
+                        distribution.to_optuna_json()
+                    )));
+                }
                 let study = self.study(self.trial_study[*trial_id])?;
                 let earlier = study
                     .trial_ids
