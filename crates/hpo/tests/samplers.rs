@@ -301,3 +301,66 @@ fn tpe_split_ranks_complete_then_pruned_and_puts_running_trials_above() {
     assert_eq!(numbers(split_trials(&refs, 1, Direction::Minimize).0), [1]);
     assert_eq!(numbers(split_trials(&refs, 1, Direction::Maximize).0), [0]);
 }
+
+/// The Parzen options change the kernels as Optuna's estimator does (values worked out by hand
+/// from its bandwidth rule: the larger gap to the neighbouring centres, the outermost kernels
+/// taking their inner gap unless endpoints count, clipped to [range / min(100, 1 + kernels), range]).
+#[test]
+fn parzen_options_shape_the_kernels() {
+    use hpo::distributions::FloatDistribution;
+    use hpo::sampler::tpe::{Kernels, ParzenEstimator, ParzenOptions};
+    let x = hpo::Distribution::Float(FloatDistribution::new("x", 0.0, 1.0, false, None).unwrap());
+    let sig = |obs: &[f64], opts: ParzenOptions| {
+        let pe = ParzenEstimator::new(&[obs.to_vec()], &[&x], &vec![1.0; obs.len()], &opts);
+        let Kernels::Numeric { sigma, mu, .. } = &pe.kernels[0] else {
+            unreachable!()
+        };
+        (pe.weights.clone(), mu.clone(), sigma.clone())
+    };
+    let close = |a: &[f64], b: &[f64]| {
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-12)
+    };
+    let default = ParzenOptions::default();
+    let (_, _, s) = sig(
+        &[0.1, 0.5, 0.7],
+        ParzenOptions {
+            consider_endpoints: true,
+            ..default
+        },
+    );
+    assert!(close(&s, &[0.4, 0.4, 0.3, 1.0]), "{s:?}");
+    let (_, _, s) = sig(&[0.1, 0.11, 0.5], default);
+    assert!(close(&s, &[0.2, 0.39, 0.39, 1.0]), "magic clip: {s:?}");
+    let (_, _, s) = sig(
+        &[0.1, 0.11, 0.5],
+        ParzenOptions {
+            consider_magic_clip: false,
+            ..default
+        },
+    );
+    assert!(close(&s, &[0.01, 0.39, 0.39, 1.0]), "no clip: {s:?}");
+    let (w, mu, s) = sig(
+        &[0.1, 0.11, 0.5],
+        ParzenOptions {
+            consider_prior: false,
+            ..default
+        },
+    );
+    assert!(
+        close(&w, &[1.0 / 3.0; 3]) && mu.len() == 3,
+        "no prior: {w:?} {mu:?}"
+    );
+    // Without the prior the clip's bound is range / (1 + 3).
+    assert!(close(&s, &[0.25, 0.39, 0.39]), "no prior: {s:?}");
+    let (w, _, _) = sig(
+        &[0.1, 0.11, 0.5],
+        ParzenOptions {
+            prior_weight: 2.0,
+            ..default
+        },
+    );
+    assert!(close(&w, &[0.2, 0.2, 0.2, 0.4]), "prior weight: {w:?}");
+    // No observations: the prior alone.
+    let (w, mu, s) = sig(&[], default);
+    assert!(close(&w, &[1.0]) && close(&mu, &[0.5]) && close(&s, &[1.0]));
+}
