@@ -352,7 +352,11 @@ impl Study {
                 template: None,
             })? {
                 Committed::Trial(id) => id,
-                other => unreachable!("creating a trial returned {other:?}"),
+                other => {
+                    return Err(Error::InvalidValue(format!(
+                        "the storage answered {other:?} to creating a trial"
+                    )));
+                }
             },
         };
         storage.commit(JournalOp::SetTrialSystemAttr {

@@ -114,7 +114,7 @@ impl Trial {
             .get(self.number)
             .cloned()
             .ok_or(Error::TrialNotFound(self.trial_id))?;
-        if let Some(old) = me.distributions.get(name) {
+        if let (Some(old), Some(&value)) = (me.distributions.get(name), me.params.get(name)) {
             if !old.compatible(&distribution) {
                 return Err(Error::IncompatibleDistribution {
                     param: name.to_owned(),
@@ -122,7 +122,7 @@ impl Trial {
                     new: distribution.to_optuna_json(),
                 });
             }
-            return Ok(old.to_external(me.params[name]));
+            return Ok(old.to_external(value));
         }
         let internal = if let Some(v) = self.fixed_params.get(name) {
             fixed_internal(name, &distribution, v)?

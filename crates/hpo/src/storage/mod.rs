@@ -40,7 +40,7 @@ impl dyn Storage + '_ {
                 out = Some(f(r));
             }
         })?;
-        Ok(out.expect("view calls its closure once"))
+        out.ok_or_else(|| crate::Error::InvalidValue("the storage's view did not call back".into()))
     }
 
     /// The id and direction of the study named `name`, if it exists.
