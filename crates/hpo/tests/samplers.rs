@@ -364,3 +364,52 @@ fn parzen_options_shape_the_kernels() {
     let (w, mu, s) = sig(&[], default);
     assert!(close(&w, &[1.0]) && close(&mu, &[0.5]) && close(&s, &[1.0]));
 }
+
+/// With the constant liar, running trials count as bad ("above"), so a worker's suggestion
+/// moves away from configurations other workers are evaluating; without it they are ignored.
+#[test]
+fn constant_liar_steers_suggestions_away_from_running_trials() {
+    use hpo::distributions::FloatDistribution;
+    use hpo::sampler::Context;
+    use hpo::{Direction, FrozenTrial, TrialState};
+    let d = hpo::Distribution::Float(FloatDistribution::new("x", 0.0, 1.0, false, None).unwrap());
+    let mut trials: Vec<Arc<FrozenTrial>> = Vec::new();
+    let mut add = |x: f64, state: TrialState, trials: &mut Vec<Arc<FrozenTrial>>| {
+        let n = trials.len();
+        let mut t = FrozenTrial::new(n, n, state);
+        t.params.insert("x".into(), x);
+        t.distributions.insert("x".into(), d.clone());
+        if state == TrialState::Complete {
+            t.values = Some(vec![(x - 0.3).abs()]);
+        }
+        trials.push(Arc::new(t));
+    };
+    for i in 0..30 {
+        add(i as f64 / 29.0, TrialState::Complete, &mut trials);
+    }
+    // Five workers are busy right at the best region.
+    for _ in 0..5 {
+        add(0.3, TrialState::Running, &mut trials);
+    }
+    let mean_distance = |constant_liar: bool| {
+        let mut total = 0.0;
+        for seed in 0..200 {
+            let sampler = TpeSampler::new(TpeOptions {
+                seed: Some(seed),
+                constant_liar,
+                ..TpeOptions::default()
+            });
+            let me = FrozenTrial::new(trials.len(), trials.len(), TrialState::Running);
+            let mut all = trials.clone();
+            all.push(Arc::new(me.clone()));
+            let ctx = Context {
+                direction: Direction::Minimize,
+                trials: &all,
+            };
+            total += (sampler.sample_independent(&ctx, &me, "x", &d).unwrap() - 0.3).abs();
+        }
+        total / 200.0
+    };
+    let (lying, plain) = (mean_distance(true), mean_distance(false));
+    assert!(lying > 5.0 * plain, "liar {lying} vs plain {plain}");
+}
