@@ -374,7 +374,7 @@ fn constant_liar_steers_suggestions_away_from_running_trials() {
     use hpo::{Direction, FrozenTrial, TrialState};
     let d = hpo::Distribution::Float(FloatDistribution::new("x", 0.0, 1.0, false, None).unwrap());
     let mut trials: Vec<Arc<FrozenTrial>> = Vec::new();
-    let mut add = |x: f64, state: TrialState, trials: &mut Vec<Arc<FrozenTrial>>| {
+    let add = |x: f64, state: TrialState, trials: &mut Vec<Arc<FrozenTrial>>| {
         let n = trials.len();
         let mut t = FrozenTrial::new(n, n, state);
         t.params.insert("x".into(), x);
