@@ -12,7 +12,7 @@ mod parzen;
 pub mod truncnorm;
 
 use std::collections::BTreeMap;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use serde_json::{Map, Value};
 
@@ -90,11 +90,24 @@ impl Default for TpeOptions {
 }
 
 /// The TPE sampler.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct TpeSampler {
     opts: TpeOptions,
     seed: u64,
     random: RandomSampler,
+    space_cache: Mutex<SpaceCache>,
+}
+
+/// The intersection search space so far, and where to resume scanning: the first trial that
+/// was not finished at the last scan (Optuna's `IntersectionSearchSpace` keeps a cursor too).
+/// Intersecting a trial twice changes nothing, so rescanning from the cursor is exact.
+#[derive(Debug, Default)]
+struct SpaceCache {
+    /// Trial ids of the study's first trial and of the trial before the cursor, to notice a
+    /// different history.
+    anchor: Option<(usize, Option<usize>)>,
+    cursor: usize,
+    space: Option<SearchSpace>,
 }
 
 /// The system attribute prefix under which Optuna's TPE records relative samples.
@@ -108,6 +121,7 @@ impl TpeSampler {
             opts,
             seed,
             random: RandomSampler::new(seed),
+            space_cache: Mutex::new(SpaceCache::default()),
         }
     }
 
@@ -322,7 +336,37 @@ impl Sampler for TpeSampler {
         if !self.opts.multivariate {
             return SearchSpace::new();
         }
-        intersection_search_space(ctx.trials)
+        let trials = ctx.trials;
+        let mut c = self.space_cache.lock().unwrap_or_else(|e| e.into_inner());
+        let anchor_at = |cursor: usize| {
+            let first = trials.first()?.trial_id;
+            Some((
+                first,
+                cursor
+                    .checked_sub(1)
+                    .and_then(|i| trials.get(i))
+                    .map(|t| t.trial_id),
+            ))
+        };
+        if c.cursor > trials.len() || c.anchor != anchor_at(c.cursor) {
+            *c = SpaceCache::default();
+        }
+        let mut next_cursor = trials.len();
+        for (i, t) in trials.iter().enumerate().skip(c.cursor) {
+            match t.state {
+                TrialState::Complete | TrialState::Pruned => match &mut c.space {
+                    None => c.space = Some(t.distributions.clone()),
+                    Some(s) => s.retain(|k, d| t.distributions.get(k) == Some(d)),
+                },
+                TrialState::Running | TrialState::Waiting => next_cursor = next_cursor.min(i),
+                TrialState::Fail => {}
+            }
+        }
+        c.cursor = next_cursor;
+        c.anchor = anchor_at(next_cursor);
+        let mut space = c.space.clone().unwrap_or_default();
+        space.retain(|_, d| !d.single());
+        space
     }
 
     fn sample_relative(
@@ -381,4 +425,76 @@ pub fn relative_params_attrs(
             )
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::distributions::{FloatDistribution, IntDistribution};
+
+    /// The cached, incremental search space equals a full recomputation at every point of a
+    /// history where trials finish out of order and a parameter changes its range.
+    #[test]
+    fn cached_search_space_equals_a_full_recomputation() {
+        let sampler = TpeSampler::new(TpeOptions {
+            seed: Some(1),
+            multivariate: true,
+            ..TpeOptions::default()
+        });
+        let x = Distribution::Float(FloatDistribution::new("x", 0.0, 1.0, false, None).unwrap());
+        let x2 = Distribution::Float(FloatDistribution::new("x", 0.0, 2.0, false, None).unwrap());
+        let n = Distribution::Int(IntDistribution::new("n", 1, 9, false, 1).unwrap());
+        let mut trials: Vec<Arc<FrozenTrial>> = Vec::new();
+        let check = |trials: &[Arc<FrozenTrial>]| {
+            let me = FrozenTrial::new(trials.len(), trials.len(), TrialState::Running);
+            let ctx = Context {
+                direction: Direction::Minimize,
+                trials,
+            };
+            assert_eq!(
+                sampler.infer_relative_search_space(&ctx, &me),
+                intersection_search_space(trials),
+                "after {} trials",
+                trials.len()
+            );
+        };
+        let make = |i: usize, state: TrialState, dists: &[(&str, &Distribution)]| {
+            let mut t = FrozenTrial::new(i, i, state);
+            for (k, d) in dists {
+                t.distributions.insert((*k).to_owned(), (*d).clone());
+                t.params.insert((*k).to_owned(), 1.0);
+            }
+            Arc::new(t)
+        };
+        for i in 0..12 {
+            let state = match i % 4 {
+                1 => TrialState::Running,
+                3 => TrialState::Fail,
+                _ => TrialState::Complete,
+            };
+            let dists: Vec<(&str, &Distribution)> = if i == 6 {
+                vec![("x", &x2), ("n", &n)]
+            } else {
+                vec![("x", &x), ("n", &n)]
+            };
+            trials.push(make(i, state, &dists));
+            check(&trials);
+        }
+        // Running trials finish later, one with only part of the space.
+        let one = trials[1].clone();
+        let mut done = (*one).clone();
+        done.state = TrialState::Complete;
+        done.distributions.remove("n");
+        trials[1] = Arc::new(done);
+        check(&trials);
+        let mut done = (*trials[5]).clone();
+        done.state = TrialState::Pruned;
+        trials[5] = Arc::new(done);
+        check(&trials);
+        // Another study's history resets the cache.
+        let other: Vec<Arc<FrozenTrial>> = (100..103)
+            .map(|i| make(i, TrialState::Complete, &[("x", &x)]))
+            .collect();
+        check(&other);
+    }
 }
