@@ -1,4 +1,5 @@
-//! Native, Optuna-like hyperparameter search; it knows nothing of what it tunes.
+//! Native, Optuna-like hyperparameter search (SPEC §6, thesis §5.6: the thesis tuned PPO with
+//! Optuna's TPE); it knows nothing of what it tunes.
 //!
 //! A [`Study`] optimises one objective. It hands the objective [`Trial`]s, which *suggest*
 //! parameter values from [`distributions`], *report* intermediate values and ask whether to
