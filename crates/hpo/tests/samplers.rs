@@ -413,3 +413,42 @@ fn constant_liar_steers_suggestions_away_from_running_trials() {
     let (lying, plain) = (mean_distance(true), mean_distance(false));
     assert!(lying > 5.0 * plain, "liar {lying} vs plain {plain}");
 }
+
+/// One sampler shared by two studies (the caches must tell their histories apart) suggests
+/// exactly what two separate samplers with the same seed suggest.
+#[test]
+fn a_sampler_shared_by_two_studies_suggests_as_separate_ones() {
+    let run = |shared: bool| {
+        let make = || -> Arc<dyn Sampler> {
+            Arc::new(TpeSampler::new(TpeOptions {
+                seed: Some(9),
+                n_startup_trials: 3,
+                multivariate: true,
+                ..TpeOptions::default()
+            }))
+        };
+        let one = make();
+        let samplers = if shared {
+            [one.clone(), one]
+        } else {
+            [one, make()]
+        };
+        let studies: Vec<Study> = samplers
+            .into_iter()
+            .map(|s| Study::builder().shared_sampler(s).build().unwrap())
+            .collect();
+        let mut seen = Vec::new();
+        for _ in 0..25 {
+            for (k, study) in studies.iter().enumerate() {
+                let mut t = study.ask().unwrap();
+                let x = t.suggest_float("x", -1.0, 1.0).unwrap();
+                let y = t.suggest_float("y", -1.0, 1.0).unwrap();
+                seen.push((x, y));
+                let v = if k == 0 { x + y } else { -x - y };
+                study.tell(t, Ok(v)).unwrap();
+            }
+        }
+        seen
+    };
+    assert_eq!(run(true), run(false));
+}

@@ -96,6 +96,21 @@ pub struct TpeSampler {
     seed: u64,
     random: RandomSampler,
     space_cache: Mutex<SpaceCache>,
+    split_cache: Mutex<Option<CachedSplit>>,
+}
+
+/// A split kept by [`TpeSampler::split`]: its key, and the numbers of the "below" and "above"
+/// trials.
+type CachedSplit = (SplitKey, Vec<usize>, Vec<usize>);
+
+/// What identifies a history for [`TpeSampler::split`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct SplitKey {
+    study: (usize, usize),
+    len: usize,
+    finished: usize,
+    running: usize,
+    number: usize,
 }
 
 /// The intersection search space so far, and where to resume scanning: the first trial that
@@ -103,9 +118,9 @@ pub struct TpeSampler {
 /// Intersecting a trial twice changes nothing, so rescanning from the cursor is exact.
 #[derive(Debug, Default)]
 struct SpaceCache {
-    /// Trial ids of the study's first trial and of the trial before the cursor, to notice a
-    /// different history.
-    anchor: Option<(usize, Option<usize>)>,
+    /// The study's identity and the id of the trial before the cursor, to notice a different
+    /// history.
+    anchor: Option<((usize, usize), Option<usize>)>,
     cursor: usize,
     space: Option<SearchSpace>,
 }
@@ -122,6 +137,7 @@ impl TpeSampler {
             seed,
             random: RandomSampler::new(seed),
             space_cache: Mutex::new(SpaceCache::default()),
+            split_cache: Mutex::new(None),
         }
     }
 
@@ -145,14 +161,37 @@ impl TpeSampler {
             .count()
     }
 
-    /// One TPE suggestion for `space`, jointly.
-    fn sample(
+    /// The "below" and "above" trials for sampling `trial`; the split is kept for the trial's
+    /// next parameters while the history stays the same (trials only get added and finish, so
+    /// the counts below identify it).
+    fn split<'a>(
         &self,
-        ctx: &Context<'_>,
+        ctx: &Context<'a>,
         trial: &FrozenTrial,
-        space: &[(&str, &Distribution)],
-        label: &str,
-    ) -> BTreeMap<String, f64> {
+    ) -> (Vec<&'a FrozenTrial>, Vec<&'a FrozenTrial>) {
+        let (mut finished, mut running) = (0, 0);
+        for t in ctx.trials {
+            match t.state {
+                TrialState::Complete | TrialState::Pruned => finished += 1,
+                TrialState::Running => running += 1,
+                _ => {}
+            }
+        }
+        let key = SplitKey {
+            study: study_identity(ctx.trials),
+            len: ctx.trials.len(),
+            finished,
+            running,
+            number: trial.number,
+        };
+        let by_number =
+            |numbers: &[usize]| numbers.iter().map(|&i| ctx.trials[i].as_ref()).collect();
+        let mut cache = self.split_cache.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((k, below, above)) = cache.as_ref()
+            && *k == key
+        {
+            return (by_number(below), by_number(above));
+        }
         let trials: Vec<&FrozenTrial> = ctx
             .trials
             .iter()
@@ -163,11 +202,21 @@ impl TpeSampler {
                 _ => false,
             })
             .collect();
-        let n = trials
-            .iter()
-            .filter(|t| t.state != TrialState::Running)
-            .count();
-        let (below, above) = split_trials(&trials, (self.opts.gamma)(n), ctx.direction);
+        let (below, above) = split_trials(&trials, (self.opts.gamma)(finished), ctx.direction);
+        let numbers = |v: &[&FrozenTrial]| v.iter().map(|t| t.number).collect();
+        *cache = Some((key, numbers(&below), numbers(&above)));
+        (below, above)
+    }
+
+    /// One TPE suggestion for `space`, jointly.
+    fn sample(
+        &self,
+        ctx: &Context<'_>,
+        trial: &FrozenTrial,
+        space: &[(&str, &Distribution)],
+        label: &str,
+    ) -> BTreeMap<String, f64> {
+        let (below, above) = self.split(ctx, trial);
         let dists: Vec<&Distribution> = space.iter().map(|(_, d)| *d).collect();
         let build = |group: &[&FrozenTrial]| {
             let obs = observations(group, space);
@@ -190,6 +239,15 @@ impl TpeSampler {
             .map(|((name, _), &v)| ((*name).to_owned(), v))
             .collect()
     }
+}
+
+/// Tells one study's history from another's for the caches, even with equal trial ids (two
+/// in-memory storages): the first trial's id and the address of its record, which the storage
+/// shares with every snapshot and never changes once the trial has finished.
+fn study_identity(trials: &[Arc<FrozenTrial>]) -> (usize, usize) {
+    trials
+        .first()
+        .map_or((0, 0), |t| (t.trial_id, Arc::as_ptr(t) as usize))
 }
 
 /// The relative sample a running trial recorded (`tpe:relative_params:N`), in internal values.
@@ -339,14 +397,9 @@ impl Sampler for TpeSampler {
         let trials = ctx.trials;
         let mut c = self.space_cache.lock().unwrap_or_else(|e| e.into_inner());
         let anchor_at = |cursor: usize| {
-            let first = trials.first()?.trial_id;
-            Some((
-                first,
-                cursor
-                    .checked_sub(1)
-                    .and_then(|i| trials.get(i))
-                    .map(|t| t.trial_id),
-            ))
+            trials.first()?;
+            let before = cursor.checked_sub(1).and_then(|i| trials.get(i));
+            Some((study_identity(trials), before.map(|t| t.trial_id)))
         };
         if c.cursor > trials.len() || c.anchor != anchor_at(c.cursor) {
             *c = SpaceCache::default();
