@@ -170,7 +170,10 @@ impl TpeSampler {
         trial: &FrozenTrial,
     ) -> (Vec<&'a FrozenTrial>, Vec<&'a FrozenTrial>) {
         let (mut finished, mut running) = (0, 0);
-        for t in ctx.trials {
+        // The cache refers to trials by number, which is their index in a study's history.
+        let mut by_index = true;
+        for (i, t) in ctx.trials.iter().enumerate() {
+            by_index &= t.number == i;
             match t.state {
                 TrialState::Complete | TrialState::Pruned => finished += 1,
                 TrialState::Running => running += 1,
@@ -184,11 +187,16 @@ impl TpeSampler {
             running,
             number: trial.number,
         };
-        let by_number =
-            |numbers: &[usize]| numbers.iter().map(|&i| ctx.trials[i].as_ref()).collect();
+        let by_number = |numbers: &[usize]| {
+            numbers
+                .iter()
+                .filter_map(|&i| ctx.trials.get(i).map(Arc::as_ref))
+                .collect()
+        };
         let mut cache = self.split_cache.lock().unwrap_or_else(|e| e.into_inner());
         if let Some((k, below, above)) = cache.as_ref()
             && *k == key
+            && by_index
         {
             return (by_number(below), by_number(above));
         }
@@ -204,7 +212,7 @@ impl TpeSampler {
             .collect();
         let (below, above) = split_trials(&trials, (self.opts.gamma)(finished), ctx.direction);
         let numbers = |v: &[&FrozenTrial]| v.iter().map(|t| t.number).collect();
-        *cache = Some((key, numbers(&below), numbers(&above)));
+        *cache = by_index.then(|| (key, numbers(&below), numbers(&above)));
         (below, above)
     }
 
