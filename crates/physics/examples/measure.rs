@@ -58,13 +58,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let t = k as f64 * dt;
         let mut q = STAND_POSE;
         let ramp = (t / 1.0).min(1.0);
-        match scenario.as_str() {
-            "squat" => {
-                let a = 0.15 * ramp * (std::f64::consts::TAU * 2.0 * t).sin();
-                squat(&mut q, 0, a);
-                squat(&mut q, 6, -a);
-            }
-            _ => {}
+        if scenario == "squat" {
+            let a = 0.15 * ramp * (std::f64::consts::TAU * 2.0 * t).sin();
+            squat(&mut q, 0, a);
+            squat(&mut q, 6, -a);
         }
         world.set_targets(&q)?;
         outcome = world.step();

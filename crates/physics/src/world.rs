@@ -399,6 +399,9 @@ impl World {
                     unreachable!("cleats belong to a foot body");
                 }
             }
+            // rapier sums the mass properties lazily on the first step; do it now so the
+            // mass reads right before stepping.
+            physics.bodies[body].recompute_mass_properties_from_colliders(&physics.colliders);
             bodies.push(body);
         }
 
@@ -516,9 +519,27 @@ impl World {
         }
         self.servos.advance(self.config.dt);
         self.write_motors();
-        self.physics.step();
+        // rapier asserts on NaN inside its solver (e.g. clamping a joint target with NaN
+        // bounds). A state that is already non-finite is broken for good, and the world is
+        // rebuilt on reset, so turn that panic into the blow-up outcome.
+        let physics = &mut self.physics;
+        let stepped = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| physics.step()));
         self.time += self.config.dt;
-        match self.check_sanity() {
+        let verdict = match stepped {
+            Ok(()) => self.check_sanity(),
+            Err(panic) => Some(BlowUp {
+                body: "world".to_string(),
+                reason: format!(
+                    "non-finite state: rapier panicked: {}",
+                    panic
+                        .downcast_ref::<String>()
+                        .map(String::as_str)
+                        .or_else(|| panic.downcast_ref::<&str>().copied())
+                        .unwrap_or("(no message)")
+                ),
+            }),
+        };
+        match verdict {
             Some(b) => {
                 self.blown_up = Some(b.clone());
                 StepOutcome::BlownUp(b)
@@ -766,4 +787,42 @@ fn standing_root(model: &RobotModel, q: &[f64; NUM_JOINTS]) -> Pose {
         })
         .fold(Real::INFINITY, Real::min);
     Pose::from_parts(Vector::new(0.0, 0.0, -lowest), rotation)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Sets the torso's generalised linear velocity (multibody root dofs 0..3) to `v` along x.
+    fn kick(world: &mut World, v: Real) {
+        let JointHandles::Multibody(handles) = &world.joints else {
+            panic!("default world uses multibody joints");
+        };
+        let (mb, _) = world.physics.multibody_joints.get_mut(handles[0]).unwrap();
+        mb.generalized_velocity_mut()[0] = v;
+    }
+
+    #[test]
+    fn absurd_or_non_finite_states_are_reported_and_reset_clears_them() {
+        let mut world = World::new(WorldConfig::default()).unwrap();
+        assert_eq!(world.step(), StepOutcome::Ok);
+        kick(&mut world, 500.0);
+        let StepOutcome::BlownUp(b) = world.step() else {
+            panic!("500 m/s went unnoticed");
+        };
+        assert!(b.reason.contains("speed"), "{b:?}");
+        // The world stays blown up until a reset.
+        assert!(matches!(world.step(), StepOutcome::BlownUp(_)));
+        assert!(world.blown_up().is_some());
+        world
+            .reset(Vector2::zeros(), 0.0, &Scene::default())
+            .unwrap();
+        assert_eq!(world.step(), StepOutcome::Ok);
+
+        kick(&mut world, Real::NAN);
+        let StepOutcome::BlownUp(b) = world.step() else {
+            panic!("NaN went unnoticed");
+        };
+        assert!(b.reason.contains("non-finite"), "{b:?}");
+    }
 }
