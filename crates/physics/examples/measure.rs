@@ -1,6 +1,6 @@
 //! Measures stability and cost of the simulation settings (the numbers in the crate README).
 //!
-//! `cargo run --release -p physics --example measure -- [stand|squat|step] [mb|imp] [12|20] DT_MS ITERS PGS [KP]`
+//! `cargo run --release -p physics --example measure -- [stand|squat|stomp|step] [mb|imp] [12|20] DT_MS ITERS PGS [KP]`
 //!
 //! Prints one line: scenario, settings, whether the robot stayed up (fused tilt < 0.5 rad), torso
 //! drift and height change from 1 s to the end, sole slip, maximum tilt and the wall-clock time
@@ -58,10 +58,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let t = k as f64 * dt;
         let mut q = STAND_POSE;
         let ramp = (t / 1.0).min(1.0);
-        if scenario == "squat" {
-            let a = 0.15 * ramp * (std::f64::consts::TAU * 2.0 * t).sin();
-            squat(&mut q, 0, a);
-            squat(&mut q, 6, -a);
+        match scenario.as_str() {
+            "squat" => {
+                let a = 0.15 * ramp * (std::f64::consts::TAU * 2.0 * t).sin();
+                squat(&mut q, 0, a);
+                squat(&mut q, 6, -a);
+            }
+            "stomp" => {
+                // Every 0.5 s, from 1 s on, lift one leg for 0.12 s (alternating) and put it
+                // down again: foot impacts without any balance control.
+                let cycle = (t / 0.5).floor() as usize;
+                if t >= 1.0 && t - cycle as f64 * 0.5 < 0.12 {
+                    if cycle % 2 == 0 {
+                        squat(&mut q, 0, 0.3);
+                    } else {
+                        squat(&mut q, 6, -0.3);
+                    }
+                }
+            }
+            _ => {}
         }
         world.set_targets(&q)?;
         outcome = world.step();

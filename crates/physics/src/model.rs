@@ -442,3 +442,80 @@ fn expected_joints(variant: ModelVariant) -> usize {
         ModelVariant::Full20 => NUM_JOINTS,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn feet_stand_on_four_cleats_below_the_sole_box() {
+        let model = RobotModel::build(&ModelConfig::default(), &STAND_POSE).unwrap();
+        for &foot in &model.feet {
+            let body = &model.bodies[foot];
+            let cleat_bottoms: Vec<Real> = body
+                .colliders
+                .iter()
+                .filter(|c| c.kind == ColliderKind::Cleat)
+                .map(|c| c.pose.translation.z - c.shape.as_ball().unwrap().radius)
+                .collect();
+            assert_eq!(cleat_bottoms.len(), 4, "{}", body.name);
+            let lowest = cleat_bottoms
+                .iter()
+                .copied()
+                .fold(Real::INFINITY, Real::min);
+            let highest = cleat_bottoms
+                .iter()
+                .copied()
+                .fold(Real::NEG_INFINITY, Real::max);
+            let spread = highest - lowest;
+            assert!(
+                spread < 1e-4,
+                "cleats of {} not coplanar: {cleat_bottoms:?}",
+                body.name
+            );
+            let boxes: Vec<&ColliderSpec> = body
+                .colliders
+                .iter()
+                .filter(|c| c.kind == ColliderKind::Link)
+                .collect();
+            assert_eq!(boxes.len(), 1, "{}: one sole box", body.name);
+            let half = boxes[0].shape.as_cuboid().unwrap().half_extents;
+            let box_bottom = boxes[0].pose.translation.z - half.z;
+            // Wolfgang's sole plate is 0.154 m x 0.106 m; the box also bounds the toe/heel strips.
+            assert!(half.x * 2.0 > 0.1 && half.y * 2.0 > 0.15, "{half:?}");
+            let gap = box_bottom - highest;
+            assert!(
+                gap > 0.005,
+                "{}: sole box only {gap} m above the cleat tips",
+                body.name
+            );
+        }
+    }
+
+    #[test]
+    fn welded_model_keeps_every_link_mass_on_fewer_bodies() {
+        let legs = RobotModel::build(&ModelConfig::default(), &STAND_POSE).unwrap();
+        let full = RobotModel::build(
+            &ModelConfig {
+                variant: ModelVariant::Full20,
+                extra_mass_kg: 0.0,
+            },
+            &STAND_POSE,
+        )
+        .unwrap();
+        let mass = |m: &RobotModel| m.bodies.iter().map(|b| b.mass.mass()).sum::<Real>();
+        assert!((mass(&legs) - mass(&full)).abs() < 1e-4);
+        assert_eq!((legs.bodies.len(), full.bodies.len()), (13, 21));
+        // Torso + arms + head in the 12-joint model: 2.0839 + 2·0.4777 + 0.1482 + 0.3014 kg.
+        assert!((legs.bodies[0].mass.mass() - 3.489).abs() < 2e-3);
+        let bad = ModelConfig {
+            variant: ModelVariant::Legs12,
+            extra_mass_kg: -1.0,
+        };
+        let err = RobotModel::build(&bad, &STAND_POSE)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(err.contains("extra_mass_kg"), "{err}");
+    }
+}

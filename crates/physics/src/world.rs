@@ -133,18 +133,19 @@ impl WorldConfig {
             );
         }
         let b = &self.ball;
-        for (field, v) in [
-            ("ball.radius", b.radius),
-            ("ball.mass", b.mass),
-            ("ball.damping", b.damping + 1.0),
-            ("ball.restitution", b.restitution + 1.0),
+        for (field, v, ok, allowed) in [
+            ("ball.radius", b.radius, b.radius > 0.0, "> 0 m"),
+            ("ball.mass", b.mass, b.mass > 0.0, "> 0 kg"),
+            ("ball.damping", b.damping, b.damping >= 0.0, ">= 0"),
+            (
+                "ball.restitution",
+                b.restitution,
+                (0.0..=1.0).contains(&b.restitution),
+                "in [0, 1]",
+            ),
         ] {
-            if !(v.is_finite() && v > 0.0) {
-                return bad(
-                    field,
-                    v.to_string(),
-                    "finite and > 0 (damping, restitution >= 0)",
-                );
+            if !(v.is_finite() && ok) {
+                return bad(field, v.to_string(), allowed);
             }
         }
         self.servo.validate()
@@ -174,23 +175,27 @@ pub struct Scene {
 impl Scene {
     fn validate(&self) -> Result<(), PhysicsError> {
         for (i, o) in self.obstacles.iter().enumerate() {
-            let ok = o.center.iter().all(|c| c.is_finite())
+            let ok = o.center.norm() < MAX_DISTANCE / 2.0
                 && o.radius.is_finite()
                 && o.radius > 0.0
                 && o.height.is_finite()
                 && o.height > 0.0;
             if !ok {
                 return Err(PhysicsError::InvalidScene(format!(
-                    "obstacles[{i}] = {o:?}: centre must be finite, radius and height > 0"
+                    "obstacles[{i}] = {o:?}: centre must lie within {} m of the origin, radius \
+                     and height must be finite and > 0",
+                    MAX_DISTANCE / 2.0
                 )));
             }
         }
         if let Some(b) = self.ball
-            && !b.iter().all(|c| c.is_finite())
+            && !(b.norm() < MAX_DISTANCE / 2.0)
         {
             return Err(PhysicsError::InvalidScene(format!(
-                "ball = ({}, {}): must be finite",
-                b.x, b.y
+                "ball = ({}, {}): must lie within {} m of the origin",
+                b.x,
+                b.y,
+                MAX_DISTANCE / 2.0
             )));
         }
         Ok(())
@@ -293,10 +298,12 @@ impl World {
         yaw: f64,
         scene: &Scene,
     ) -> Result<(), PhysicsError> {
-        if !(position.iter().all(|c| c.is_finite()) && yaw.is_finite()) {
+        if !(position.norm() < MAX_DISTANCE / 2.0 && yaw.is_finite()) {
             return Err(PhysicsError::InvalidScene(format!(
-                "robot start ({}, {}, yaw {yaw}): must be finite",
-                position.x, position.y
+                "robot start ({}, {}, yaw {yaw}): must be finite and within {} m of the origin",
+                position.x,
+                position.y,
+                MAX_DISTANCE / 2.0
             )));
         }
         scene.validate()?;
@@ -395,8 +402,6 @@ impl World {
                 );
                 if let Some(foot) = self.model.feet.iter().position(|&f| f == i) {
                     foot_colliders[foot].push(handle);
-                } else if c.kind == ColliderKind::Cleat {
-                    unreachable!("cleats belong to a foot body");
                 }
             }
             // rapier sums the mass properties lazily on the first step; do it now so the
@@ -438,39 +443,12 @@ impl World {
         }
         let joints = match self.config.joint_solver {
             JointSolver::Multibody => {
-                // Multibody joints start at angle 0: set the standing angles and the URDF
-                // damping in generalised coordinates, then place the links by forward kinematics.
-                if let Some(&first) = multibody_handles.first() {
-                    let (mb, _) = physics
-                        .multibody_joints
-                        .get_mut(first)
-                        .ok_or_else(|| PhysicsError::Urdf("multibody lost".into()))?;
-                    let mut disp = vec![0.0; mb.ndofs()];
-                    let mut damping = Vec::new();
-                    for (j, &h) in self.model.joints.iter().zip(&multibody_handles) {
-                        let link_id = physics
-                            .multibody_joints
-                            .get(h)
-                            .map(|(_, id)| id)
-                            .ok_or_else(|| PhysicsError::Urdf("multibody link lost".into()))?;
-                        damping.push((link_id, j.damping, self.config.stand_pose[j.index]));
-                    }
-                    let (mb, _) = physics
-                        .multibody_joints
-                        .get_mut(first)
-                        .ok_or_else(|| PhysicsError::Urdf("multibody lost".into()))?;
-                    for (link_id, d, q) in damping {
-                        if let Some(link) = mb.link(link_id) {
-                            let dof = link.assembly_id();
-                            disp[dof] = q as Real;
-                            mb.damping_mut()[dof] = d as Real;
-                        }
-                    }
-                    mb.set_self_contacts_enabled(false);
-                    mb.apply_displacements(&disp);
-                    mb.forward_kinematics(&physics.bodies, true);
-                    mb.update_rigid_bodies(&mut physics.bodies, true);
-                }
+                init_multibody(
+                    &mut physics,
+                    &multibody_handles,
+                    &self.model,
+                    &self.config.stand_pose,
+                )?;
                 JointHandles::Multibody(multibody_handles)
             }
             JointSolver::Impulse => JointHandles::Impulse(impulse_handles),
@@ -747,6 +725,42 @@ impl World {
             normal_force: impulse / self.config.dt,
         }
     }
+}
+
+/// Multibody joints start at angle 0: sets the standing angles and the URDF damping in
+/// generalised coordinates, then places the links by forward kinematics.
+fn init_multibody(
+    physics: &mut PhysicsWorld,
+    handles: &[MultibodyJointHandle],
+    model: &RobotModel,
+    stand: &[f64; NUM_JOINTS],
+) -> Result<(), PhysicsError> {
+    let lost = || PhysicsError::Urdf("rapier lost a multibody joint".to_string());
+    let link_ids = handles
+        .iter()
+        .map(|&h| {
+            physics
+                .multibody_joints
+                .get(h)
+                .map(|(_, id)| id)
+                .ok_or_else(lost)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let Some(&first) = handles.first() else {
+        return Ok(());
+    };
+    let (mb, _) = physics.multibody_joints.get_mut(first).ok_or_else(lost)?;
+    let mut disp = vec![0.0; mb.ndofs()];
+    for (j, id) in model.joints.iter().zip(link_ids) {
+        let dof = mb.link(id).ok_or_else(lost)?.assembly_id();
+        disp[dof] = stand[j.index] as Real;
+        mb.damping_mut()[dof] = j.damping as Real;
+    }
+    mb.set_self_contacts_enabled(false);
+    mb.apply_displacements(&disp);
+    mb.forward_kinematics(&physics.bodies, true);
+    mb.update_rigid_bodies(&mut physics.bodies, true);
+    Ok(())
 }
 
 /// World poses of all bodies for a torso pose and joint angles (URDF convention:
