@@ -175,7 +175,7 @@ pub struct Scene {
 impl Scene {
     fn validate(&self) -> Result<(), PhysicsError> {
         for (i, o) in self.obstacles.iter().enumerate() {
-            let ok = o.center.norm() < MAX_DISTANCE / 2.0
+            let ok = on_the_plane(&o.center)
                 && o.radius.is_finite()
                 && o.radius > 0.0
                 && o.height.is_finite()
@@ -189,7 +189,7 @@ impl Scene {
             }
         }
         if let Some(b) = self.ball
-            && !(b.norm() < MAX_DISTANCE / 2.0)
+            && !on_the_plane(&b)
         {
             return Err(PhysicsError::InvalidScene(format!(
                 "ball = ({}, {}): must lie within {} m of the origin",
@@ -230,6 +230,11 @@ pub const MAX_LINEAR_SPEED: f64 = 100.0;
 pub const MAX_ANGULAR_SPEED: f64 = 1000.0;
 /// Distance from the world origin beyond which the simulation counts as blown up (m).
 pub const MAX_DISTANCE: f64 = 1.0e4;
+
+/// Whether a planar position is finite and well inside [`MAX_DISTANCE`].
+fn on_the_plane(p: &Vector2<f64>) -> bool {
+    p.iter().all(|c| c.is_finite()) && p.norm() < MAX_DISTANCE / 2.0
+}
 
 /// Collision groups: robot parts never collide with each other.
 const ROBOT: Group = Group::GROUP_1;
@@ -298,7 +303,7 @@ impl World {
         yaw: f64,
         scene: &Scene,
     ) -> Result<(), PhysicsError> {
-        if !(position.norm() < MAX_DISTANCE / 2.0 && yaw.is_finite()) {
+        if !(on_the_plane(&position) && yaw.is_finite()) {
             return Err(PhysicsError::InvalidScene(format!(
                 "robot start ({}, {}, yaw {yaw}): must be finite and within {} m of the origin",
                 position.x,
