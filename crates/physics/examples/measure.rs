@@ -69,7 +69,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 // down again: foot impacts without any balance control.
                 let cycle = (t / 0.5).floor() as usize;
                 if t >= 1.0 && t - cycle as f64 * 0.5 < 0.12 {
-                    if cycle % 2 == 0 {
+                    if cycle.is_multiple_of(2) {
                         squat(&mut q, 0, 0.3);
                     } else {
                         squat(&mut q, 6, -0.3);
