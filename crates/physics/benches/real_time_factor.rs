@@ -1,8 +1,8 @@
 //! Simulated seconds per wall second: one standing world, and 8 worlds on 2 rayon threads.
 //!
 //! `cargo bench -p physics --bench real_time_factor`. Each iteration simulates 0.5 s per world
-//! (125 steps at the default 4 ms); criterion's throughput is in steps, so
-//! "elem/s" × 0.004 = simulated seconds per wall second. The 8-world case also reports the
+//! (63 steps at the default 8 ms); criterion's throughput is in steps, so
+//! "elem/s" × dt = simulated seconds per wall second. The 8-world case also reports the
 //! real-time factor summed over all worlds.
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};

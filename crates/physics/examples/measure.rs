@@ -1,6 +1,6 @@
 //! Measures stability and cost of the simulation settings (the numbers in the crate README).
 //!
-//! `cargo run --release -p physics --example measure -- [stand|squat|stomp|step] [mb|imp] [12|20] DT_MS ITERS PGS [KP]`
+//! `cargo run --release -p physics --example measure -- [stand|squat|stomp|step|rtf] [mb|imp] [12|20] DT_MS ITERS PGS [KP [EXTRA_KG]]`
 //!
 //! Prints one line: scenario, settings, whether the robot stayed up (fused tilt < 0.5 rad), torso
 //! drift and height change from 1 s to the end, sole slip, maximum tilt and the wall-clock time
@@ -25,14 +25,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "20" => ModelVariant::Full20,
         _ => ModelVariant::Legs12,
     };
-    let dt: f64 = arg(3, "4").parse::<f64>()? / 1000.0;
+    let dt: f64 = arg(3, "8").parse::<f64>()? / 1000.0;
     let iters: usize = arg(4, "2").parse()?;
     let pgs: usize = arg(5, "4").parse()?;
-    let kp: f64 = arg(6, "100").parse()?;
+    let kp: f64 = arg(6, "300").parse()?;
+    let extra_mass_kg: f64 = arg(7, "0").parse()?;
     let mut config = WorldConfig {
         model: ModelConfig {
             variant,
-            extra_mass_kg: 0.0,
+            extra_mass_kg,
         },
         joint_solver: solver,
         dt,
@@ -44,6 +45,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     config.servo.kd = kp / 50.0;
     if scenario == "step" {
         return servo_step(config);
+    }
+    if scenario == "rtf" {
+        // What `cli bench physics` reports: 1 world on 1 thread, 8 worlds on 2 threads.
+        for (worlds, threads) in [(1, 1), (8, 2)] {
+            let r = physics::bench::real_time_factor(&config, worlds, threads, 5.0)?;
+            println!(
+                "rtf {variant:?} dt {:.0}ms it {iters}: {worlds} worlds / {threads} threads: \
+                 {:.1}x real time, {:.0} us per world step",
+                dt * 1000.0,
+                r.real_time_factor,
+                r.micros_per_world_step
+            );
+        }
+        return Ok(());
     }
     let mut world = World::new(config)?;
     world.reset(Vector2::zeros(), 0.0, &Scene::default())?;

@@ -55,9 +55,13 @@ pub struct WorldConfig {
     pub model: ModelConfig,
     /// Joint simulation method.
     pub joint_solver: JointSolver,
-    /// Time step (s). Default 4 ms (the reference Webots world uses 8 ms).
+    /// Time step (s). Default 8 ms, the reference Webots world's basic time step; a step costs
+    /// about as much as one of 4 ms (the cost is per solver substep), so this doubles the
+    /// real-time factor. 4 ms (same iterations) slips the feet less under sustained motion
+    /// (2.6 vs 8 mm in 10 s of squats) — see the crate README.
     pub dt: f64,
-    /// rapier solver iterations per step (= TGS substeps of `dt / iterations`). Default 2.
+    /// rapier solver iterations per step (= TGS substeps of `dt / iterations`). Default 2,
+    /// i.e. 4 ms substeps.
     pub solver_iterations: usize,
     /// rapier internal PGS iterations per substep. Default 4: with 1 the feet creep over the
     /// ground by several centimetres in 10 s of standing (NOTES-rapier.md).
@@ -82,7 +86,7 @@ impl Default for WorldConfig {
         Self {
             model: ModelConfig::default(),
             joint_solver: JointSolver::Multibody,
-            dt: 0.004,
+            dt: 0.008,
             solver_iterations: 2,
             pgs_iterations: 4,
             servo: ServoConfig::default(),
