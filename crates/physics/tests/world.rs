@@ -222,8 +222,15 @@ fn servo_reaches_a_step_target_within_the_documented_time() {
         }
         let settled_at = settled_at.unwrap_or(f64::INFINITY);
         assert!(settled_at <= 0.15, "{joint} settled at {settled_at} s");
-        let err = world.sensors().joint_positions[i] - target;
+        let end = world.sensors();
+        let err = end.joint_positions[i] - target;
         assert!(err.abs() < 0.005, "{joint} error after 0.5 s: {err}");
+        // Hanging 0.1 m up, neither foot touches the ground.
+        assert!(
+            end.feet
+                .iter()
+                .all(|f| !f.touching && f.normal_force == 0.0)
+        );
     }
 }
 
