@@ -17,6 +17,8 @@
 //! iterations, 12 moving joints) are the cheapest settings measured to stand still and track
 //! servo steps stably; the measurements are in the crate's `README.md`.
 
+#![warn(missing_docs)]
+
 pub mod bench;
 mod convert;
 mod error;

@@ -58,7 +58,7 @@ pub struct WorldConfig {
     /// Time step (s). Default 8 ms, the reference Webots world's basic time step; a step costs
     /// about as much as one of 4 ms (the cost is per solver substep), so this doubles the
     /// real-time factor. 4 ms (same iterations) slips the feet less under sustained motion
-    /// (2.6 vs 8 mm in 10 s of squats) — see the crate README.
+    /// (3.5 vs 8.7 mm in 10 s of squats) — see the crate README.
     pub dt: f64,
     /// rapier solver iterations per step (= TGS substeps of `dt / iterations`). Default 2,
     /// i.e. 4 ms substeps.
@@ -188,7 +188,7 @@ impl Scene {
                 return Err(PhysicsError::InvalidScene(format!(
                     "obstacles[{i}] = {o:?}: centre must lie within {} m of the origin, radius \
                      and height must be finite and > 0",
-                    MAX_DISTANCE / 2.0
+                    MAX_PLACEMENT
                 )));
             }
         }
@@ -197,9 +197,7 @@ impl Scene {
         {
             return Err(PhysicsError::InvalidScene(format!(
                 "ball = ({}, {}): must lie within {} m of the origin",
-                b.x,
-                b.y,
-                MAX_DISTANCE / 2.0
+                b.x, b.y, MAX_PLACEMENT
             )));
         }
         Ok(())
@@ -235,9 +233,13 @@ pub const MAX_ANGULAR_SPEED: f64 = 1000.0;
 /// Distance from the world origin beyond which the simulation counts as blown up (m).
 pub const MAX_DISTANCE: f64 = 1.0e4;
 
-/// Whether a planar position is finite and well inside [`MAX_DISTANCE`].
+/// How far from the world origin the robot, obstacles and ball may be placed (m). rapier
+/// computes in f32, whose resolution is 8 µm at 100 m and grows with distance.
+pub const MAX_PLACEMENT: f64 = 100.0;
+
+/// Whether a planar position is finite and within [`MAX_PLACEMENT`].
 fn on_the_plane(p: &Vector2<f64>) -> bool {
-    p.iter().all(|c| c.is_finite()) && p.norm() < MAX_DISTANCE / 2.0
+    p.iter().all(|c| c.is_finite()) && p.norm() <= MAX_PLACEMENT
 }
 
 /// Collision groups: robot parts never collide with each other.
@@ -310,9 +312,7 @@ impl World {
         if !(on_the_plane(&position) && yaw.is_finite()) {
             return Err(PhysicsError::InvalidScene(format!(
                 "robot start ({}, {}, yaw {yaw}): must be finite and within {} m of the origin",
-                position.x,
-                position.y,
-                MAX_DISTANCE / 2.0
+                position.x, position.y, MAX_PLACEMENT
             )));
         }
         scene.validate()?;
@@ -323,12 +323,10 @@ impl World {
         p.num_solver_iterations = self.config.solver_iterations;
         p.num_internal_pgs_iterations = self.config.pgs_iterations;
 
-        // Ground: a large slab whose top face is z = 0. Min friction rule: the turf decides.
-        let ground_body = physics
-            .bodies
-            .insert(RigidBodyBuilder::fixed().translation(Vector::new(0.0, 0.0, -0.5)));
+        // Ground: the half-space z <= 0. Min friction rule: the turf decides.
+        let ground_body = physics.bodies.insert(RigidBodyBuilder::fixed());
         let ground = physics.colliders.insert_with_parent(
-            ColliderBuilder::cuboid(500.0, 500.0, 0.5)
+            ColliderBuilder::new(SharedShape::halfspace(Vector::Z))
                 .friction(self.config.ground_friction as Real)
                 .friction_combine_rule(CoefficientCombineRule::Min)
                 .collision_groups(groups(GROUND, ROBOT | BALL)),
