@@ -337,3 +337,37 @@ fn full_model_stands_and_moves_its_arms() {
         STAND_POSE[shoulder]
     );
 }
+
+#[test]
+fn robot_collides_with_obstacles_and_the_ball() {
+    let run = |scene: &Scene| {
+        let mut world = World::new(WorldConfig::default()).unwrap();
+        world.reset(Vector2::zeros(), 0.0, scene).unwrap();
+        let start_ball = world.ball_position();
+        assert_eq!(world.step_for(0.5), StepOutcome::Ok);
+        (world.sensors(), start_ball, world.ball_position())
+    };
+    let (free, _, _) = run(&Scene::default());
+    // A ball dropped into the left foot is pushed out of it.
+    let foot = free.sole_poses[0].translation.vector;
+    let (_, ball_start, ball_end) = run(&Scene {
+        obstacles: vec![],
+        ball: Some(Vector2::new(foot.x, foot.y)),
+    });
+    let moved = (ball_end.unwrap() - ball_start.unwrap()).xy().norm();
+    assert!(moved > 0.02, "ball moved only {moved} m out of the foot");
+    // A post through the front of the torso shoves the robot back.
+    let (shoved, _, _) = run(&Scene {
+        obstacles: vec![Obstacle {
+            center: Vector2::new(0.12, 0.0),
+            radius: 0.06,
+            height: 1.0,
+        }],
+        ball: None,
+    });
+    let dx = shoved.base_pose.translation.x - free.base_pose.translation.x;
+    assert!(
+        dx < -0.01,
+        "the obstacle pushed the torso only {dx} m along x"
+    );
+}
