@@ -94,24 +94,15 @@ pub enum ModelVariant {
     Full20,
 }
 
-/// How to build the robot model.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// How to build the robot model (default: 12 moving joints, URDF mass).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct ModelConfig {
     /// Which joints move.
     pub variant: ModelVariant,
     /// Mass added on top of the URDF's 6.117 kg, spread over all links in proportion to their
-    /// mass (inertias scale alike). The real robot with cables weighs 7.5 kg (thesis §3.5), i.e.
+    /// mass (inertias scale alike). The real robot with cables weighs 7.5 kg (thesis §3.2.1), i.e.
     /// an extra 1.383 kg; the default is 0 (the URDF as published).
     pub extra_mass_kg: f64,
-}
-
-impl Default for ModelConfig {
-    fn default() -> Self {
-        Self {
-            variant: ModelVariant::Legs12,
-            extra_mass_kg: 0.0,
-        }
-    }
 }
 
 /// What a collider is for; decides its collision groups and whether it counts as foot contact.

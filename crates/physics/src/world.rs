@@ -259,6 +259,20 @@ enum JointHandles {
 
 /// One simulated robot in its surroundings. Plain data: `Send`, so many worlds step in
 /// parallel on rayon; the same config, resets and targets give bit-identical states.
+///
+/// ```
+/// use nalgebra::Vector2;
+/// use physics::{STAND_POSE, Scene, StepOutcome, World, WorldConfig};
+///
+/// let mut world = World::new(WorldConfig::default())?;
+/// world.reset(Vector2::new(1.0, 0.5), 0.3, &Scene::default())?;
+/// world.set_target_by_name("LKnee", STAND_POSE[3] + 0.1)?; // or set_target(3, ..)
+/// assert_eq!(world.step_for(0.5), StepOutcome::Ok);
+/// let s = world.sensors();
+/// assert!((s.joint_positions[3] - (STAND_POSE[3] + 0.1)).abs() < 0.02);
+/// assert!(s.fused.tilt() < 0.3 && s.feet.iter().all(|f| f.touching));
+/// # Ok::<(), physics::PhysicsError>(())
+/// ```
 pub struct World {
     config: WorldConfig,
     model: Arc<RobotModel>,
