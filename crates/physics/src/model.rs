@@ -209,7 +209,7 @@ fn urdf_pose(p: &urdf_rs::Pose) -> Pose {
 
 /// Half extents of the bounding box of one collision primitive, in the frame it is posed in.
 fn primitive_half_extents(geometry: &urdf_rs::Geometry, pose: &Pose) -> Option<Vector> {
-    let r = glam_abs_rot(pose.rotation);
+    let r = abs_rotation_matrix(pose.rotation);
     match geometry {
         urdf_rs::Geometry::Box { size } => Some(
             r * Vector::new(
@@ -235,7 +235,7 @@ fn primitive_half_extents(geometry: &urdf_rs::Geometry, pose: &Pose) -> Option<V
 }
 
 /// The matrix of absolute values of a rotation, as a linear map (for box extents).
-fn glam_abs_rot(q: Rotation) -> rapier3d::math::Matrix {
+fn abs_rotation_matrix(q: Rotation) -> rapier3d::math::Matrix {
     let m = rapier3d::math::Matrix::from_quat(q);
     rapier3d::math::Matrix::from_cols(m.x_axis.abs(), m.y_axis.abs(), m.z_axis.abs())
 }
