@@ -30,6 +30,11 @@ pub enum Command {
     Train(commands::train::Args),
     /// Evaluate a policy on a scenario set: outcome rates and success times (Tables 6.1/6.2).
     Eval(commands::eval::Args),
+    /// Search PPO hyperparameters with TPE and median pruning (rl-zoo's search space).
+    Hpo(commands::hpo::Args),
+    /// Measure speed (physics real-time factor).
+    #[command(subcommand)]
+    Bench(commands::bench::Target),
 }
 
 /// Runs a parsed command line; regular output goes to `out`, progress and notes to stderr.
@@ -39,6 +44,8 @@ pub fn run(cli: Cli, out: &mut dyn Write) -> anyhow::Result<()> {
         Command::Replay(args) => commands::replay::run(&args, out),
         Command::Train(args) => commands::train::run(&args, out),
         Command::Eval(args) => commands::eval::run(&args, out),
+        Command::Bench(target) => commands::bench::run(&target, out),
+        Command::Hpo(args) => commands::hpo::run(&args, out),
     }
 }
 

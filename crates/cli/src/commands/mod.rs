@@ -1,6 +1,8 @@
 //! One module per subcommand, each with its clap `Args` and a `run` function.
 
+pub mod bench;
 pub mod eval;
+pub mod hpo;
 pub mod replay;
 pub mod scenarios;
 pub mod train;

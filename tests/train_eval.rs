@@ -1,0 +1,146 @@
+//! The user's path end to end: scenarios → train → eval → resume, and a tiny search whose best
+//! configuration `train` accepts.
+
+use clap::Parser;
+use std::path::Path;
+
+fn run_cli(args: &[&str]) -> anyhow::Result<String> {
+    let cli = cli::Cli::try_parse_from(std::iter::once("cli").chain(args.iter().copied()))?;
+    let mut out = Vec::new();
+    cli::run(cli, &mut out)?;
+    Ok(String::from_utf8(out)?)
+}
+
+fn p(path: &Path) -> &str {
+    path.to_str().unwrap()
+}
+
+#[test]
+fn train_writes_a_run_that_eval_and_resume_accept() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let set = dir.path().join("set.json");
+    let episodes = dir.path().join("episodes.csv");
+    let small = dir.path().join("small.toml");
+    std::fs::write(
+        &small,
+        "n_envs = 4\nn_steps = 64\nbatch_size = 128\nn_epochs = 2\n",
+    )
+    .unwrap();
+    let out = run_cli(&[
+        "train",
+        "--steps",
+        "512",
+        "--config",
+        p(&small),
+        "--out",
+        p(&run),
+        "--eval-freq",
+        "256",
+        "--eval-episodes",
+        "4",
+        "--quiet",
+    ])
+    .unwrap();
+    assert!(out.contains("trained 512 steps"), "{out}");
+    for f in [
+        "config.toml",
+        "progress.csv",
+        "evaluations.csv",
+        "final/policy.bpk",
+        "best/policy.json",
+        "checkpoint/trainer.json",
+    ] {
+        assert!(run.join(f).exists(), "{f} missing");
+    }
+    let progress = std::fs::read_to_string(run.join("progress.csv")).unwrap();
+    assert_eq!(
+        progress.lines().count(),
+        1 + 2,
+        "a header and one row per update of 256 steps"
+    );
+    assert!(progress.starts_with("time/total_timesteps,time/iterations,rollout/ep_rew_mean"));
+    assert_eq!(
+        std::fs::read_to_string(run.join("evaluations.csv"))
+            .unwrap()
+            .lines()
+            .count(),
+        1 + 2
+    );
+
+    run_cli(&["scenarios", "--n", "12", "--out", p(&set)]).unwrap();
+    let table = run_cli(&[
+        "eval",
+        "--policy",
+        p(&run),
+        "--scenarios",
+        p(&set),
+        "--episodes-csv",
+        p(&episodes),
+    ])
+    .unwrap();
+    let row = table.lines().nth(2).unwrap();
+    assert!(row.contains("| 12 |"), "{table}");
+    let rates: Vec<f64> = row
+        .split('|')
+        .skip(3)
+        .take(4)
+        .map(|c| c.trim().parse().unwrap())
+        .collect();
+    assert!((rates.iter().sum::<f64>() - 1.0).abs() < 1e-9, "{rates:?}");
+    assert_eq!(
+        std::fs::read_to_string(&episodes).unwrap().lines().count(),
+        13
+    );
+
+    // The run is complete, so a resume has nothing to do but must accept the checkpoint.
+    let again = run_cli(&["train", "--out", p(&run), "--resume", "--quiet"]).unwrap();
+    assert!(again.contains("trained 512 steps"), "{again}");
+    // Refusals: an existing run without --resume, a policy for another observation size.
+    let err = run_cli(&["train", "--out", p(&run), "--steps", "256"])
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("already exists"), "{err}");
+    let err = run_cli(&[
+        "train",
+        "--obstacles",
+        "--init-from",
+        p(&run),
+        "--out",
+        p(&dir.path().join("x")),
+        "--steps",
+        "256",
+    ])
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("takes 17 observations"), "{err}");
+}
+
+#[test]
+fn a_tiny_search_writes_a_configuration_train_accepts() {
+    let dir = tempfile::tempdir().unwrap();
+    let journal = dir.path().join("study.log");
+    let best = dir.path().join("best.toml");
+    let out = run_cli(&[
+        "hpo",
+        "--trials",
+        "2",
+        "--budget",
+        "1024",
+        "--evals",
+        "2",
+        "--eval-episodes",
+        "2",
+        "--storage",
+        p(&journal),
+        "--out",
+        p(&best),
+    ])
+    .unwrap();
+    assert!(out.contains("configuration written to"), "{out}");
+    let journal_lines = std::fs::read_to_string(&journal).unwrap();
+    assert!(journal_lines.lines().count() > 4, "{journal_lines}");
+    let config = cli::config::resolve(cli::commands::EnvName::Footstep2d, Some(&best)).unwrap();
+    config.validate().unwrap();
+    assert!(config.batch_size <= config.rollout_size());
+}
