@@ -1,4 +1,5 @@
-//! Checks against files Optuna itself wrote (`shared/reference/optuna/`): the Parzen-estimator
+//! Checks against files Optuna itself wrote (`tests/data/optuna/`, copied from the project's
+//! reference data with their README): the Parzen-estimator
 //! test vectors of Optuna 5.1 and 4.9, and JournalStorage logs of both versions.
 
 use std::path::PathBuf;
@@ -12,8 +13,7 @@ use hpo::{
 use serde_json::Value;
 
 fn reference(file: &str) -> PathBuf {
-    // The repository root's sibling `shared/` (as in the developers' and CI's checkouts).
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference/optuna");
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/optuna");
     let path = dir.join(file);
     assert!(
         path.exists(),
