@@ -9,6 +9,7 @@
 use crate::api::{Env, EnvError, Outcome, Transition, check_action};
 use crate::seeding::derive_seed;
 use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 /// Summary of one finished episode, like stable-baselines3's `Monitor`.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -38,7 +39,12 @@ pub struct VecEnv<E> {
     observations: Vec<f32>,
     final_observations: Vec<f32>,
     pool: Option<Arc<rayon::ThreadPool>>,
+    last_batch: Duration,
 }
+
+/// Below this much work per batch, handing blocks to other threads costs more than it saves
+/// (a sleeping worker takes tens of microseconds to wake), so the batch runs on the caller.
+const PARALLEL_THRESHOLD: Duration = Duration::from_micros(100);
 
 impl<E: Env> VecEnv<E> {
     /// Wraps `envs` (at least one) and resets environment `i` with `derive_seed(seed, i)`.
@@ -63,6 +69,7 @@ impl<E: Env> VecEnv<E> {
             observations: vec![0.0; n * obs_dim],
             final_observations: vec![0.0; n * obs_dim],
             pool: None,
+            last_batch: Duration::ZERO,
         };
         vec_env.reset(seed)?;
         Ok(vec_env)
@@ -162,7 +169,10 @@ impl<E: Env> VecEnv<E> {
                 act_dim,
             });
         let mut results: Vec<Result<(), EnvError>> = vec![Ok(()); n.div_ceil(block)];
-        if threads <= 1 {
+        // Whether to go parallel is decided from the last batch's duration; either way each
+        // environment steps exactly as it would alone, so the results do not depend on it.
+        let started = Instant::now();
+        if threads <= 1 || self.last_batch < PARALLEL_THRESHOLD {
             for (b, r) in blocks.zip(&mut results) {
                 *r = b.step();
             }
@@ -173,6 +183,14 @@ impl<E: Env> VecEnv<E> {
                 None => rayon::in_place_scope(|scope| step_blocks(scope, jobs)),
             }
         }
+        // A sequential batch's time is the work; a parallel one's is the work per thread.
+        let sequential = threads <= 1 || self.last_batch < PARALLEL_THRESHOLD;
+        let elapsed = started.elapsed();
+        self.last_batch = if sequential {
+            elapsed
+        } else {
+            elapsed * threads as u32
+        };
         results.into_iter().collect()
     }
 
