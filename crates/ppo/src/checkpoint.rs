@@ -114,20 +114,8 @@ impl<E: Env> Trainer<E> {
 
     /// Continues the run checkpointed in `dir` with fresh `envs` of the same kind.
     pub fn resume(dir: &Path, envs: Vec<E>) -> Result<Self, CheckpointError> {
-        // A run killed between the two renames of a save leaves only `<dir>.old`.
-        let old = dir.with_extension("old");
-        let dir = if !dir.exists() && old.exists() {
-            old.as_path()
-        } else {
-            dir
-        };
-        let state_path = dir.join(STATE_FILE);
-        let text = std::fs::read_to_string(&state_path).map_err(io_error(&state_path))?;
-        let state: TrainerState =
-            serde_json::from_str(&text).map_err(|e| PolicyIoError::Format {
-                path: state_path.clone(),
-                message: format!("not a trainer state: {e}"),
-            })?;
+        let (dir, state) = read_state(dir)?;
+        let dir = dir.as_path();
         let device = state.config.backend.device().autodiff();
         let (policy, meta) = load_policy(dir, &device)?;
         let spec = envs
@@ -183,11 +171,17 @@ impl<E: Env> Trainer<E> {
 
 /// The hyperparameters a checkpoint was trained with (to build its environments).
 pub fn saved_config(dir: &Path) -> Result<PpoConfig, CheckpointError> {
+    Ok(read_state(dir)?.1.config)
+}
+
+/// The checkpoint directory actually holding the checkpoint (a run killed between the two
+/// renames of a save leaves only `<dir>.old`) and its trainer state.
+fn read_state(dir: &Path) -> Result<(PathBuf, TrainerState), CheckpointError> {
     let old = dir.with_extension("old");
     let dir = if !dir.exists() && old.exists() {
-        old.as_path()
+        old
     } else {
-        dir
+        dir.to_path_buf()
     };
     let state_path = dir.join(STATE_FILE);
     let text = std::fs::read_to_string(&state_path).map_err(io_error(&state_path))?;
@@ -195,5 +189,5 @@ pub fn saved_config(dir: &Path) -> Result<PpoConfig, CheckpointError> {
         path: state_path.clone(),
         message: format!("not a trainer state: {e}"),
     })?;
-    Ok(state.config)
+    Ok((dir, state))
 }
