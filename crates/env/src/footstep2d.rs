@@ -7,8 +7,8 @@
 use crate::api::BoxSpace;
 use crate::api::{Env, EnvError, EnvSpec, Transition, check_action, check_observation};
 use crate::evaluation::ScenarioEnv;
+use crate::footstep::Scenario;
 use crate::footstep::task::{ACTION_DIM, FootstepTask, RewardTerms, StepEvents, TaskConfig};
-use crate::footstep::{Scenario, scenario};
 use serde::{Deserialize, Serialize};
 use walk::{Feet, FootstepGeometry, Pose2};
 
@@ -131,6 +131,3 @@ impl Env for Footstep2d {
         Ok(t)
     }
 }
-
-/// The robot radius used for collisions, re-exported for renderers and baselines.
-pub const ROBOT_RADIUS: f64 = scenario::ROBOT_RADIUS;

@@ -27,14 +27,6 @@ impl Activation {
             Activation::Relu => relu(x),
         }
     }
-
-    /// The name used in configuration files.
-    pub fn name(self) -> &'static str {
-        match self {
-            Activation::Tanh => "tanh",
-            Activation::Relu => "relu",
-        }
-    }
 }
 
 /// Everything that fixes a policy's shape and meaning; saved with every checkpoint and export.
@@ -123,22 +115,6 @@ impl Mlp {
         }
         x
     }
-
-    /// The layers' weights `[inputs, outputs]` and biases, row-major, for export.
-    pub fn weights(&self) -> Vec<(Vec<f32>, [usize; 2], Vec<f32>)> {
-        self.layers
-            .iter()
-            .map(|l| {
-                let w = l.weight.val();
-                let dims = w.dims();
-                let b = l.bias.as_ref().map_or_else(
-                    || vec![0.0; dims[1]],
-                    |b| crate::distribution::to_vec(&b.val()),
-                );
-                (crate::distribution::to_vec(&w), [dims[0], dims[1]], b)
-            })
-            .collect()
-    }
 }
 
 /// Actor and critic, plus the Gaussian head's state-independent log σ.
@@ -194,17 +170,5 @@ impl ActorCritic {
     /// The state values for a batch of (normalised) observations, `[batch]`.
     pub fn value(&self, obs: Tensor<2>) -> Tensor<1> {
         self.critic.forward(obs).squeeze_dim::<1>(1)
-    }
-
-    /// The actor network.
-    pub fn actor(&self) -> &Mlp {
-        &self.actor
-    }
-
-    /// The Gaussian log σ, if the policy is Gaussian.
-    pub fn log_std(&self) -> Option<Vec<f32>> {
-        self.log_std
-            .as_ref()
-            .map(|p| crate::distribution::to_vec(&p.val()))
     }
 }
