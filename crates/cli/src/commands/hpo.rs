@@ -4,7 +4,7 @@
 use crate::config;
 use anyhow::{Context, bail};
 use env::evaluation::run_seeded;
-use env::{Footstep2d, Footstep2dConfig, Summary};
+use env::{Footstep2d, Summary};
 use hpo::{
     Direction, InMemoryStorage, JournalStorage, MedianPruner, Study, TpeOptions, TpeSampler, Trial,
     TrialError, TrialState,
@@ -22,12 +22,9 @@ pub struct Args {
     /// The environment (the 2D model: the thesis tuned only there).
     #[arg(long, value_enum, default_value = "footstep2d")]
     pub env: super::EnvName,
-    /// Footstep task with obstacles.
-    #[arg(long)]
-    pub obstacles: bool,
-    /// Footstep task with localization noise.
-    #[arg(long)]
-    pub noise: bool,
+    /// The footstep task's options.
+    #[command(flatten)]
+    pub task: super::TaskArgs,
     /// Trials to run (in addition to those already in --storage).
     #[arg(long, default_value_t = 50)]
     pub trials: usize,
@@ -137,8 +134,8 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
         .pruner(pruner)
         .load_if_exists(true)
         .build()?;
-    let (obstacles, noise) = (args.obstacles, args.noise);
-    let make = move || Footstep2d::new(Footstep2dConfig::new(obstacles, noise));
+    let task = args.task;
+    let make = move || task.footstep2d();
     let objective = |trial: &mut Trial| -> Result<f64, TrialError> {
         let config = sample(trial, &base)?;
         let seed = args.seed.wrapping_add(trial.number() as u64);

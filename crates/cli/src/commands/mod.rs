@@ -25,3 +25,21 @@ impl EnvName {
         }
     }
 }
+
+/// The footstep task's options, shared by every command that builds a footstep environment.
+#[derive(Clone, Copy, Debug, clap::Args)]
+pub struct TaskArgs {
+    /// Obstacles: 36 rays in the observation and the obstacle reward weights (thesis §5.1).
+    #[arg(long)]
+    pub obstacles: bool,
+    /// Localization noise on the observed pose (thesis §6.1).
+    #[arg(long)]
+    pub noise: bool,
+}
+
+impl TaskArgs {
+    /// A training-configured `Footstep2d` with these options.
+    pub fn footstep2d(self) -> env::Footstep2d {
+        env::Footstep2d::new(env::Footstep2dConfig::new(self.obstacles, self.noise))
+    }
+}

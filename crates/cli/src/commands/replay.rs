@@ -20,12 +20,9 @@ pub struct Args {
     /// The environment.
     #[arg(long, value_enum, default_value = "footstep2d")]
     pub env: EnvName,
-    /// Observe obstacles (36 rays) and use the obstacle reward weights.
-    #[arg(long)]
-    pub obstacles: bool,
-    /// Add localization noise to the observed pose.
-    #[arg(long)]
-    pub noise: bool,
+    /// The footstep task's options.
+    #[command(flatten)]
+    pub task: super::TaskArgs,
     /// Keep the feet at least 0.12 m apart laterally.
     #[arg(long)]
     pub foot_collision: bool,
@@ -132,7 +129,7 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
     if args.max_steps == 0 {
         bail!("--max-steps 0: an episode needs at least one step");
     }
-    if !args.obstacles && (!scenario.obstacles.is_empty() || scenario.ball.is_some()) {
+    if !args.task.obstacles && (!scenario.obstacles.is_empty() || scenario.ball.is_some()) {
         eprintln!(
             "note: scenario {} has obstacles but --obstacles is off: the observation has no rays, \
              but collisions still end the episode",
@@ -145,7 +142,7 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
             args.env.name()
         );
     }
-    let mut config = Footstep2dConfig::new(args.obstacles, args.noise);
+    let mut config = Footstep2dConfig::new(args.task.obstacles, args.task.noise);
     config.foot_collision = args.foot_collision;
     config.task.max_steps = args.max_steps;
     let mut env = Footstep2d::new(config);

@@ -8,7 +8,7 @@ use super::EnvName;
 use crate::config;
 use anyhow::{Context, anyhow, bail};
 use env::evaluation::run_seeded;
-use env::{Env, Footstep2d, Footstep2dConfig, Pendulum};
+use env::{Env, Pendulum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use ppo::checkpoint::saved_config;
 use ppo::saved::{EnvOptions, load_policy, save_policy};
@@ -25,12 +25,9 @@ pub struct Args {
     /// The environment to train on.
     #[arg(long, value_enum, default_value = "footstep2d")]
     pub env: EnvName,
-    /// Footstep task with obstacles (36 rays observed, obstacle reward).
-    #[arg(long)]
-    pub obstacles: bool,
-    /// Footstep task with localization noise on the observed pose.
-    #[arg(long)]
-    pub noise: bool,
+    /// The footstep task's options.
+    #[command(flatten)]
+    pub task: super::TaskArgs,
     /// Hyperparameters as TOML with stable-baselines3 / rl-zoo keys (learning_rate, n_steps,
     /// batch_size, n_epochs, gamma, gae_lambda, clip_range, ent_coef, vf_coef, max_grad_norm,
     /// target_kl, n_envs, normalize, net_arch, activation_fn, distribution, …); keys left out
@@ -70,15 +67,11 @@ pub struct Args {
 pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
     match args.env {
         EnvName::Footstep2d => {
-            let (obstacles, noise) = (args.obstacles, args.noise);
-            train(
-                args,
-                move || Footstep2d::new(Footstep2dConfig::new(obstacles, noise)),
-                out,
-            )
+            let task = args.task;
+            train(args, move || task.footstep2d(), out)
         }
         EnvName::Pendulum => {
-            if args.obstacles || args.noise {
+            if args.task.obstacles || args.task.noise {
                 bail!(
                     "--obstacles and --noise are options of the footstep environments, not of pendulum"
                 );
@@ -110,10 +103,10 @@ pub fn policy_dir(path: &Path) -> anyhow::Result<PathBuf> {
 
 fn default_run_dir(args: &Args) -> PathBuf {
     let mut name = args.env.name().to_string();
-    if args.obstacles {
+    if args.task.obstacles {
         name += "-obstacles";
     }
-    if args.noise {
+    if args.task.noise {
         name += "-noise";
     }
     (1..)
@@ -129,8 +122,8 @@ fn train<E: Env + 'static>(
 ) -> anyhow::Result<()> {
     let env_options = EnvOptions {
         name: args.env.name().into(),
-        obstacles: args.obstacles,
-        noise: args.noise,
+        obstacles: args.task.obstacles,
+        noise: args.task.noise,
     };
     let run_dir = args.out.clone().unwrap_or_else(|| default_run_dir(args));
     let checkpoint_dir = run_dir.join("checkpoint");
