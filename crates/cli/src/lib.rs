@@ -30,6 +30,8 @@ pub enum Command {
     Train(commands::train::Args),
     /// Evaluate a policy on a scenario set: outcome rates and success times (Tables 6.1/6.2).
     Eval(commands::eval::Args),
+    /// Export a policy for robot-side programs: safetensors weights plus a JSON description.
+    Export(commands::export::Args),
     /// Search PPO hyperparameters with TPE and median pruning (rl-zoo's search space).
     Hpo(commands::hpo::Args),
     /// Measure speed (physics real-time factor).
@@ -46,6 +48,7 @@ pub fn run(cli: Cli, out: &mut dyn Write) -> anyhow::Result<()> {
         Command::Eval(args) => commands::eval::run(&args, out),
         Command::Bench(target) => commands::bench::run(&target, out),
         Command::Hpo(args) => commands::hpo::run(&args, out),
+        Command::Export(args) => commands::export::run(&args, out),
     }
 }
 

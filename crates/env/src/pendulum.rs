@@ -21,6 +21,9 @@ const L: f64 = 1.0;
 /// Gymnasium's `TimeLimit` for Pendulum-v1.
 pub const PENDULUM_MAX_STEPS: u32 = 200;
 
+/// What each Pendulum observation value is, in order.
+pub const PENDULUM_OBSERVATION_LABELS: [&str; 3] = ["cos(theta)", "sin(theta)", "theta_dot"];
+
 /// The inverted pendulum swing-up task.
 pub struct Pendulum {
     spec: EnvSpec,

@@ -7,12 +7,14 @@
 //! - [`trainer`]: the loop — rollout on the plain device, clipped update with autodiff.
 //! - [`saved`]: policy directories (weights + description) and the deterministic controller.
 //! - [`checkpoint`]: whole-directory checkpoints a killed run resumes from.
+//! - [`export`]: the deterministic actor as safetensors + JSON for robot-side programs.
 //! - [`grad_clip`]: global gradient-norm clipping; [`init`]: orthogonal initialisation.
 
 pub mod buffer;
 pub mod checkpoint;
 pub mod config;
 pub mod distribution;
+pub mod export;
 pub mod grad_clip;
 pub mod init;
 pub mod normalize;

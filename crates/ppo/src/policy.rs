@@ -1,7 +1,7 @@
 //! The actor–critic: separate actor and critic MLPs (thesis §5.3, Fig. 5.4) and the action
 //! distribution the actor parameterises.
 
-use crate::distribution::{ActionDistribution, DistributionKind};
+use crate::distribution::{ActionDistribution, DistributionKind, to_vec};
 use crate::init::orthogonal;
 use burn::module::{Module, Param};
 use burn::nn::Linear;
@@ -104,6 +104,28 @@ impl Mlp {
         Mlp { layers, activation }
     }
 
+    /// The layers' parameters as plain numbers, input layer first.
+    pub fn dense_layers(&self) -> Vec<DenseLayer> {
+        self.layers
+            .iter()
+            .map(|layer| {
+                // burn stores W as [inputs, outputs]; transpose to [outputs, inputs].
+                let [inputs, outputs] = layer.weight.val().dims();
+                let weight = to_vec(&layer.weight.val().transpose());
+                let bias = layer
+                    .bias
+                    .as_ref()
+                    .map_or_else(|| vec![0.0; outputs], |b| to_vec(&b.val()));
+                DenseLayer {
+                    inputs,
+                    outputs,
+                    weight,
+                    bias,
+                }
+            })
+            .collect()
+    }
+
     /// The network's output for a batch `[batch, inputs]`.
     pub fn forward(&self, mut x: Tensor<2>) -> Tensor<2> {
         let last = self.layers.len() - 1;
@@ -167,8 +189,26 @@ impl ActorCritic {
         }
     }
 
+    /// The actor network, whose outputs parameterise the action distribution.
+    pub fn actor(&self) -> &Mlp {
+        &self.actor
+    }
+
     /// The state values for a batch of (normalised) observations, `[batch]`.
     pub fn value(&self, obs: Tensor<2>) -> Tensor<1> {
         self.critic.forward(obs).squeeze_dim::<1>(1)
     }
+}
+
+/// One dense layer's parameters as plain numbers: `y = W x + b`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DenseLayer {
+    /// Input size.
+    pub inputs: usize,
+    /// Output size.
+    pub outputs: usize,
+    /// `W`, row-major `[outputs][inputs]` (the PyTorch / ONNX convention).
+    pub weight: Vec<f32>,
+    /// `b`, `[outputs]`.
+    pub bias: Vec<f32>,
 }

@@ -124,6 +124,30 @@ impl TaskConfig {
         }
     }
 
+    /// What each observation value is, in order (SPEC §3), for exports and logs.
+    pub fn observation_labels(&self) -> Vec<String> {
+        let mut labels: Vec<String> = [
+            "tanh(goal distance)",
+            "sin(goal heading - robot heading)",
+            "cos(goal heading - robot heading)",
+            "sin(goal bearing - robot heading)",
+            "cos(goal bearing - robot heading)",
+        ]
+        .map(String::from)
+        .into();
+        for name in ["previous action", "action before"] {
+            for foot in ["left", "right"] {
+                for part in ["x", "y", "theta"] {
+                    labels.push(format!("{name} {foot} {part}"));
+                }
+            }
+        }
+        if self.obstacles {
+            labels.extend((0..NUM_RAYS).map(|i| format!("tanh(ray {} deg)", i * 10)));
+        }
+        labels
+    }
+
     /// Bounds of the observation vector.
     pub fn observation_space(&self) -> BoxSpace {
         let mut space = BoxSpace::uniform(self.observation_dim(), -1.0, 1.0);
