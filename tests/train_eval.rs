@@ -15,6 +15,27 @@ fn p(path: &Path) -> &str {
     path.to_str().unwrap()
 }
 
+/// Checks the PNG signature and the image width (and height, if not 0) in its header.
+fn assert_png(path: &Path, (width, height): (u32, u32)) {
+    let bytes = std::fs::read(path).unwrap();
+    assert!(
+        bytes.starts_with(b"\x89PNG\r\n\x1a\n"),
+        "{} is not a PNG",
+        path.display()
+    );
+    let be = |at: usize| u32::from_be_bytes(bytes[at..at + 4].try_into().unwrap());
+    assert_eq!(be(16), width, "{}", path.display());
+    if height > 0 {
+        assert_eq!(be(20), height, "{}", path.display());
+    }
+    assert!(
+        bytes.len() > 10_000,
+        "{}: only {} bytes",
+        path.display(),
+        bytes.len()
+    );
+}
+
 #[test]
 fn train_writes_a_run_that_eval_and_resume_accept() {
     let dir = tempfile::tempdir().unwrap();
@@ -50,6 +71,7 @@ fn train_writes_a_run_that_eval_and_resume_accept() {
         "final/policy.bpk",
         "best/policy.json",
         "checkpoint/trainer.json",
+        "learning-curve.png",
     ] {
         assert!(run.join(f).exists(), "{f} missing");
     }
@@ -92,6 +114,35 @@ fn train_writes_a_run_that_eval_and_resume_accept() {
         std::fs::read_to_string(&episodes).unwrap().lines().count(),
         13
     );
+
+    assert_png(&run.join("learning-curve.png"), (1000, 700));
+    let figure = dir.path().join("episode.png");
+    let said = run_cli(&[
+        "render",
+        "--policy",
+        p(&run),
+        "--scenarios",
+        p(&set),
+        "--index",
+        "3",
+        "--out",
+        p(&figure),
+    ])
+    .unwrap();
+    assert!(said.starts_with("scenario 3: "), "{said}");
+    assert_png(&figure, (900, 0));
+    let err = run_cli(&[
+        "render",
+        "--policy",
+        p(&run),
+        "--scenarios",
+        p(&set),
+        "--index",
+        "12",
+    ])
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("the set has 12 scenarios (0 to 11)"), "{err}");
 
     // The run is complete, so a resume has nothing to do but must accept the checkpoint.
     let again = run_cli(&["train", "--out", p(&run), "--resume", "--quiet"]).unwrap();

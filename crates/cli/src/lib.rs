@@ -6,6 +6,7 @@
 
 pub mod commands;
 pub mod config;
+pub mod plot;
 
 use clap::{Parser, Subcommand};
 use std::io::Write;
@@ -32,9 +33,11 @@ pub enum Command {
     Eval(commands::eval::Args),
     /// Export a policy for robot-side programs: safetensors weights plus a JSON description.
     Export(commands::export::Args),
+    /// Draw one episode of a scenario set from above: footsteps, poses, obstacles, rays, goal.
+    Render(commands::render::Args),
     /// Search PPO hyperparameters with TPE and median pruning (rl-zoo's search space).
     Hpo(commands::hpo::Args),
-    /// Measure speed (physics real-time factor).
+    /// Measure speed: physics real-time factor, default training (steps/s, time to success).
     #[command(subcommand)]
     Bench(commands::bench::Target),
 }
@@ -49,6 +52,7 @@ pub fn run(cli: Cli, out: &mut dyn Write) -> anyhow::Result<()> {
         Command::Bench(target) => commands::bench::run(&target, out),
         Command::Hpo(args) => commands::hpo::run(&args, out),
         Command::Export(args) => commands::export::run(&args, out),
+        Command::Render(args) => commands::render::run(&args, out),
     }
 }
 

@@ -144,6 +144,14 @@ pub enum EnvError {
     /// `step` was called after the episode ended.
     #[error("the episode has ended: call reset before stepping again")]
     EpisodeOver,
+    /// A saved state cannot be restored into this environment.
+    #[error("cannot restore the {env} state: {message}")]
+    State {
+        /// Environment name.
+        env: String,
+        /// What does not fit.
+        message: String,
+    },
 }
 
 /// A reinforcement-learning environment with a gymnasium-like protocol.
@@ -161,6 +169,20 @@ pub trait Env: Send {
     /// Applies `action` (clipped to the action space), writes the next observation and
     /// returns the reward and whether (and how) the episode ended.
     fn step(&mut self, action: &[f32], obs: &mut [f32]) -> Result<Transition, EnvError>;
+
+    /// Everything the environment's future depends on (mid-episode state and generator), for
+    /// checkpoints that resume bit for bit; `None` if the environment cannot save its state.
+    fn save_state(&self) -> Option<serde_json::Value> {
+        None
+    }
+
+    /// Restores a state from [`Env::save_state`] of an environment with the same options.
+    fn load_state(&mut self, _state: serde_json::Value) -> Result<(), EnvError> {
+        Err(EnvError::State {
+            env: self.spec().name.clone(),
+            message: "this environment does not save its state".into(),
+        })
+    }
 }
 
 /// Checks an action's length and finiteness against a spec: the shared first line of `step`.
@@ -192,4 +214,21 @@ pub fn check_observation(spec: &EnvSpec, obs: &[f32]) -> Result<(), EnvError> {
             got: obs.len(),
         })
     }
+}
+
+/// Serialises an environment's state for [`Env::save_state`].
+pub fn state_to_json(state: &impl serde::Serialize) -> Option<serde_json::Value> {
+    serde_json::to_value(state).ok()
+}
+
+/// Reads a state written by [`state_to_json`] for [`Env::load_state`], naming the
+/// environment if it does not fit.
+pub fn state_from_json<T: serde::de::DeserializeOwned>(
+    spec: &EnvSpec,
+    state: serde_json::Value,
+) -> Result<T, EnvError> {
+    serde_json::from_value(state).map_err(|e| EnvError::State {
+        env: spec.name.clone(),
+        message: e.to_string(),
+    })
 }

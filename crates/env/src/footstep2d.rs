@@ -5,7 +5,10 @@
 //! [`FootstepTask`].
 
 use crate::api::BoxSpace;
-use crate::api::{Env, EnvError, EnvSpec, Transition, check_action, check_observation};
+use crate::api::{
+    Env, EnvError, EnvSpec, Transition, check_action, check_observation, state_from_json,
+    state_to_json,
+};
 use crate::evaluation::ScenarioEnv;
 use crate::footstep::Scenario;
 use crate::footstep::task::{ACTION_DIM, FootstepTask, RewardTerms, StepEvents, TaskConfig};
@@ -129,5 +132,25 @@ impl Env for Footstep2d {
             .step(&self.feet.navigation_pose(), &a, StepEvents::default(), obs);
         self.over = t.done();
         Ok(t)
+    }
+
+    fn save_state(&self) -> Option<serde_json::Value> {
+        state_to_json(&(&self.feet, &self.task, self.over))
+    }
+
+    fn load_state(&mut self, state: serde_json::Value) -> Result<(), EnvError> {
+        let (feet, task, over): (Feet, FootstepTask, bool) = state_from_json(&self.spec, state)?;
+        if task.config() != self.task.config() {
+            return Err(EnvError::State {
+                env: self.spec.name.clone(),
+                message: format!(
+                    "saved with {:?}, this environment has {:?}",
+                    task.config(),
+                    self.task.config()
+                ),
+            });
+        }
+        (self.feet, self.task, self.over) = (feet, task, over);
+        Ok(())
     }
 }

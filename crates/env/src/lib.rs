@@ -26,4 +26,4 @@ pub use evaluation::{Controller, EpisodeResult, Percept, ScenarioEnv, Summary, T
 pub use footstep::{Scenario, ScenarioSet, ScenarioSetError};
 pub use footstep2d::{Footstep2d, Footstep2dConfig};
 pub use pendulum::Pendulum;
-pub use vec_env::{EpisodeInfo, VecEnv};
+pub use vec_env::{EpisodeInfo, VecEnv, VecEnvState};

@@ -7,6 +7,7 @@
 
 use crate::api::{
     BoxSpace, Env, EnvError, EnvSpec, Outcome, Transition, check_action, check_observation,
+    state_from_json, state_to_json,
 };
 use crate::seeding::EnvRng;
 use rand::{RngExt, SeedableRng};
@@ -117,6 +118,15 @@ impl Env for Pendulum {
         self.write_obs(obs);
         let outcome = (self.steps >= PENDULUM_MAX_STEPS).then_some(Outcome::Timeout);
         Ok(Transition::new(-cost as f32, outcome))
+    }
+
+    fn save_state(&self) -> Option<serde_json::Value> {
+        state_to_json(&(self.theta, self.theta_dot, self.steps, &self.rng))
+    }
+
+    fn load_state(&mut self, state: serde_json::Value) -> Result<(), EnvError> {
+        (self.theta, self.theta_dot, self.steps, self.rng) = state_from_json(&self.spec, state)?;
+        Ok(())
     }
 }
 

@@ -22,6 +22,17 @@ pub struct EpisodeInfo {
     pub outcome: Outcome,
 }
 
+/// A [`VecEnv`] between steps, for checkpoints that resume bit for bit.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct VecEnvState {
+    /// Each environment's own state ([`Env::save_state`]).
+    pub envs: Vec<serde_json::Value>,
+    /// The observations to act on next.
+    pub observations: Vec<f32>,
+    /// Each running episode's return and length so far.
+    pub running: Vec<(f64, u32)>,
+}
+
 /// One environment and what its last step produced.
 struct Slot<E> {
     env: E,
@@ -98,6 +109,47 @@ impl<E: Env> VecEnv<E> {
             slot.finished = None;
             slot.last = Transition::new(0.0, None);
         }
+        Ok(())
+    }
+
+    /// The state between steps, if every environment can save its own (see [`VecEnvState`]).
+    pub fn save_state(&self) -> Option<VecEnvState> {
+        Some(VecEnvState {
+            envs: self
+                .slots
+                .iter()
+                .map(|s| s.env.save_state())
+                .collect::<Option<_>>()?,
+            observations: self.observations.clone(),
+            running: self
+                .slots
+                .iter()
+                .map(|s| (s.running_return, s.running_length))
+                .collect(),
+        })
+    }
+
+    /// Restores a state from [`VecEnv::save_state`] of a `VecEnv` of the same environments.
+    pub fn load_state(&mut self, state: VecEnvState) -> Result<(), EnvError> {
+        let n = self.slots.len();
+        if state.envs.len() != n
+            || state.running.len() != n
+            || state.observations.len() != n * self.obs_dim
+        {
+            return Err(EnvError::State {
+                env: format!("{n} × {}", self.slots[0].env.spec().name),
+                message: format!("the saved state holds {} environments", state.envs.len()),
+            });
+        }
+        for ((slot, saved), (ret, len)) in self.slots.iter_mut().zip(state.envs).zip(state.running)
+        {
+            slot.env.load_state(saved)?;
+            slot.running_return = ret;
+            slot.running_length = len;
+            slot.finished = None;
+            slot.last = Transition::new(0.0, None);
+        }
+        self.observations = state.observations;
         Ok(())
     }
 

@@ -3,14 +3,17 @@
 //!
 //! A checkpoint is a directory written as a whole: into `<dir>.tmp`, then swapped in by two
 //! renames, so a run killed at any moment leaves either the old or the new checkpoint. On
-//! resume the environments start fresh episodes, seeded from the run seed and the iteration.
+//! resume the environments continue their episodes exactly where they were if they can save
+//! their state ([`env::Env::save_state`]; the 2D task and Pendulum can), so the run goes on bit
+//! for bit as if it had never stopped; others start fresh episodes, seeded from the run seed
+//! and the iteration.
 
 use crate::config::PpoConfig;
 use crate::normalize::ObsNormalizer;
 use crate::saved::{EnvOptions, FORMAT, PolicyIoError, PolicyMeta, load_policy, save_policy};
 use crate::trainer::{TrainError, Trainer};
 use burn::optim::AdamConfig;
-use env::{Env, EpisodeInfo, VecEnv};
+use env::{Env, EpisodeInfo, VecEnv, VecEnvState};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -31,6 +34,9 @@ struct TrainerState {
     normalizer: Option<ObsNormalizer>,
     episodes: Vec<EpisodeInfo>,
     elapsed: f64,
+    /// The environments mid-episode, if they can save their state.
+    #[serde(default)]
+    envs: Option<VecEnvState>,
 }
 
 /// A checkpoint that cannot be written or used.
@@ -95,6 +101,7 @@ impl<E: Env> Trainer<E> {
             normalizer: self.normalizer.clone(),
             episodes: self.episodes.iter().copied().collect(),
             elapsed: self.elapsed(),
+            envs: self.venv.save_state(),
         };
         let state_path = tmp.join(STATE_FILE);
         let json = serde_json::to_vec_pretty(&state).expect("trainer state always serialises");
@@ -158,6 +165,9 @@ impl<E: Env> Trainer<E> {
         let env_seed = env::seeding::derive_seed(state.seed, state.iteration);
         let mut trainer = Trainer::with_policy(state.config, envs, state.seed, policy)?;
         trainer.venv = VecEnv::new(trainer.venv.into_envs(), env_seed).map_err(TrainError::from)?;
+        if let Some(envs) = state.envs {
+            trainer.venv.load_state(envs).map_err(TrainError::from)?;
+        }
         trainer.optim = optim;
         trainer.rng = state.rng;
         trainer.normalizer = state.normalizer;

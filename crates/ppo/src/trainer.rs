@@ -349,9 +349,7 @@ impl<E: Env> Trainer<E> {
                 let entropy = dist.entropy();
                 let log_ratio = log_prob - old_log_prob;
                 let ratio = log_ratio.clone().exp();
-                let surrogate = adv.clone() * ratio.clone();
-                let clipped = adv * ratio.clone().clamp(1.0 - clip, 1.0 + clip);
-                let pg_loss = surrogate.min_pair(clipped).mean().neg();
+                let pg_loss = clipped_surrogate_loss(ratio.clone(), adv, clip);
                 let values = self.policy.value(obs);
                 let values = match c.clip_range_vf {
                     Some(vf) => old_values.clone() + (values - old_values).clamp(-vf, vf),
@@ -428,6 +426,34 @@ impl<E: Env> Trainer<E> {
         })
     }
 
+    /// The clipped surrogate loss of the current policy on the whole rollout buffer, with the
+    /// advantages normalised over the buffer: 0 right after a rollout (every ratio is 1), and
+    /// lower after an update that improved the policy on this data.
+    pub fn surrogate_loss(&self) -> f64 {
+        let m = self.buffer.len();
+        let (obs_dim, act_dim) = (self.venv.obs_dim(), self.venv.act_dim());
+        let mut adv = self.buffer.advantages.clone();
+        let mean = adv.iter().sum::<f32>() / m as f32;
+        let std =
+            (adv.iter().map(|a| (a - mean).powi(2)).sum::<f32>() / (m.max(2) - 1) as f32).sqrt();
+        adv.iter_mut().for_each(|a| *a = (*a - mean) / (std + 1e-8));
+        let device = self.device.clone();
+        let obs = Tensor::<2>::from_data(
+            TensorData::new(self.buffer.observations.clone(), [m, obs_dim]),
+            &device,
+        );
+        let actions = Tensor::<2>::from_data(
+            TensorData::new(self.buffer.actions.clone(), [m, act_dim]),
+            &device,
+        );
+        let old =
+            Tensor::<1>::from_data(TensorData::new(self.buffer.log_probs.clone(), [m]), &device);
+        let adv = Tensor::<1>::from_data(TensorData::new(adv, [m]), &device);
+        let ratio = (self.policy.distribution(obs).log_prob(actions) - old).exp();
+        let clip = self.config.clip_range.value(self.progress_remaining()) as f32;
+        f64::from(clipped_surrogate_loss(ratio, adv, clip).into_scalar::<f32>())
+    }
+
     /// One rollout and one update, timed.
     pub fn iterate(&mut self) -> Result<IterationLog, TrainError> {
         let t0 = Instant::now();
@@ -487,4 +513,11 @@ pub fn explained_variance(predicted: &[f32], targets: &[f32]) -> f64 {
     } else {
         1.0 - var_res / var_y
     }
+}
+
+/// PPO's clipped surrogate loss, −mean(min(r·A, clip(r, 1 − ε, 1 + ε)·A)) (thesis §3.1.1).
+fn clipped_surrogate_loss(ratio: Tensor<1>, adv: Tensor<1>, clip: f32) -> Tensor<1> {
+    let surrogate = adv.clone() * ratio.clone();
+    let clipped = adv * ratio.clamp(1.0 - clip, 1.0 + clip);
+    surrogate.min_pair(clipped).mean().neg()
 }

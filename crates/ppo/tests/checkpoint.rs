@@ -61,3 +61,61 @@ fn a_resumed_trainer_acts_exactly_like_the_saved_one() {
     let err = Trainer::resume(&ckpt, envs(3)).err().unwrap().to_string();
     assert!(err.contains("n_envs = 2, not 3"), "{err}");
 }
+
+#[test]
+fn a_resumed_run_continues_bit_for_bit() {
+    // Noise makes the environments draw from their generators every step, so a resume that
+    // restarted episodes or reseeded them would diverge at once.
+    let noisy = |n: usize| -> Vec<Footstep2d> {
+        (0..n)
+            .map(|_| Footstep2d::new(Footstep2dConfig::new(false, true)))
+            .collect()
+    };
+    let config = PpoConfig {
+        n_envs: 3,
+        n_steps: 50,
+        batch_size: 50,
+        n_epochs: 2,
+        normalize: true,
+        ..Default::default()
+    };
+    let options = EnvOptions {
+        name: "footstep2d".into(),
+        obstacles: false,
+        noise: true,
+    };
+    let figures = |log: &ppo::IterationLog| {
+        [
+            log.ep_rew_mean,
+            log.ep_len_mean,
+            log.success_rate,
+            log.policy_gradient_loss,
+            log.value_loss,
+            log.entropy_loss,
+            log.approx_kl,
+            log.explained_variance,
+        ]
+    };
+    let mut straight = Trainer::new(config.clone(), noisy(3), 9).unwrap();
+    let logs: Vec<_> = (0..4)
+        .map(|_| figures(&straight.iterate().unwrap()))
+        .collect();
+
+    let mut first = Trainer::new(config, noisy(3), 9).unwrap();
+    first.iterate().unwrap();
+    first.iterate().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let ckpt = dir.path().join("checkpoint");
+    first.save_checkpoint(&ckpt, &options).unwrap();
+    drop(first);
+    let mut resumed = Trainer::resume(&ckpt, noisy(3)).unwrap();
+    let resumed_logs: Vec<_> = (0..2)
+        .map(|_| figures(&resumed.iterate().unwrap()))
+        .collect();
+    assert_eq!(resumed_logs, logs[2..]);
+    assert_eq!(
+        resumed.policy().actor().dense_layers(),
+        straight.policy().actor().dense_layers()
+    );
+    assert_eq!(resumed.normalizer(), straight.normalizer());
+}

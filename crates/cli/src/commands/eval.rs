@@ -7,7 +7,7 @@ use env::footstep::task::{BASE_OBSERVATION_DIM, EVALUATION_MAX_STEPS, OBSTACLE_O
 use env::{Footstep2d, Footstep2dConfig, ScenarioSet};
 use ppo::saved::DeterministicPolicy;
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Options of `cli eval`.
 #[derive(Debug, clap::Args)]
@@ -39,22 +39,7 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
     if args.max_steps == 0 {
         bail!("--max-steps 0: an episode needs at least one step");
     }
-    let (mut policy, meta) = DeterministicPolicy::load(&dir, ppo::config::Backend::Flex.device())?;
-    if meta.env.name != "footstep2d" {
-        bail!(
-            "{}: trained on {}; eval runs footstep policies on scenario sets",
-            dir.display(),
-            meta.env.name
-        );
-    }
-    let obstacles = match meta.spec.obs_dim {
-        BASE_OBSERVATION_DIM => false,
-        OBSTACLE_OBSERVATION_DIM => true,
-        d => bail!(
-            "{}: the policy takes {d} observations; footstep2d gives 17 or 53",
-            dir.display()
-        ),
-    };
+    let (mut policy, obstacles) = load_footstep_policy(&dir)?;
     let mut config = Footstep2dConfig::new(obstacles, args.noise);
     config.task.max_steps = args.max_steps;
     let mut envs: Vec<Footstep2d> = set
@@ -76,4 +61,26 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
     Ok(())
+}
+
+/// Loads a footstep policy for deterministic control; also says whether it observes
+/// obstacles (53 values) or not (17).
+pub fn load_footstep_policy(dir: &Path) -> anyhow::Result<(DeterministicPolicy, bool)> {
+    let (policy, meta) = DeterministicPolicy::load(dir, ppo::config::Backend::Flex.device())?;
+    if !meta.env.name.starts_with("footstep") {
+        bail!(
+            "{}: trained on {}; footstep scenario sets need a footstep policy",
+            dir.display(),
+            meta.env.name
+        );
+    }
+    let obstacles = match meta.spec.obs_dim {
+        BASE_OBSERVATION_DIM => false,
+        OBSTACLE_OBSERVATION_DIM => true,
+        d => bail!(
+            "{}: the policy takes {d} observations; the footstep task gives 17 or 53",
+            dir.display()
+        ),
+    };
+    Ok((policy, obstacles))
 }

@@ -4,6 +4,7 @@ pub mod bench;
 pub mod eval;
 pub mod export;
 pub mod hpo;
+pub mod render;
 pub mod replay;
 pub mod scenarios;
 pub mod train;

@@ -2,10 +2,12 @@
 //!
 //! A run directory holds `config.toml` (the resolved hyperparameters), `progress.csv` (one row
 //! per update, stable-baselines3's figures), `evaluations.csv`, `checkpoint/` (to resume),
-//! `best/` (the best evaluated policy) and `final/` (the policy at the end).
+//! `best/` (the best evaluated policy), `final/` (the policy at the end) and
+//! `learning-curve.png` (return and success rate over steps, redrawn when training stops).
 
 use super::EnvName;
 use crate::config;
+use crate::plot::learning::{RunCurves, draw_learning_curves};
 use anyhow::{Context, anyhow, bail};
 use env::evaluation::run_seeded;
 use env::{Env, Pendulum};
@@ -18,6 +20,9 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
+
+/// The learning-curve figure in a run directory, redrawn whenever training stops.
+pub const LEARNING_CURVE_FILE: &str = "learning-curve.png";
 
 /// Options of `cli train`.
 #[derive(Debug, clap::Args)]
@@ -140,7 +145,12 @@ fn train<E: Env + 'static>(
         let config = saved_config(&checkpoint_dir)
             .with_context(|| format!("{} has no checkpoint to resume", run_dir.display()))?;
         let envs = (0..config.n_envs).map(|_| make()).collect();
-        Trainer::resume(&checkpoint_dir, envs)?
+        let trainer = Trainer::resume(&checkpoint_dir, envs)?;
+        // Rows logged after the checkpoint describe work that is about to be redone.
+        for log in ["progress.csv", "evaluations.csv"] {
+            truncate_log(&run_dir.join(log), trainer.num_timesteps())?;
+        }
+        trainer
     } else {
         if run_dir.exists() {
             bail!(
@@ -293,6 +303,15 @@ fn train<E: Env + 'static>(
     }
     trainer.save_checkpoint(&checkpoint_dir, &env_options)?;
     bar.finish_and_clear();
+    let curve = run_dir.join(LEARNING_CURVE_FILE);
+    if let Err(e) = RunCurves::read(&run_dir, &run_dir.display().to_string())
+        .and_then(|c| draw_learning_curves(&[c], &curve))
+    {
+        eprintln!(
+            "note: no learning curve drawn: {}",
+            crate::error_message(&e)
+        );
+    }
     if interrupted.load(Ordering::SeqCst) {
         writeln!(
             out,
@@ -397,4 +416,25 @@ fn open_csv(path: &Path, columns: &[&str]) -> anyhow::Result<std::fs::File> {
         writeln!(file, "{}", columns.join(","))?;
     }
     Ok(file)
+}
+
+/// Drops the rows of a CSV log whose first column (the step count) is beyond `steps`,
+/// rewriting the file atomically; a missing file is left alone.
+fn truncate_log(path: &Path, steps: u64) -> anyhow::Result<()> {
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return Ok(());
+    };
+    let mut kept = String::with_capacity(text.len());
+    for (i, line) in text.lines().enumerate() {
+        let first = line.split(',').next().unwrap_or("");
+        if i == 0 || first.parse::<f64>().is_ok_and(|s| s <= steps as f64) {
+            kept.push_str(line);
+            kept.push('\n');
+        }
+    }
+    if kept.len() != text.len() {
+        env::files::write_atomic(path, kept.as_bytes())
+            .with_context(|| format!("cannot rewrite {}", path.display()))?;
+    }
+    Ok(())
 }

@@ -184,7 +184,8 @@ pub fn goal_geometry(pose: &Pose2, goal: &Pose2) -> (f64, f64, f64) {
     (d, alpha, beta)
 }
 
-/// The state of one episode of the footstep task.
+/// The state of one episode of the footstep task (serialisable, for checkpoints).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FootstepTask {
     config: TaskConfig,
     scenario: Scenario,

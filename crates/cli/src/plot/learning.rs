@@ -1,0 +1,165 @@
+//! Learning curves: a run's training return and success rate (from `progress.csv`) and its
+//! deterministic evaluations (from `evaluations.csv`) over environment steps (Figure 6.8).
+
+use super::{FONT, plot_error, save_png};
+use anyhow::Context;
+use plotters::prelude::*;
+use std::path::Path;
+
+/// One point of a learning curve.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CurvePoint {
+    /// Environment steps so far.
+    pub steps: f64,
+    /// Mean episode return.
+    pub mean_return: f64,
+    /// Success rate.
+    pub success: f64,
+}
+
+/// A run's learning curves.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunCurves {
+    /// The legend label.
+    pub label: String,
+    /// Per update: the last 100 training episodes.
+    pub training: Vec<CurvePoint>,
+    /// Per evaluation: the deterministic policy.
+    pub evaluation: Vec<CurvePoint>,
+}
+
+/// Reads the columns `steps`, `return` and `success` of a CSV log into points; rows whose
+/// return is not a number (no episode finished yet) are left out.
+fn read_points(path: &Path, columns: [&str; 3]) -> anyhow::Result<Vec<CurvePoint>> {
+    let mut reader =
+        csv::Reader::from_path(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let headers = reader.headers()?.clone();
+    let index = |name: &str| {
+        headers
+            .iter()
+            .position(|h| h == name)
+            .with_context(|| format!("{}: no column {name}", path.display()))
+    };
+    let idx = [index(columns[0])?, index(columns[1])?, index(columns[2])?];
+    let mut points = Vec::new();
+    for (row, record) in reader.records().enumerate() {
+        let record = record.with_context(|| format!("{}: row {}", path.display(), row + 2))?;
+        let value = |i: usize| -> anyhow::Result<f64> {
+            let text = record.get(idx[i]).unwrap_or("");
+            text.parse().with_context(|| {
+                format!(
+                    "{}: row {}, {}: {text:?}",
+                    path.display(),
+                    row + 2,
+                    columns[i]
+                )
+            })
+        };
+        let point = CurvePoint {
+            steps: value(0)?,
+            mean_return: value(1)?,
+            success: value(2)?,
+        };
+        if point.mean_return.is_finite() {
+            points.push(point);
+        }
+    }
+    Ok(points)
+}
+
+impl RunCurves {
+    /// Reads a run directory's `progress.csv` and `evaluations.csv`.
+    pub fn read(run: &Path, label: &str) -> anyhow::Result<RunCurves> {
+        Ok(RunCurves {
+            label: label.into(),
+            training: read_points(
+                &run.join("progress.csv"),
+                [
+                    "time/total_timesteps",
+                    "rollout/ep_rew_mean",
+                    "rollout/success_rate",
+                ],
+            )?,
+            evaluation: read_points(
+                &run.join("evaluations.csv"),
+                [
+                    "time/total_timesteps",
+                    "eval/mean_reward",
+                    "eval/success_rate",
+                ],
+            )?,
+        })
+    }
+}
+
+/// Draws the runs' curves — return above, success rate below; training as lines,
+/// evaluations as dots — into a PNG at `out`.
+pub fn draw_learning_curves(runs: &[RunCurves], out: &Path) -> anyhow::Result<()> {
+    let all = || {
+        runs.iter()
+            .flat_map(|r| r.training.iter().chain(&r.evaluation))
+    };
+    let max_steps = all().map(|p| p.steps).fold(1.0, f64::max);
+    let (mut lo, mut hi) = all().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+        (lo.min(p.mean_return), hi.max(p.mean_return))
+    });
+    if !lo.is_finite() {
+        (lo, hi) = (0.0, 1.0);
+    }
+    let pad = ((hi - lo) * 0.05).max(1e-3);
+    save_png(out, (1000, 700), |root| {
+        let (upper, lower) = root.split_vertically(370);
+        let panels = [
+            (&upper, "mean episode return", lo - pad, hi + pad),
+            (&lower, "success rate", -0.02, 1.02),
+        ];
+        for (k, (area, title, y0, y1)) in panels.into_iter().enumerate() {
+            let mut chart = ChartBuilder::on(area)
+                .margin(12)
+                .caption(title, (FONT, 20))
+                .x_label_area_size(40)
+                .y_label_area_size(60)
+                .build_cartesian_2d(0.0..max_steps, y0..y1)
+                .map_err(plot_error)?;
+            chart
+                .configure_mesh()
+                .x_desc("environment steps")
+                .x_label_formatter(&|v| format!("{:.0}k", v / 1000.0))
+                .label_style((FONT, 14))
+                .draw()
+                .map_err(plot_error)?;
+            let value = |p: &CurvePoint| if k == 0 { p.mean_return } else { p.success };
+            for (i, run) in runs.iter().enumerate() {
+                let color = Palette99::pick(i).to_rgba();
+                chart
+                    .draw_series(LineSeries::new(
+                        run.training.iter().map(|p| (p.steps, value(p))),
+                        color.stroke_width(2),
+                    ))
+                    .map_err(plot_error)?
+                    .label(format!("{} (training)", run.label))
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                    });
+                chart
+                    .draw_series(
+                        run.evaluation
+                            .iter()
+                            .map(|p| Circle::new((p.steps, value(p)), 4, color.filled())),
+                    )
+                    .map_err(plot_error)?
+                    .label(format!("{} (evaluation)", run.label))
+                    .legend(move |(x, y)| Circle::new((x + 10, y), 4, color.filled()));
+            }
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::LowerRight)
+                .label_font((FONT, 13))
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .draw()
+                .map_err(plot_error)?;
+        }
+        Ok(())
+    })
+}

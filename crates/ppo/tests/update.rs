@@ -1,0 +1,86 @@
+//! The PPO update itself: it improves the surrogate objective on the data it was given, and
+//! it stops with an error instead of training on non-finite numbers.
+
+use env::{BoxSpace, Env, EnvError, EnvSpec, Footstep2d, Footstep2dConfig, Outcome, Transition};
+use ppo::trainer::TrainError;
+use ppo::{PpoConfig, Trainer};
+
+fn small_config() -> PpoConfig {
+    PpoConfig {
+        n_envs: 4,
+        n_steps: 64,
+        batch_size: 256,
+        n_epochs: 4,
+        ent_coef: 0.0,
+        ..Default::default()
+    }
+}
+
+#[test]
+fn an_update_on_a_fixed_batch_lowers_the_surrogate_loss() {
+    for distribution in [ppo::DistributionKind::Beta, ppo::DistributionKind::Gaussian] {
+        let config = PpoConfig {
+            distribution,
+            ..small_config()
+        };
+        let envs = (0..4)
+            .map(|_| Footstep2d::new(Footstep2dConfig::new(false, false)))
+            .collect();
+        let mut trainer = Trainer::new(config, envs, 5).unwrap();
+        trainer.collect_rollout().unwrap();
+        let before = trainer.surrogate_loss();
+        // Every ratio is 1 and the normalised advantages have mean 0.
+        assert!(before.abs() < 1e-5, "{distribution:?}: {before}");
+        trainer.update().unwrap();
+        let after = trainer.surrogate_loss();
+        assert!(
+            after < before - 1e-3,
+            "{distribution:?}: {before} -> {after}"
+        );
+    }
+}
+
+/// An environment whose rewards turn NaN after a few steps.
+struct Poisoned {
+    spec: EnvSpec,
+    steps: u32,
+}
+
+impl Env for Poisoned {
+    fn spec(&self) -> &EnvSpec {
+        &self.spec
+    }
+    fn reset(&mut self, _seed: Option<u64>, obs: &mut [f32]) -> Result<(), EnvError> {
+        obs.fill(0.5);
+        Ok(())
+    }
+    fn step(&mut self, _action: &[f32], obs: &mut [f32]) -> Result<Transition, EnvError> {
+        self.steps += 1;
+        obs.fill(0.5);
+        let reward = if self.steps > 10 { f32::NAN } else { 1.0 };
+        Ok(Transition::new(
+            reward,
+            (self.steps % 20 == 0).then_some(Outcome::Timeout),
+        ))
+    }
+}
+
+#[test]
+fn non_finite_rewards_stop_training_with_an_error() {
+    let envs = (0..4)
+        .map(|_| Poisoned {
+            spec: EnvSpec {
+                name: "poisoned".into(),
+                observation: BoxSpace::uniform(2, -1.0, 1.0),
+                action: BoxSpace::uniform(1, -1.0, 1.0),
+                max_episode_steps: 20,
+            },
+            steps: 0,
+        })
+        .collect();
+    let mut trainer = Trainer::new(small_config(), envs, 0).unwrap();
+    match trainer.iterate() {
+        Err(TrainError::NonFinite { iteration, .. }) => assert_eq!(iteration, 1),
+        other => panic!("expected a non-finite error, got {other:?}"),
+    }
+}

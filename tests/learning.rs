@@ -1,0 +1,115 @@
+//! Learning checks: the user's `cli train` on embedded defaults must learn what the thesis
+//! reports. Each takes minutes, so they are ignored by default; run them with
+//!
+//! ```text
+//! cargo test --test learning -- --ignored --nocapture --test-threads 1
+//! ```
+//!
+//! Each prints the steps it trained and the wall time it took.
+
+use clap::Parser;
+use env::evaluation::{Summary, run_scenarios, run_seeded};
+use env::footstep::task::EVALUATION_MAX_STEPS;
+use env::{Footstep2d, Footstep2dConfig, Pendulum, ScenarioSet};
+use ppo::saved::DeterministicPolicy;
+use std::path::Path;
+use std::time::Instant;
+
+fn train(args: &[&str], run: &Path) {
+    let start = Instant::now();
+    let mut argv = vec!["cli", "train", "--quiet", "--eval-freq", "0", "--out"];
+    argv.push(run.to_str().unwrap());
+    argv.extend_from_slice(args);
+    let cli = cli::Cli::try_parse_from(argv).unwrap();
+    let mut out = Vec::new();
+    cli::run(cli, &mut out).unwrap();
+    eprintln!(
+        "cli train {}: {:.1} s wall; {}",
+        args.join(" "),
+        start.elapsed().as_secs_f64(),
+        String::from_utf8_lossy(&out).lines().last().unwrap_or("")
+    );
+}
+
+fn policy(run: &Path) -> DeterministicPolicy {
+    DeterministicPolicy::load(&run.join("final"), ppo::config::Backend::Flex.device())
+        .unwrap()
+        .0
+}
+
+/// Mean return of the deterministic policy over 100 seeded Pendulum episodes.
+fn pendulum_return(run: &Path) -> f64 {
+    let mut envs: Vec<Pendulum> = (0..100).map(|_| Pendulum::new()).collect();
+    let results = run_seeded(&mut envs, 12_345, &mut policy(run)).unwrap();
+    Summary::new(&results).mean_return
+}
+
+/// The outcome table of the policy on the default 500 evaluation scenarios.
+fn footstep_summary(run: &Path, obstacles: bool) -> Summary {
+    let set = ScenarioSet::generate(500, cli::commands::scenarios::DEFAULT_SEED, obstacles);
+    let mut config = Footstep2dConfig::new(obstacles, false);
+    config.task.max_steps = EVALUATION_MAX_STEPS;
+    let mut envs: Vec<Footstep2d> = set
+        .scenarios
+        .iter()
+        .map(|_| Footstep2d::new(config))
+        .collect();
+    let results = run_scenarios(&mut envs, &set.scenarios, 0, &mut policy(run)).unwrap();
+    let summary = Summary::new(&results);
+    eprintln!(
+        "{}\n{}",
+        Summary::markdown_header(),
+        summary.markdown_row("policy")
+    );
+    summary
+}
+
+#[test]
+#[ignore = "trains for minutes; run with --ignored"]
+fn pendulum_gaussian_reaches_minus_300() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    train(&["--env", "pendulum"], &run);
+    let mean = pendulum_return(&run);
+    eprintln!("pendulum, Gaussian: mean return {mean:.1}");
+    assert!(mean >= -300.0, "mean return {mean}");
+}
+
+#[test]
+#[ignore = "trains for minutes; run with --ignored"]
+fn pendulum_beta_reaches_minus_300() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let config = dir.path().join("beta.toml");
+    std::fs::write(&config, "distribution = \"beta\"\n").unwrap();
+    train(
+        &["--env", "pendulum", "--config", config.to_str().unwrap()],
+        &run,
+    );
+    let mean = pendulum_return(&run);
+    eprintln!("pendulum, Beta: mean return {mean:.1}");
+    assert!(mean >= -300.0, "mean return {mean}");
+}
+
+#[test]
+#[ignore = "trains for about a minute; run with --ignored"]
+fn footstep2d_reaches_the_thesis_2d_figure() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    train(&[], &run);
+    let summary = footstep_summary(&run, false);
+    // Thesis Table 6.1, 2D policy without obstacles: success 0.99+, 2.27 s mean success time.
+    assert!(summary.success_rate() >= 0.99, "{summary:?}");
+    assert!(summary.success_time.0 <= 2.27, "{summary:?}");
+}
+
+#[test]
+#[ignore = "trains for several minutes; run with --ignored"]
+fn footstep2d_with_obstacles_reaches_the_thesis_figure() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    train(&["--obstacles"], &run);
+    let summary = footstep_summary(&run, true);
+    // Thesis Table 6.2, 2D policy with obstacles: success 0.968.
+    assert!(summary.success_rate() >= 0.968, "{summary:?}");
+}
