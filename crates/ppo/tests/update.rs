@@ -60,7 +60,7 @@ impl Env for Poisoned {
         let reward = if self.steps > 10 { f32::NAN } else { 1.0 };
         Ok(Transition::new(
             reward,
-            (self.steps % 20 == 0).then_some(Outcome::Timeout),
+            self.steps.is_multiple_of(20).then_some(Outcome::Timeout),
         ))
     }
 }

@@ -56,8 +56,11 @@ fn rectangle(pose: &Pose2, length: f64, width: f64) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// A point in the plane [m].
+type Point = (f64, f64);
+
 /// An arrow of `length` from `pose` along its heading: the shaft and a head triangle.
-fn arrow(pose: &Pose2, length: f64) -> (Vec<(f64, f64)>, Vec<(f64, f64)>) {
+fn arrow(pose: &Pose2, length: f64) -> (Vec<Point>, Vec<Point>) {
     let (s, c) = pose.theta.sin_cos();
     let tip = (pose.x + c * length, pose.y + s * length);
     let head = 0.35 * length;
