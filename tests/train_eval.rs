@@ -191,7 +191,8 @@ fn a_tiny_search_writes_a_configuration_train_accepts() {
     assert!(out.contains("configuration written to"), "{out}");
     let journal_lines = std::fs::read_to_string(&journal).unwrap();
     assert!(journal_lines.lines().count() > 4, "{journal_lines}");
-    let config = cli::config::resolve(cli::commands::EnvName::Footstep2d, Some(&best)).unwrap();
+    let config =
+        cli::config::resolve(cli::commands::EnvName::Footstep2d, false, Some(&best)).unwrap();
     config.validate().unwrap();
     assert!(config.batch_size <= config.rollout_size());
 }

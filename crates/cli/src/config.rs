@@ -14,10 +14,24 @@ pub fn embedded_defaults(env: EnvName) -> &'static str {
     }
 }
 
-/// The environment's defaults with the keys of `user` (if any) replacing theirs.
-pub fn resolve(env: EnvName, user: Option<&Path>) -> anyhow::Result<PpoConfig> {
-    let mut table: toml::Table =
-        toml::from_str(embedded_defaults(env)).expect("embedded defaults are valid TOML");
+/// The keys the footstep task with obstacles changes in an environment's tuned defaults.
+pub fn obstacle_defaults(env: EnvName) -> Option<&'static str> {
+    match env {
+        EnvName::Footstep2d => Some(include_str!("../configs/footstep2d-obstacles.toml")),
+        EnvName::Pendulum => None,
+    }
+}
+
+/// The environment's defaults (with its obstacle settings if `obstacles`), with the keys of
+/// `user` (if any) replacing theirs.
+pub fn resolve(env: EnvName, obstacles: bool, user: Option<&Path>) -> anyhow::Result<PpoConfig> {
+    let parse = |text: &str| -> toml::Table {
+        toml::from_str(text).expect("embedded defaults are valid TOML")
+    };
+    let mut table = parse(embedded_defaults(env));
+    if let Some(extra) = obstacle_defaults(env).filter(|_| obstacles) {
+        table.extend(parse(extra));
+    }
     if let Some(path) = user {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("cannot read {}", path.display()))?;

@@ -116,7 +116,8 @@ fn bench_train(args: &TrainArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         args.task.obstacles,
     );
     for &name in &args.backends {
-        let mut config = crate::config::resolve(super::EnvName::Footstep2d, None)?;
+        let mut config =
+            crate::config::resolve(super::EnvName::Footstep2d, args.task.obstacles, None)?;
         config.n_timesteps = args.steps;
         config.backend = match name {
             BackendName::Flex => Backend::Flex,

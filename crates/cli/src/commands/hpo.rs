@@ -104,7 +104,7 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
     if args.evals == 0 || args.budget == 0 || args.trials == 0 || args.jobs == 0 {
         bail!("--trials, --jobs, --budget and --evals must all be at least 1");
     }
-    let mut base = config::resolve(args.env, None)?;
+    let mut base = config::resolve(args.env, args.task.obstacles, None)?;
     base.n_timesteps = args.budget;
     let storage: Arc<dyn hpo::Storage> = match &args.storage {
         Some(path) => Arc::new(

@@ -158,7 +158,7 @@ fn train<E: Env + 'static>(
                 run_dir.display()
             );
         }
-        let mut config = config::resolve(args.env, args.config.as_deref())?;
+        let mut config = config::resolve(args.env, args.task.obstacles, args.config.as_deref())?;
         if let Some(steps) = args.steps {
             config.n_timesteps = steps;
         }
