@@ -30,6 +30,7 @@ pub mod world;
 pub use error::PhysicsError;
 pub use model::{
     JOINT_NAMES, ModelConfig, ModelVariant, NUM_JOINTS, NUM_LEG_JOINTS, STAND_POSE, joint_index,
+    joint_limits, sole_poses_in_torso,
 };
 pub use sensors::{FootContact, FusedAngles, Sensors};
 pub use servo::ServoConfig;

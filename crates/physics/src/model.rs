@@ -23,6 +23,8 @@ use rapier3d::prelude::SharedShape;
 use rapier3d_urdf::urdf_rs;
 
 use crate::PhysicsError;
+use crate::convert::iso;
+use nalgebra::Isometry3;
 
 /// The shipped robot description (see `data/README.md` for its source and licence).
 pub const WOLFGANG_URDF: &str = include_str!("../data/wolfgang.urdf");
@@ -190,6 +192,39 @@ pub fn urdf_summary() -> Result<UrdfSummary, PhysicsError> {
         revolute_joints: revolute_names.len(),
         revolute_names,
     })
+}
+
+/// Forward kinematics of the simulated robot: the `l_sole` and `r_sole` frames (index 0 left,
+/// 1 right) in the torso frame for the joint angles `q` ([`JOINT_NAMES`] order, rad), through
+/// the bodies and joint frames the simulation builds from the URDF. Lets a caller check that
+/// its own kinematics (the walking engine's IK) matches the robot that is simulated.
+pub fn sole_poses_in_torso(q: &[f64; NUM_JOINTS]) -> Result<[Isometry3<f64>; 2], PhysicsError> {
+    let full = ModelConfig {
+        variant: ModelVariant::Full20,
+        extra_mass_kg: 0.0,
+    };
+    let model = RobotModel::build(&full, q)?;
+    let mut poses = vec![Pose::IDENTITY; model.bodies.len()];
+    for j in &model.joints {
+        let rot = Rotation::from_axis_angle(j.axis, q[j.index] as Real);
+        poses[j.child] = poses[j.parent] * j.origin * Pose::from_rotation(rot);
+    }
+    Ok([0, 1].map(|k| iso(&(poses[model.feet[k]] * model.soles[k]))))
+}
+
+/// The URDF limits (lower, upper) of the 20 joints in [`JOINT_NAMES`] order (rad), as the
+/// simulation's servos clamp targets to them.
+pub fn joint_limits() -> Result<[(f64, f64); NUM_JOINTS], PhysicsError> {
+    let full = ModelConfig {
+        variant: ModelVariant::Full20,
+        extra_mass_kg: 0.0,
+    };
+    let model = RobotModel::build(&full, &STAND_POSE)?;
+    let mut limits = [(0.0, 0.0); NUM_JOINTS];
+    for j in &model.joints {
+        limits[j.index] = (j.limits[0], j.limits[1]);
+    }
+    Ok(limits)
 }
 
 fn parse_urdf() -> Result<urdf_rs::Robot, PhysicsError> {

@@ -1,9 +1,15 @@
 //! Forward and inverse kinematics of the Wolfgang-OP's two 6-DoF legs.
 //!
 //! The chain torso → hip yaw → hip roll → hip pitch → knee → ankle pitch → ankle roll → sole
-//! is taken joint by joint from the thesis-era URDF (`reference/wolfgang/robot.urdf`, 2022):
-//! each joint is `Trans(xyz) · Rot(rpy) · Rot(axis, q)`, exactly as URDF defines it, and the
-//! sole frame (`l_sole` / `r_sole`) is the IK tip, as in the Bit-Bots walking engine.
+//! is taken joint by joint from the URDF the physics crate simulates
+//! (`crates/physics/data/wolfgang.urdf`, bitbots_main 2026): each joint is
+//! `Trans(xyz) · Rot(rpy) · Rot(axis, q)`, exactly as URDF defines it, and the sole frame
+//! (`l_sole` / `r_sole`) is the IK tip, as in the Bit-Bots walking engine. One robot geometry
+//! serves both: this crate stays pure math (no URDF parser), so the numbers are copied here and
+//! `env`'s tests (which see both crates) check that this forward kinematics and the joint limits
+//! equal those of the physics model built from the file. Against the thesis-era file
+//! (`reference/wolfgang/robot.urdf`, 2022) only the right ankle-roll origin (1.54833 → π/2)
+//! and some joint limits differ; the leg lengths are the same.
 //!
 //! Inverse kinematics is closed-form on an idealised copy of the chain measured from the URDF at
 //! zero angles (vertical yaw axis, hip roll and pitch meeting 0.0231 m in front of the yaw axis,
@@ -89,9 +95,10 @@ const fn joint(xyz: [f64; 3], rpy: [f64; 3], axis: [f64; 3], lower: f64, upper: 
     }
 }
 
-/// `robot.urdf` (2022): LHipYaw, LHipRoll, LHipPitch, LKnee, LAnklePitch, LAnkleRoll, l_sole.
+/// `crates/physics/data/wolfgang.urdf`: LHipYaw, LHipRoll, LHipPitch, LKnee, LAnklePitch,
+/// LAnkleRoll, l_sole.
 // The URDF's own rounded numbers (1.5708, 3.14159), kept as they are: the physics model
-// reads the same file.
+// reads the same file, and env's tests check that both chains agree.
 #[allow(clippy::approx_constant)]
 const LEFT_LEG: LegSpec = LegSpec {
     joints: [
@@ -106,45 +113,44 @@ const LEFT_LEG: LegSpec = LegSpec {
             [-0.046, 0.0414, 6.93889e-18],
             [3.14159, 1.5708, 0.0],
             [0.0, 0.0, -1.0],
-            -1.5708,
-            1.5708,
+            -1.6,
+            1.9,
         ),
         joint(
             [0.026, 6.93889e-18, -0.0691],
             [2.67116e-16, -1.5708, 0.0],
             [7.95491e-17, -3.00167e-16, -1.0],
-            -1.91986,
-            2.0944,
+            -0.79,
+            2.77,
         ),
         joint(
             [0.00435596, -0.168793, 0.049],
             [1.5708, -4.90478e-17, 2.87979],
             [0.0, 1.0, 0.0],
-            0.0,
-            2.96706,
+            -0.2,
+            2.8,
         ),
         joint(
             [1.11022e-16, -0.0505, -0.17],
             [-1.5708, -1.45847e-15, 3.14159],
             [0.0, 0.0, -1.0],
-            -1.22173,
-            1.74533,
+            -1.42,
+            0.37,
         ),
         joint(
             [0.0691, 1.66533e-16, -0.026],
             [1.5708, -1.5708, 0.0],
             [0.0, -1.0, 0.0],
-            -1.0472,
-            1.0472,
+            -1.58,
+            1.4,
         ),
     ],
     sole_xyz: [-0.0152219, 0.0907683, -0.0529],
     sole_rpy: [-5.77818e-15, -6.98371e-15, 1.5708],
 };
 
-/// `robot.urdf` (2022): RHipYaw, RHipRoll, RHipPitch, RKnee, RAnklePitch, RAnkleRoll, r_sole.
-/// (This file's RAnkleRoll origin pitch is 1.54833 rather than π/2; we keep the thesis-era
-/// geometry, which the Newton refinement handles like any other.)
+/// `crates/physics/data/wolfgang.urdf`: RHipYaw, RHipRoll, RHipPitch, RKnee, RAnklePitch,
+/// RAnkleRoll, r_sole.
 #[allow(clippy::approx_constant)]
 const RIGHT_LEG: LegSpec = LegSpec {
     joints: [
@@ -159,36 +165,36 @@ const RIGHT_LEG: LegSpec = LegSpec {
             [-0.046, 0.0414, 6.93889e-18],
             [-3.14159, 1.5708, 0.0],
             [0.0, 0.0, -1.0],
-            -1.5708,
-            1.5708,
+            -1.9,
+            1.6,
         ),
         joint(
             [-0.0265, -9.71445e-17, -0.0691],
             [-1.5708, 1.5708, 0.0],
             [0.0, 1.0, 0.0],
-            -2.0944,
-            1.91986,
+            -2.77,
+            0.79,
         ),
         joint(
             [-0.00392295, -0.051, -0.169043],
             [1.05132e-15, -0.261799, -2.52921e-15],
             [0.0, -1.0, 0.0],
-            -2.96706,
-            0.0,
+            -2.8,
+            0.2,
         ),
         joint(
             [4.16334e-16, 0.0505, -0.17],
             [-1.5708, 4.23642e-15, 1.2925e-15],
             [0.0, 0.0, -1.0],
-            -1.74533,
-            1.22173,
+            -0.37,
+            1.42,
         ),
         joint(
             [-0.0691, -1.11022e-16, -0.026],
-            [-1.46564e-14, 1.54833, -1.5708],
+            [-1.46564e-14, 1.5708, -1.5708],
             [0.0, -1.0, 0.0],
-            -1.0472,
-            1.0472,
+            -1.4,
+            1.58,
         ),
     ],
     sole_xyz: [0.0152219, 0.0907683, -0.0529],
@@ -641,13 +647,19 @@ mod tests {
             let (lo, hi) = leg.limits[i];
             rng.random_range(lo..=hi)
         });
-        // Keep to the workspace a walking leg uses: yaw and roll within ±1 rad, the knee bent
-        // by 0.1–2.2 rad from straight, the hip pitch within ±1.4 rad, ankle roll within ±0.8 rad.
-        q[0] = rng.random_range(-1.0..=1.0);
-        q[1] = rng.random_range(-0.6..=0.6);
-        q[2] = rng.random_range(-1.4..=1.4);
-        q[3] = side * (straight + rng.random_range(0.1..=2.2));
-        q[5] = rng.random_range(-0.8..=0.8);
+        // Keep to the workspace a walking leg uses (within the limits): yaw within ±1 rad,
+        // roll within ±0.6 rad, the knee bent by 0.1–2.2 rad from straight, the hip pitch within
+        // ±1.4 rad, ankle roll within ±0.8 rad.
+        let mut within = |i: usize, a: f64, b: f64| {
+            let (lo, hi) = leg.limits[i];
+            rng.random_range(a.max(lo)..=b.min(hi))
+        };
+        q[0] = within(0, -1.0, 1.0);
+        q[1] = within(1, -0.6, 0.6);
+        q[2] = within(2, -1.4, 1.4);
+        let bend = [straight + 0.1, straight + 2.2].map(|b| side * b);
+        q[3] = within(3, bend[0].min(bend[1]), bend[0].max(bend[1]));
+        q[5] = within(5, -0.8, 0.8);
         q
     }
 
