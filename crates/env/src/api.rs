@@ -141,6 +141,12 @@ pub enum EnvError {
     /// A `VecEnv` was built from an empty list.
     #[error("a VecEnv needs at least one environment")]
     NoEnvironments,
+    /// An environment's options are invalid.
+    #[error("invalid environment configuration: {0}")]
+    Config(String),
+    /// The robot simulation failed (a physics or walking-engine error).
+    #[error("simulation failed: {0}")]
+    Simulation(String),
     /// `step` was called after the episode ended.
     #[error("the episode has ended: call reset before stepping again")]
     EpisodeOver,

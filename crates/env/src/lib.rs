@@ -6,6 +6,8 @@
 //! - [`footstep`]: the thesis' footstep task (§5.1–§5.5) — scenarios and scenario sets, rays,
 //!   observation, reward, termination and noise — shared by every robot model.
 //! - [`footstep2d`]: [`Footstep2d`], the fast geometric model of the feet (§5.1.1).
+//! - [`footstep3d`]: [`Footstep3d`], the walking engine driving the simulated Wolfgang-OP
+//!   (§5.1.2), with the same spaces as the 2D model.
 //! - [`pendulum`]: gymnasium's Pendulum-v1, to validate learners on a task with known results.
 //! - [`evaluation`]: running a scenario set with a batched [`Controller`] and summarising the
 //!   outcomes as in the thesis' Tables 6.1/6.2.
@@ -17,6 +19,7 @@ pub mod evaluation;
 pub mod files;
 pub mod footstep;
 pub mod footstep2d;
+pub mod footstep3d;
 pub mod pendulum;
 pub mod seeding;
 pub mod vec_env;
@@ -25,5 +28,6 @@ pub use api::{BoxSpace, Env, EnvError, EnvSpec, Outcome, Transition};
 pub use evaluation::{Controller, EpisodeResult, Percept, ScenarioEnv, Summary, TaskState};
 pub use footstep::{Scenario, ScenarioSet, ScenarioSetError};
 pub use footstep2d::{Footstep2d, Footstep2dConfig};
+pub use footstep3d::{DomainRandomisation, Footstep3d, Footstep3dConfig};
 pub use pendulum::Pendulum;
 pub use vec_env::{EpisodeInfo, VecEnv};

@@ -149,6 +149,9 @@ impl TaskConfig {
 pub struct StepEvents {
     /// The robot fell (3D only).
     pub fell: bool,
+    /// The robot model detected a collision that ends the episode (3D: touching the ball
+    /// with `terminate_on_ball_contact`), whatever the geometric collision rule says.
+    pub collision: bool,
 }
 
 /// Distance d, relative heading α and bearing β of the goal seen from `pose` (SPEC §3).
@@ -258,7 +261,8 @@ impl FootstepTask {
             .scenario
             .ball
             .map_or(f64::INFINITY, |b| b.surface_distance(pose.x, pose.y));
-        let collided = self.config.collision_terminates && d_obs.min(d_ball) < ROBOT_RADIUS;
+        let collided = events.collision
+            || (self.config.collision_terminates && d_obs.min(d_ball) < ROBOT_RADIUS);
         let reached = d < SUCCESS_DISTANCE && alpha.abs() < SUCCESS_ANGLE;
         // SPEC §2: a fall or a collision is checked before success.
         let outcome = if events.fell {
@@ -534,7 +538,10 @@ mod tests {
         let t = task.step(
             &Pose2::IDENTITY,
             &[0.0; 6],
-            StepEvents { fell: true },
+            StepEvents {
+                fell: true,
+                ..StepEvents::default()
+            },
             &mut obs,
         );
         assert_eq!(t.outcome, Some(Outcome::Fall));

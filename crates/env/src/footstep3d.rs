@@ -1,0 +1,217 @@
+//! `Footstep3d`: the thesis' 3D footstep environment (§5.1.2) on the walking engine and the
+//! rapier Wolfgang-OP.
+//!
+//! An action is the same double step as in [`crate::Footstep2d`] (SPEC §1): the two single
+//! steps go to the walking engine in footstep mode, whose joint targets drive the simulated
+//! robot until the double step ends ([`robot`]). The navigation pose is the base link (torso
+//! frame) projected onto the ground; a fused roll or pitch beyond [`robot::FALL_THRESHOLD`] is
+//! a fall and ends the episode. Obstacles and the ball are physical: the robot bumps into them,
+//! which does not end the episode (thesis §5.1.2) unless `terminate_on_ball_contact` asks for
+//! it (§6.2.2). Observation, reward, goals and noise are the shared [`FootstepTask`], so policies
+//! move between the 2D and the 3D environment (§6.3).
+
+pub mod randomisation;
+pub mod robot;
+
+use crate::api::{BoxSpace, Env, EnvError, EnvSpec, Transition, check_action, check_observation};
+use crate::evaluation::ScenarioEnv;
+use crate::footstep::Scenario;
+use crate::footstep::task::{ACTION_DIM, FootstepTask, RewardTerms, StepEvents, TaskConfig};
+use crate::seeding::EnvRng;
+use nalgebra::Vector2;
+use physics::{Obstacle, Scene, WorldConfig};
+use rand::SeedableRng;
+pub use randomisation::DomainRandomisation;
+use robot::SimRobot;
+use serde::{Deserialize, Serialize};
+use walk::{Feet, FootstepGeometry, Pose2, WalkParams};
+
+/// Height of the simulated robot obstacles: taller than the robot (about 0.8 m) [m].
+pub const OBSTACLE_HEIGHT: f64 = 1.0;
+/// The ball counts as touched once it has moved this far from where it lay [m]; only the
+/// robot moves it.
+pub const BALL_CONTACT_DISPLACEMENT: f64 = 0.01;
+
+/// Options of [`Footstep3d`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Footstep3dConfig {
+    /// The task's options (obstacles, noise, episode length). Its geometric collision rule
+    /// stays off: in 3D obstacles are bodies the robot bumps into (SPEC §2).
+    pub task: TaskConfig,
+    /// Touching the ball ends the episode as a collision (thesis §6.2.2); off by default.
+    pub terminate_on_ball_contact: bool,
+    /// Per-episode randomisation of the simulation (thesis §9); all off by default.
+    pub randomisation: DomainRandomisation,
+}
+
+impl Footstep3dConfig {
+    /// The training configuration with the given options: no collision termination, no
+    /// randomisation.
+    pub fn new(obstacles: bool, noise: bool) -> Self {
+        let mut task = TaskConfig::new(obstacles, noise);
+        task.collision_terminates = false;
+        Footstep3dConfig {
+            task,
+            terminate_on_ball_contact: false,
+            randomisation: DomainRandomisation::default(),
+        }
+    }
+}
+
+/// The 3D footstep environment.
+pub struct Footstep3d {
+    spec: EnvSpec,
+    config: Footstep3dConfig,
+    task: FootstepTask,
+    geometry: FootstepGeometry,
+    robot: SimRobot,
+    /// The simulation settings of the current episode (randomised ones included).
+    world_config: WorldConfig,
+    rng: EnvRng,
+    ball_start: Option<Vector2<f64>>,
+    over: bool,
+}
+
+/// The physics scene of a scenario: robot obstacles as fixed cylinders, the ball as a ball.
+pub fn scene_of(scenario: &Scenario) -> Scene {
+    Scene {
+        obstacles: scenario
+            .obstacles
+            .iter()
+            .map(|c| Obstacle {
+                center: Vector2::new(c.x, c.y),
+                radius: c.radius,
+                height: OBSTACLE_HEIGHT,
+            })
+            .collect(),
+        ball: scenario.ball.map(|b| Vector2::new(b.x, b.y)),
+    }
+}
+
+/// A physics error as an environment error.
+fn simulation(e: impl std::fmt::Display) -> EnvError {
+    EnvError::Simulation(e.to_string())
+}
+
+impl Footstep3d {
+    /// An environment with the given options; call [`Env::reset`] or [`ScenarioEnv::reset_to`].
+    /// Fails with the offending field named if the randomisation ranges are invalid.
+    pub fn new(config: Footstep3dConfig) -> Result<Self, EnvError> {
+        config.randomisation.validate()?;
+        let params = WalkParams::default();
+        let world_config = WorldConfig::default();
+        let robot = SimRobot::new(world_config.clone(), params).map_err(simulation)?;
+        Ok(Footstep3d {
+            spec: EnvSpec {
+                name: "footstep3d".into(),
+                observation: config.task.observation_space(),
+                action: BoxSpace::uniform(ACTION_DIM, -1.0, 1.0),
+                max_episode_steps: config.task.max_steps,
+            },
+            config,
+            task: FootstepTask::new(config.task),
+            // The 2D model's footstep scaling; the engine adds its foot-separation clamp.
+            geometry: FootstepGeometry::default(),
+            robot,
+            world_config,
+            rng: EnvRng::seed_from_u64(0),
+            ball_start: None,
+            over: true,
+        })
+    }
+
+    fn begin(&mut self, scenario: Scenario, obs: &mut [f32]) -> Result<(), EnvError> {
+        let world_config = self.config.randomisation.sample(&mut self.rng);
+        if world_config != self.world_config {
+            self.robot =
+                SimRobot::new(world_config.clone(), *self.robot.params()).map_err(simulation)?;
+            self.world_config = world_config;
+        }
+        let scene = scene_of(&scenario);
+        self.robot
+            .reset(&Scenario::START, &scene)
+            .map_err(simulation)?;
+        self.ball_start = scene.ball;
+        self.task.begin(scenario, &self.robot.pose(), obs);
+        self.over = false;
+        Ok(())
+    }
+
+    /// Where the simulated feet are: the sole frames projected onto the ground.
+    pub fn feet(&self) -> Feet {
+        self.robot.feet()
+    }
+
+    /// The robot's true navigation pose: the base link projected onto the ground.
+    pub fn pose(&self) -> Pose2 {
+        self.robot.pose()
+    }
+
+    /// The terms of the last step's reward.
+    pub fn last_reward_terms(&self) -> &RewardTerms {
+        self.task.last_reward_terms()
+    }
+
+    /// The simulated robot (physics world and walking engine), for measurements.
+    pub fn robot(&self) -> &SimRobot {
+        &self.robot
+    }
+
+    /// Whether the ball has been moved off its resting place (by the robot).
+    fn ball_touched(&self) -> bool {
+        match (self.ball_start, self.robot.world().ball_position()) {
+            (Some(start), Some(now)) => (now.xy() - start).norm() > BALL_CONTACT_DISPLACEMENT,
+            _ => false,
+        }
+    }
+}
+
+impl ScenarioEnv for Footstep3d {
+    fn reset_to(&mut self, scenario: Scenario, seed: u64, obs: &mut [f32]) -> Result<(), EnvError> {
+        check_observation(&self.spec, obs)?;
+        self.task.reseed(seed);
+        self.rng = randomisation::rng_for_seed(seed);
+        self.begin(scenario, obs)
+    }
+
+    fn task(&self) -> &FootstepTask {
+        &self.task
+    }
+}
+
+impl Env for Footstep3d {
+    fn spec(&self) -> &EnvSpec {
+        &self.spec
+    }
+
+    fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<(), EnvError> {
+        check_observation(&self.spec, obs)?;
+        if let Some(seed) = seed {
+            self.task.reseed(seed);
+            self.rng = randomisation::rng_for_seed(seed);
+        }
+        let scenario = self.task.sample_scenario();
+        self.begin(scenario, obs)
+    }
+
+    /// Walks a double step. Components outside [−1, 1] are clipped (the continuity reward and
+    /// the observed history see the clipped values); NaN or infinite components are an error.
+    fn step(&mut self, action: &[f32], obs: &mut [f32]) -> Result<Transition, EnvError> {
+        check_action(&self.spec, action)?;
+        check_observation(&self.spec, obs)?;
+        if self.over {
+            return Err(EnvError::EpisodeOver);
+        }
+        let a: [f64; ACTION_DIM] = std::array::from_fn(|i| f64::from(action[i]).clamp(-1.0, 1.0));
+        let left = self.geometry.scale([a[0], a[1], a[2]]);
+        let right = self.geometry.scale([a[3], a[4], a[5]]);
+        let report = self.robot.double_step(left, right).map_err(simulation)?;
+        let events = StepEvents {
+            fell: report.fell,
+            collision: self.config.terminate_on_ball_contact && self.ball_touched(),
+        };
+        let t = self.task.step(&self.robot.pose(), &a, events, obs);
+        self.over = t.done();
+        Ok(t)
+    }
+}

@@ -1,0 +1,193 @@
+//! The simulated robot that walks a double step: the walking engine in footstep mode, its leg
+//! IK, and the rapier Wolfgang-OP, ticked together at the physics time step.
+//!
+//! Engine and physics share one clock: every physics step of `dt` advances the engine by the
+//! same `dt` first and sends the new joint targets. A double step ends at the last tick that
+//! does not pass the end of its second single step, so the engine is still inside that step
+//! (at most one `dt` before its end) when the next double step's footsteps are queued: it never
+//! runs dry and starts stopping between two environment steps.
+
+use nalgebra::{UnitQuaternion, Vector2};
+use physics::{FusedAngles, JOINT_NAMES, NUM_JOINTS, PhysicsError, Scene, StepOutcome, World};
+use physics::{Sensors, WorldConfig};
+use walk::{Feet, Foot, Footstep, Pose2, WalkError, WalkParams, Walker};
+
+/// Fused roll or pitch beyond this ends an episode as a fall [rad] (thesis §5.1.2, SPEC §2).
+///
+/// 0.8 rad (46°): walking never comes near it (the trunk walks pitched forward by 0.106 rad; in
+/// the walking tests the fused angles stay within about ±0.3 rad), and with an open-loop engine
+/// and no fall recovery a torso tilted this far does not come back.
+pub const FALL_THRESHOLD: f64 = 0.8;
+
+/// Why the simulated robot could not take a step.
+#[derive(Debug, thiserror::Error)]
+pub enum RobotError {
+    /// The physics refused a configuration or a scene.
+    #[error(transparent)]
+    Physics(#[from] PhysicsError),
+    /// The walking engine or its IK refused a command.
+    #[error(transparent)]
+    Walk(#[from] WalkError),
+}
+
+/// How a double step went.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DoubleStepReport {
+    /// The fused roll or pitch crossed [`FALL_THRESHOLD`] (the step stopped there), or the
+    /// simulation blew up numerically (counted as a fall: the robot state is lost).
+    pub fell: bool,
+    /// The largest |fused roll| and |fused pitch| seen during the step [rad].
+    pub max_tilt: [f64; 2],
+    /// Physics steps taken.
+    pub ticks: u32,
+}
+
+/// The walking engine driving the simulated robot.
+pub struct SimRobot {
+    world: World,
+    params: WalkParams,
+    walker: Walker,
+    /// Where each of the walker's 20 joint targets goes in the physics' joint order.
+    joint_map: [usize; NUM_JOINTS],
+    /// Physics steps since the reset.
+    ticks: u64,
+    /// Engine time at which the current double step ends [s].
+    step_end: f64,
+    fallen: bool,
+}
+
+/// The ground projection (x, y, yaw) of a pose; yaw is the fused yaw, which is well defined
+/// however the body is tilted.
+fn project(translation: &nalgebra::Vector3<f64>, rotation: &UnitQuaternion<f64>) -> Pose2 {
+    Pose2::new(
+        translation.x,
+        translation.y,
+        FusedAngles::from_orientation(rotation).yaw,
+    )
+}
+
+impl SimRobot {
+    /// A robot standing at the origin in an empty world.
+    pub fn new(config: WorldConfig, params: WalkParams) -> Result<Self, RobotError> {
+        let world = World::new(config)?;
+        let walker = Walker::new(params).map_err(WalkError::from)?;
+        let mut joint_map = [0; NUM_JOINTS];
+        let tick = walker.clone().tick(0.0)?;
+        for (slot, (name, _)) in joint_map.iter_mut().zip(tick.joint_targets()) {
+            *slot = JOINT_NAMES
+                .iter()
+                .position(|n| *n == name)
+                .ok_or_else(|| PhysicsError::UnknownJoint(name.to_string()))?;
+        }
+        Ok(SimRobot {
+            world,
+            params,
+            walker,
+            joint_map,
+            ticks: 0,
+            step_end: 0.0,
+            fallen: false,
+        })
+    }
+
+    /// Puts the robot standing at `start` (its torso above the position, heading `θ`) in
+    /// `scene`, the engine standing. The rapier world is rebuilt; the robot model is reused.
+    pub fn reset(&mut self, start: &Pose2, scene: &Scene) -> Result<(), RobotError> {
+        self.world
+            .reset(Vector2::new(start.x, start.y), start.theta, scene)?;
+        self.walker = Walker::new(self.params).map_err(WalkError::from)?;
+        self.ticks = 0;
+        self.step_end = 0.0;
+        self.fallen = false;
+        Ok(())
+    }
+
+    /// The physics world (sensors, ball, configuration).
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// Mutable access to the physics world, e.g. to push the robot.
+    pub fn world_mut(&mut self) -> &mut World {
+        &mut self.world
+    }
+
+    /// The walking engine's parameters.
+    pub fn params(&self) -> &WalkParams {
+        &self.params
+    }
+
+    /// Whether the robot has fallen since the reset.
+    pub fn fallen(&self) -> bool {
+        self.fallen
+    }
+
+    /// Walks one double step: the left foot takes `left`, then the right foot takes `right`
+    /// (SPEC §1 footsteps). The first double step after a reset also holds the engine's start
+    /// movement (half a period shifting the trunk over the right foot). Stops early when the
+    /// robot falls.
+    pub fn double_step(
+        &mut self,
+        left: Footstep,
+        right: Footstep,
+    ) -> Result<DoubleStepReport, RobotError> {
+        let engine = &mut self.walker.engine;
+        engine
+            .push_footstep(Foot::Left, left)
+            .map_err(WalkError::from)?;
+        engine
+            .push_footstep(Foot::Right, right)
+            .map_err(WalkError::from)?;
+        let half = self.params.half_period();
+        let first = self.step_end == 0.0;
+        self.step_end += if first { 3.0 * half } else { 2.0 * half };
+        let dt = self.world.config().dt;
+        let mut report = DoubleStepReport::default();
+        while (self.ticks + 1) as f64 * dt <= self.step_end + 1e-9 {
+            let tick = self.walker.tick(dt)?;
+            let mut targets = *self.world.targets();
+            for (&slot, (_, q)) in self.joint_map.iter().zip(tick.joint_targets()) {
+                targets[slot] = q;
+            }
+            self.world.set_targets(&targets)?;
+            let outcome = self.world.step();
+            self.ticks += 1;
+            report.ticks += 1;
+            let fused = self.world.sensors().fused;
+            report.max_tilt[0] = report.max_tilt[0].max(fused.roll.abs());
+            report.max_tilt[1] = report.max_tilt[1].max(fused.pitch.abs());
+            let tilted = fused.roll.abs() > FALL_THRESHOLD
+                || fused.pitch.abs() > FALL_THRESHOLD
+                || !fused.upright;
+            if tilted || matches!(outcome, StepOutcome::BlownUp(_)) {
+                report.fell = true;
+                self.fallen = true;
+                break;
+            }
+        }
+        Ok(report)
+    }
+
+    /// The navigation pose: the base link (torso frame) projected onto the ground (§5.1.2).
+    pub fn pose(&self) -> Pose2 {
+        pose_of(&self.world.sensors())
+    }
+
+    /// Where the simulated feet are: the `l_sole` / `r_sole` frames projected onto the ground.
+    pub fn feet(&self) -> Feet {
+        feet_of(&self.world.sensors())
+    }
+}
+
+/// The navigation pose in one sensor reading: the torso frame projected onto the ground.
+pub fn pose_of(s: &Sensors) -> Pose2 {
+    project(&s.base_pose.translation.vector, &s.base_pose.rotation)
+}
+
+/// The ground-projected sole frames in one sensor reading.
+pub fn feet_of(s: &Sensors) -> Feet {
+    let [l, r] = s
+        .sole_poses
+        .map(|p| project(&p.translation.vector, &p.rotation));
+    Feet { left: l, right: r }
+}

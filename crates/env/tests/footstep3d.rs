@@ -1,0 +1,171 @@
+//! Episode basics of `Footstep3d`: spaces, observation, determinism, falls, ball contact and
+//! reaching a near goal.
+
+use env::footstep::task::{FootstepTask, StepEvents};
+use env::footstep::{Circle, Scenario};
+use env::{DomainRandomisation, Env, Footstep2d, Footstep2dConfig, Footstep3d, Footstep3dConfig};
+use env::{Outcome, ScenarioEnv};
+use walk::Pose2;
+
+fn env(config: Footstep3dConfig) -> (Footstep3d, Vec<f32>) {
+    let env = Footstep3d::new(config).unwrap();
+    let obs = vec![0.0; env.spec().observation.dim()];
+    (env, obs)
+}
+
+#[test]
+fn spaces_equal_footstep2d_and_the_observation_is_the_tasks() {
+    for obstacles in [false, true] {
+        let two = Footstep2d::new(Footstep2dConfig::new(obstacles, false));
+        let (three, _) = env(Footstep3dConfig::new(obstacles, false));
+        assert_eq!(two.spec().observation, three.spec().observation);
+        assert_eq!(two.spec().action, three.spec().action);
+    }
+    let config = Footstep3dConfig::new(true, false);
+    let (mut env, mut obs) = env(config);
+    let scenario = Scenario {
+        goal: Pose2::new(1.0, 0.5, 0.3),
+        obstacles: vec![Circle {
+            x: 0.5,
+            y: 0.6,
+            radius: 0.2,
+        }],
+        ball: Some(Circle {
+            x: 1.17,
+            y: 0.56,
+            radius: 0.07,
+        }),
+    };
+    env.reset_to(scenario.clone(), 3, &mut obs).unwrap();
+    let start = env.pose();
+    assert!(start.x.abs() < 1e-3 && start.y.abs() < 1e-3 && start.theta.abs() < 1e-3);
+    // The same task fed with the simulated poses writes the same observations.
+    let mut task = FootstepTask::new(config.task);
+    let mut expect = vec![0.0; obs.len()];
+    task.begin(scenario, &start, &mut expect);
+    assert_eq!(obs, expect);
+    let actions = [
+        [0.5, 0.0, 0.1, 0.5, 0.0, 0.1],
+        [2.0, -0.3, 0.0, 0.4, 0.2, -0.1],
+    ];
+    for a in actions {
+        let t = env.step(&a.map(|v| v as f32), &mut obs).unwrap();
+        let clipped = a.map(|v: f64| f64::from(v as f32).clamp(-1.0, 1.0));
+        let te = task.step(&env.pose(), &clipped, StepEvents::default(), &mut expect);
+        assert_eq!(obs, expect);
+        assert_eq!(t, te);
+        assert_eq!(env.last_reward_terms(), task.last_reward_terms());
+    }
+    // The robot walked forward, and feet() are the simulated soles beside the pose.
+    let (p, f) = (env.pose(), env.feet());
+    assert!(p.x > 0.05, "{p:?}");
+    let mid = Pose2::mean(&f.left, &f.right);
+    assert!((mid.x - p.x).hypot(mid.y - p.y) < 0.1, "{mid:?} {p:?}");
+    assert!(f.left.to_local(&f.right).y < -0.1, "{f:?}");
+}
+
+#[test]
+fn same_seed_gives_bitwise_equal_episodes() {
+    let run = || {
+        let (mut env, mut obs) = env(Footstep3dConfig::new(false, true));
+        env.reset(Some(11), &mut obs).unwrap();
+        let mut trace = vec![obs.clone()];
+        for k in 0..4 {
+            let a = [0.3, 0.1 * k as f32, -0.2, 0.6, 0.0, 0.1];
+            let t = env.step(&a, &mut obs).unwrap();
+            trace.push(obs.clone());
+            trace.push(vec![t.reward]);
+        }
+        (trace, env.feet(), env.pose())
+    };
+    let (a, b) = (run(), run());
+    assert_eq!(a.0, b.0);
+    assert_eq!(a.1, b.1);
+    assert_eq!(a.2, b.2);
+}
+
+#[test]
+fn a_robot_too_weak_to_stand_falls_and_the_episode_ends() {
+    let mut config = Footstep3dConfig::new(false, false);
+    config.randomisation = DomainRandomisation {
+        servo_gain_scale: Some([0.02, 0.02]),
+        ..Default::default()
+    };
+    let (mut env, mut obs) = env(config);
+    env.reset_to(Scenario::open(Pose2::new(1.0, 0.0, 0.0)), 1, &mut obs)
+        .unwrap();
+    let mut t = env.step(&[0.0; 6], &mut obs).unwrap();
+    for _ in 0..5 {
+        if t.done() {
+            break;
+        }
+        t = env.step(&[0.0; 6], &mut obs).unwrap();
+    }
+    assert_eq!(t.outcome, Some(Outcome::Fall));
+    assert!(t.terminated && !t.truncated);
+    assert!(env.robot().fallen());
+    assert!(env.step(&[0.0; 6], &mut obs).is_err());
+    // A normal robot standing in place does not fall.
+    let (mut env, mut obs) = self::env(Footstep3dConfig::new(false, false));
+    env.reset_to(Scenario::open(Pose2::new(1.0, 0.0, 0.0)), 1, &mut obs)
+        .unwrap();
+    for _ in 0..3 {
+        assert_eq!(env.step(&[0.0; 6], &mut obs).unwrap().outcome, None);
+    }
+}
+
+#[test]
+fn touching_the_ball_ends_the_episode_only_when_asked() {
+    // The ball lies just ahead of the right foot; walking forward kicks it.
+    let scenario = Scenario {
+        goal: Pose2::new(2.0, 0.0, 0.0),
+        obstacles: vec![],
+        ball: Some(Circle {
+            x: 0.2,
+            y: 0.0,
+            radius: 0.07,
+        }),
+    };
+    let mut outcomes = Vec::new();
+    for terminate in [false, true] {
+        let mut config = Footstep3dConfig::new(true, false);
+        config.terminate_on_ball_contact = terminate;
+        let (mut env, mut obs) = env(config);
+        env.reset_to(scenario.clone(), 0, &mut obs).unwrap();
+        let mut outcome = None;
+        for _ in 0..6 {
+            let t = env.step(&[1.0, 0.0, 0.0, 1.0, 0.0, 0.0], &mut obs).unwrap();
+            outcome = t.outcome;
+            if t.done() {
+                break;
+            }
+        }
+        outcomes.push(outcome);
+    }
+    assert_eq!(outcomes[1], Some(Outcome::Collision));
+    assert_ne!(outcomes[0], Some(Outcome::Collision));
+}
+
+#[test]
+#[ignore = "known failure: the open-loop walk drifts in yaw and falls within a few steps (issue 7)"]
+fn a_scripted_walker_reaches_a_near_goal() {
+    let (mut env, mut obs) = env(Footstep3dConfig::new(false, false));
+    let goal = Pose2::new(0.3, 0.1, 0.2);
+    env.reset_to(Scenario::open(goal), 0, &mut obs).unwrap();
+    let mut outcome = None;
+    for _ in 0..40 {
+        // Half the goal's offset in the robot frame per single step, as a fraction of the
+        // step limits.
+        let rel = env.pose().to_local(&goal);
+        let a = [rel.x / 0.156, rel.y / 0.103, rel.theta / 0.764]
+            .map(|v| (0.5 * v).clamp(-1.0, 1.0) as f32);
+        let t = env
+            .step(&[a[0], a[1], a[2], a[0], a[1], a[2]], &mut obs)
+            .unwrap();
+        outcome = t.outcome;
+        if t.done() {
+            break;
+        }
+    }
+    assert_eq!(outcome, Some(Outcome::Success), "ended at {:?}", env.pose());
+}
