@@ -10,6 +10,7 @@ use std::path::Path;
 pub fn embedded_defaults(env: EnvName) -> &'static str {
     match env {
         EnvName::Footstep2d => include_str!("../configs/footstep2d.toml"),
+        EnvName::Footstep3d => include_str!("../configs/footstep3d.toml"),
         EnvName::Pendulum => include_str!("../configs/pendulum.toml"),
     }
 }

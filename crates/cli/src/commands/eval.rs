@@ -1,10 +1,11 @@
 //! `cli eval`: run a policy on every scenario of a set and print the outcome table (SPEC §8).
 
+use super::EnvName;
 use super::train::policy_dir;
 use anyhow::{Context, bail};
 use env::evaluation::{Summary, run_scenarios, write_episodes_csv};
 use env::footstep::task::{BASE_OBSERVATION_DIM, EVALUATION_MAX_STEPS, OBSTACLE_OBSERVATION_DIM};
-use env::{Footstep2d, Footstep2dConfig, ScenarioSet};
+use env::{Footstep2d, Footstep2dConfig, Footstep3d, Footstep3dConfig, ScenarioSet};
 use ppo::saved::DeterministicPolicy;
 use std::io::Write;
 use std::path::PathBuf;
@@ -18,6 +19,10 @@ pub struct Args {
     /// The scenario set (from `cli scenarios`).
     #[arg(long)]
     pub scenarios: PathBuf,
+    /// The environment to evaluate in [default: the one the policy was trained on]; a
+    /// footstep2d policy runs in footstep3d unchanged (same spaces, thesis §6.3).
+    #[arg(long, value_enum)]
+    pub env: Option<EnvName>,
     /// Add localization noise to the observed pose.
     #[arg(long)]
     pub noise: bool,
@@ -40,7 +45,13 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
         bail!("--max-steps 0: an episode needs at least one step");
     }
     let (mut policy, meta) = DeterministicPolicy::load(&dir, ppo::config::Backend::Flex.device())?;
-    if meta.env.name != "footstep2d" {
+    let env_name: &str = match args.env {
+        Some(e) => e.name(),
+        None => meta.env.name.as_str(),
+    };
+    if !matches!(meta.env.name.as_str(), "footstep2d" | "footstep3d")
+        || !matches!(env_name, "footstep2d" | "footstep3d")
+    {
         bail!(
             "{}: trained on {}; eval runs footstep policies on scenario sets",
             dir.display(),
@@ -51,21 +62,32 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
         BASE_OBSERVATION_DIM => false,
         OBSTACLE_OBSERVATION_DIM => true,
         d => bail!(
-            "{}: the policy takes {d} observations; footstep2d gives 17 or 53",
+            "{}: the policy takes {d} observations; the footstep environments give 17 or 53",
             dir.display()
         ),
     };
-    let mut config = Footstep2dConfig::new(obstacles, args.noise);
-    config.task.max_steps = args.max_steps;
-    let mut envs: Vec<Footstep2d> = set
-        .scenarios
-        .iter()
-        .map(|_| Footstep2d::new(config))
-        .collect();
-    let results = run_scenarios(&mut envs, &set.scenarios, args.seed, &mut policy)?;
+    let results = if env_name == "footstep3d" {
+        let mut config = Footstep3dConfig::new(obstacles, args.noise);
+        config.task.max_steps = args.max_steps;
+        let mut envs = set
+            .scenarios
+            .iter()
+            .map(|_| Footstep3d::new(config))
+            .collect::<Result<Vec<_>, _>>()?;
+        run_scenarios(&mut envs, &set.scenarios, args.seed, &mut policy)?
+    } else {
+        let mut config = Footstep2dConfig::new(obstacles, args.noise);
+        config.task.max_steps = args.max_steps;
+        let mut envs: Vec<Footstep2d> = set
+            .scenarios
+            .iter()
+            .map(|_| Footstep2d::new(config))
+            .collect();
+        run_scenarios(&mut envs, &set.scenarios, args.seed, &mut policy)?
+    };
     let summary = Summary::new(&results);
     let label = format!(
-        "{}{}",
+        "{} in {env_name}{}",
         dir.display(),
         if args.noise { " (noise)" } else { "" }
     );

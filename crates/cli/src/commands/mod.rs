@@ -12,6 +12,9 @@ pub mod train;
 pub enum EnvName {
     /// The fast geometric footstep model (thesis §5.1.1).
     Footstep2d,
+    /// The walking engine driving the simulated Wolfgang-OP (thesis §5.1.2); same spaces as
+    /// footstep2d, about 200 steps/s instead of 100 000.
+    Footstep3d,
     /// Gymnasium's Pendulum-v1, to check the learner on a task with known results.
     Pendulum,
 }
@@ -21,6 +24,7 @@ impl EnvName {
     pub fn name(self) -> &'static str {
         match self {
             EnvName::Footstep2d => "footstep2d",
+            EnvName::Footstep3d => "footstep3d",
             EnvName::Pendulum => "pendulum",
         }
     }
@@ -41,5 +45,13 @@ impl TaskArgs {
     /// A training-configured `Footstep2d` with these options.
     pub fn footstep2d(self) -> env::Footstep2d {
         env::Footstep2d::new(env::Footstep2dConfig::new(self.obstacles, self.noise))
+    }
+
+    /// A training-configured `Footstep3d` with these options.
+    pub fn footstep3d(self) -> anyhow::Result<env::Footstep3d> {
+        Ok(env::Footstep3d::new(env::Footstep3dConfig::new(
+            self.obstacles,
+            self.noise,
+        ))?)
     }
 }

@@ -8,7 +8,8 @@ use super::EnvName;
 use anyhow::{Context, anyhow, bail};
 use env::footstep::RewardTerms;
 use env::footstep::task::TRAINING_MAX_STEPS;
-use env::{Env, Footstep2d, Footstep2dConfig, Outcome, ScenarioEnv, ScenarioSet};
+use env::{Footstep2d, Footstep2dConfig, Footstep3d, Footstep3dConfig};
+use env::{Outcome, Scenario, ScenarioEnv, ScenarioSet};
 use serde::Serialize;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -136,16 +137,59 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
             args.index
         );
     }
-    if args.env != EnvName::Footstep2d {
-        bail!(
+    match args.env {
+        EnvName::Footstep2d => {
+            let mut config = Footstep2dConfig::new(args.task.obstacles, args.task.noise);
+            config.foot_collision = args.foot_collision;
+            config.task.max_steps = args.max_steps;
+            replay(args, Footstep2d::new(config), scenario, out)
+        }
+        EnvName::Footstep3d => {
+            if args.foot_collision {
+                eprintln!("note: footstep3d's walking engine always keeps the feet 0.12 m apart");
+            }
+            let mut config = Footstep3dConfig::new(args.task.obstacles, args.task.noise);
+            config.task.max_steps = args.max_steps;
+            replay(args, Footstep3d::new(config)?, scenario, out)
+        }
+        EnvName::Pendulum => bail!(
             "--env {}: replay runs footstep environments (scenarios, reward terms)",
             args.env.name()
-        );
+        ),
     }
-    let mut config = Footstep2dConfig::new(args.task.obstacles, args.task.noise);
-    config.foot_collision = args.foot_collision;
-    config.task.max_steps = args.max_steps;
-    let mut env = Footstep2d::new(config);
+}
+
+/// What replay reads from a footstep environment besides the `ScenarioEnv` protocol.
+trait Replayable: ScenarioEnv {
+    fn pose(&self) -> Pose2;
+    fn last_reward_terms(&self) -> RewardTerms;
+}
+
+impl Replayable for Footstep2d {
+    fn pose(&self) -> Pose2 {
+        Footstep2d::pose(self)
+    }
+    fn last_reward_terms(&self) -> RewardTerms {
+        *Footstep2d::last_reward_terms(self)
+    }
+}
+
+impl Replayable for Footstep3d {
+    fn pose(&self) -> Pose2 {
+        Footstep3d::pose(self)
+    }
+    fn last_reward_terms(&self) -> RewardTerms {
+        *Footstep3d::last_reward_terms(self)
+    }
+}
+
+/// Runs the episode in `env` and prints one line per step.
+fn replay<E: Replayable>(
+    args: &Args,
+    mut env: E,
+    scenario: Scenario,
+    out: &mut dyn Write,
+) -> anyhow::Result<()> {
     let actions = read_actions(&args.actions, env.spec().action.dim())?;
     let mut obs = vec![0.0; env.spec().observation.dim()];
     env.reset_to(scenario, args.seed, &mut obs)?;
@@ -171,7 +215,7 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
             action: Some(action),
             observation: &obs,
             pose: env.pose(),
-            reward_terms: Some(*env.last_reward_terms()),
+            reward_terms: Some(env.last_reward_terms()),
             reward: Some(t.reward),
             terminated: t.terminated,
             truncated: t.truncated,

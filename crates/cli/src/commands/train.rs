@@ -70,6 +70,13 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
             let task = args.task;
             train(args, move || task.footstep2d(), out)
         }
+        EnvName::Footstep3d => {
+            let task = args.task;
+            // Building the simulated robot can only fail on the shipped URDF: check it once.
+            task.footstep3d()?;
+            let make = move || task.footstep3d().expect("built once above");
+            train(args, make, out)
+        }
         EnvName::Pendulum => {
             if args.task.obstacles || args.task.noise {
                 bail!(
