@@ -32,7 +32,7 @@ pub enum Command {
     Eval(commands::eval::Args),
     /// Search PPO hyperparameters with TPE and median pruning (rl-zoo's search space).
     Hpo(commands::hpo::Args),
-    /// Measure speed (physics real-time factor).
+    /// Measure speed (physics real-time factor, footstep3d steps/s) and the 2D–3D gap.
     #[command(subcommand)]
     Bench(commands::bench::Target),
 }

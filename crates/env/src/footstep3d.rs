@@ -10,6 +10,7 @@
 //! it (§6.2.2). Observation, reward, goals and noise are the shared [`FootstepTask`], so policies
 //! move between the 2D and the 3D environment (§6.3).
 
+pub mod gap;
 pub mod randomisation;
 pub mod robot;
 
