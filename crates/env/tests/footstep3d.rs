@@ -169,3 +169,13 @@ fn a_scripted_walker_reaches_a_near_goal() {
     }
     assert_eq!(outcome, Some(Outcome::Success), "ended at {:?}", env.pose());
 }
+
+#[test]
+fn the_gap_measurement_counts_every_single_step_that_did_not_fall() {
+    let r = env::footstep3d::gap::measure(8, 5).unwrap();
+    assert_eq!(r.single_steps, 2 * (8 - r.falls));
+    assert!(r.single_steps > 0);
+    let p = r.footstep2d.position;
+    // The simulated feet never land exactly where the 2D model puts them.
+    assert!(p.mean > 0.0 && p.max_abs >= p.mean && p.std > 0.0, "{p:?}");
+}
