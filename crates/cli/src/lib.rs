@@ -37,7 +37,8 @@ pub enum Command {
     Render(commands::render::Args),
     /// Search PPO hyperparameters with TPE and median pruning (rl-zoo's search space).
     Hpo(commands::hpo::Args),
-    /// Measure speed: physics real-time factor, default training (steps/s, time to success).
+    /// Measure speed (physics real-time factor, footstep3d steps/s, default training) and
+    /// the gap between the 2D model and the simulated robot.
     #[command(subcommand)]
     Bench(commands::bench::Target),
 }

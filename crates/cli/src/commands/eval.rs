@@ -1,11 +1,12 @@
 //! `cli eval`: run a policy on every scenario of a set and print the outcome table (SPEC §8).
 
+use super::EnvName;
 use super::train::policy_dir;
 use anyhow::{Context, bail};
 use env::evaluation::{Summary, run_scenarios, write_episodes_csv};
 use env::footstep::task::{BASE_OBSERVATION_DIM, EVALUATION_MAX_STEPS, OBSTACLE_OBSERVATION_DIM};
-use env::{Footstep2d, Footstep2dConfig, ScenarioSet};
-use ppo::saved::DeterministicPolicy;
+use env::{Footstep2d, Footstep2dConfig, Footstep3d, Footstep3dConfig, ScenarioSet};
+use ppo::saved::{DeterministicPolicy, PolicyMeta};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -18,6 +19,10 @@ pub struct Args {
     /// The scenario set (from `cli scenarios`).
     #[arg(long)]
     pub scenarios: PathBuf,
+    /// The environment to evaluate in [default: the one the policy was trained on]; a
+    /// footstep2d policy runs in footstep3d unchanged (same spaces, thesis §6.3).
+    #[arg(long, value_enum)]
+    pub env: Option<EnvName>,
     /// Add localization noise to the observed pose.
     #[arg(long)]
     pub noise: bool,
@@ -39,18 +44,36 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
     if args.max_steps == 0 {
         bail!("--max-steps 0: an episode needs at least one step");
     }
-    let (mut policy, obstacles) = load_footstep_policy(&dir)?;
-    let mut config = Footstep2dConfig::new(obstacles, args.noise);
-    config.task.max_steps = args.max_steps;
-    let mut envs: Vec<Footstep2d> = set
-        .scenarios
-        .iter()
-        .map(|_| Footstep2d::new(config))
-        .collect();
-    let results = run_scenarios(&mut envs, &set.scenarios, args.seed, &mut policy)?;
+    let (mut policy, meta, obstacles) = load_footstep_policy(&dir)?;
+    let env_name: &str = match args.env {
+        Some(e) => e.name(),
+        None => meta.env.name.as_str(),
+    };
+    if !matches!(env_name, "footstep2d" | "footstep3d") {
+        bail!("--env {env_name}: eval runs footstep policies in footstep2d or footstep3d");
+    }
+    let results = if env_name == "footstep3d" {
+        let mut config = Footstep3dConfig::new(obstacles, args.noise);
+        config.task.max_steps = args.max_steps;
+        let mut envs = set
+            .scenarios
+            .iter()
+            .map(|_| Footstep3d::new(config))
+            .collect::<Result<Vec<_>, _>>()?;
+        run_scenarios(&mut envs, &set.scenarios, args.seed, &mut policy)?
+    } else {
+        let mut config = Footstep2dConfig::new(obstacles, args.noise);
+        config.task.max_steps = args.max_steps;
+        let mut envs: Vec<Footstep2d> = set
+            .scenarios
+            .iter()
+            .map(|_| Footstep2d::new(config))
+            .collect();
+        run_scenarios(&mut envs, &set.scenarios, args.seed, &mut policy)?
+    };
     let summary = Summary::new(&results);
     let label = format!(
-        "{}{}",
+        "{} in {env_name}{}",
         dir.display(),
         if args.noise { " (noise)" } else { "" }
     );
@@ -63,9 +86,9 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Loads a footstep policy for deterministic control; also says whether it observes
-/// obstacles (53 values) or not (17).
-pub fn load_footstep_policy(dir: &Path) -> anyhow::Result<(DeterministicPolicy, bool)> {
+/// Loads a footstep policy for deterministic control, with its description and whether it
+/// observes obstacles (53 values) or not (17).
+pub fn load_footstep_policy(dir: &Path) -> anyhow::Result<(DeterministicPolicy, PolicyMeta, bool)> {
     let (policy, meta) = DeterministicPolicy::load(dir, ppo::config::Backend::Flex.device())?;
     if !meta.env.name.starts_with("footstep") {
         bail!(
@@ -82,5 +105,5 @@ pub fn load_footstep_policy(dir: &Path) -> anyhow::Result<(DeterministicPolicy, 
             dir.display()
         ),
     };
-    Ok((policy, obstacles))
+    Ok((policy, meta, obstacles))
 }

@@ -103,7 +103,7 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
     }
     let dir = policy_dir(&args.policy)?;
     let set = ScenarioSet::load(&args.scenarios)?;
-    let (mut policy, obstacles) = load_footstep_policy(&dir)?;
+    let (mut policy, _, obstacles) = load_footstep_policy(&dir)?;
     let mut config = Footstep2dConfig::new(obstacles, args.noise);
     config.task.max_steps = args.max_steps;
     let mut env = Footstep2d::new(config);
