@@ -1,0 +1,656 @@
+//! The global planner (thesis §4.2): Theta* (any-angle A*, Daniel et al. 2010) on the costmap,
+//! with Lazy Theta* (Nash et al. 2010; nav2's `ThetaStarPlanner` is a lazy variant) and plain
+//! 8-connected A* as options.
+//!
+//! Costs follow nav2's Theta* weights: a straight segment of length `l` whose cells have mean
+//! normalised cost `c̄` (cell cost / 252) costs `l · (w_euc_cost + w_traversal_cost · c̄)`; the
+//! heuristic is `w_heuristic_cost · w_euc_cost` times the straight-line distance. A segment is
+//! traversable when every cell it touches (its supercover, corners included) is free, i.e. below
+//! [`INSCRIBED`](crate::costmap::INSCRIBED); so a path never crosses an occupied cell, and
+//! diagonal moves never cut a blocked corner.
+//!
+//! **Start or goal inside an inflated obstacle** (the case of thesis §6.2.2). nav2's planner
+//! returns no path when the robot stands in an obstacle cell, and the robot then stops until
+//! noise moves its estimate out (which is why the thesis' baseline did better with noise). We
+//! decided to escape instead: if the start cell is not free, the path first goes straight to the
+//! nearest free cell within `escape_radius` and is planned from there; likewise a goal inside an
+//! inflated obstacle is approached through the free cell nearest to it, the last segment going
+//! straight to the goal. Only if no free cell lies within `escape_radius` (or the start or goal is
+//! off the map, or no path exists) is there no plan.
+
+use crate::costmap::{Cell, Costmap, MAX_NON_OBSTACLE};
+use serde::{Deserialize, Serialize};
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+
+/// The search algorithm.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Algorithm {
+    /// 8-connected A*: paths along grid edges and diagonals.
+    AStar,
+    /// Theta*: a node's parent may be its parent's parent when it sees it (any-angle).
+    ThetaStar,
+    /// Lazy Theta*: like Theta*, but the line of sight is checked only when a node is expanded.
+    LazyThetaStar,
+}
+
+/// Parameters of the global planner.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlannerParams {
+    /// The search algorithm.
+    pub algorithm: Algorithm,
+    /// Weight of the Euclidean length in a segment's cost.
+    pub w_euc_cost: f64,
+    /// Weight of the cells' mean normalised cost in a segment's cost (per metre).
+    pub w_traversal_cost: f64,
+    /// Factor on the Euclidean heuristic (1 keeps A* optimal).
+    pub w_heuristic_cost: f64,
+    /// How far the start or the goal may be from the nearest free cell [m] (module docs).
+    pub escape_radius: f64,
+}
+
+impl PlannerParams {
+    /// nav2 2022 Theta* settings of the Bit-Bots (`nav2_params.yaml`): weights 1, 2, 1; the
+    /// lazy variant. The escape radius is ours (0.6 m: the widest inflation around a 0.3 m
+    /// obstacle's surface at the reference robot radius).
+    pub const REFERENCE: PlannerParams = PlannerParams {
+        algorithm: Algorithm::LazyThetaStar,
+        w_euc_cost: 1.0,
+        w_traversal_cost: 2.0,
+        w_heuristic_cost: 1.0,
+        escape_radius: 0.6,
+    };
+}
+
+/// A polyline in world coordinates [m].
+pub type Path = Vec<(f64, f64)>;
+
+/// The length of a polyline [m].
+pub fn path_length(path: &[(f64, f64)]) -> f64 {
+    path.windows(2)
+        .map(|w| (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1))
+        .sum()
+}
+
+/// Points every `step` metres along `path` from its first point, ending with its last point:
+/// the path as the local planner reads it (nav2 interpolates Theta*'s vertices the same way).
+pub fn densify(path: &[(f64, f64)], step: f64) -> Path {
+    let Some(&first) = path.first() else {
+        return Vec::new();
+    };
+    let mut out = vec![first];
+    let mut carry = 0.0; // distance travelled since the last emitted point
+    for w in path.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let len = (b.0 - a.0).hypot(b.1 - a.1);
+        let mut s = step - carry;
+        while s < len {
+            let t = s / len;
+            out.push((a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1)));
+            s += step;
+        }
+        carry = len - (s - step);
+    }
+    let last = *path.last().expect("non-empty");
+    if out.last() != Some(&last) {
+        out.push(last);
+    }
+    out
+}
+
+/// Visits the cells the straight line between two cell centres touches, corners included
+/// (both side cells when it passes exactly through a grid corner). Stops early and returns
+/// `false` as soon as `visit` does.
+fn supercover(a: Cell, b: Cell, mut visit: impl FnMut(Cell) -> bool) -> bool {
+    let (mut x, mut y) = (a.0 as i64, a.1 as i64);
+    let (dx, dy) = (b.0 as i64 - x, b.1 as i64 - y);
+    let (sx, sy) = (dx.signum(), dy.signum());
+    let (nx, ny) = (dx.abs(), dy.abs());
+    let cell = |x: i64, y: i64| (x as usize, y as usize);
+    if !visit(cell(x, y)) {
+        return false;
+    }
+    let (mut ix, mut iy) = (0, 0);
+    while ix < nx || iy < ny {
+        let decision = (1 + 2 * ix) * ny - (1 + 2 * iy) * nx;
+        if decision == 0 {
+            if !visit(cell(x + sx, y)) || !visit(cell(x, y + sy)) {
+                return false;
+            }
+            x += sx;
+            y += sy;
+            ix += 1;
+            iy += 1;
+        } else if decision < 0 {
+            x += sx;
+            ix += 1;
+        } else {
+            y += sy;
+            iy += 1;
+        }
+        if !visit(cell(x, y)) {
+            return false;
+        }
+    }
+    true
+}
+
+/// An entry of the open list: ordered so that the heap pops the smallest `f`, ties broken by the
+/// larger `g` (deeper first), then by the index, so the search is deterministic.
+#[derive(Clone, Copy, Debug)]
+struct Open {
+    f: f64,
+    g: f64,
+    index: u32,
+}
+
+impl PartialEq for Open {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other) == Ordering::Equal
+    }
+}
+impl Eq for Open {}
+impl PartialOrd for Open {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for Open {
+    fn cmp(&self, other: &Self) -> Ordering {
+        other
+            .f
+            .total_cmp(&self.f)
+            .then(self.g.total_cmp(&other.g))
+            .then(other.index.cmp(&self.index))
+    }
+}
+
+/// The search's reusable buffers (sized to the largest map seen), so planning allocates nothing
+/// once warm. Entries are valid only where their stamp equals the current search's.
+#[derive(Debug, Default)]
+pub struct Planner {
+    g: Vec<f64>,
+    parent: Vec<u32>,
+    seen: Vec<u32>,
+    closed: Vec<u32>,
+    search: u32,
+    open: BinaryHeap<Open>,
+    /// Nodes expanded by the last search (for benchmarks and tests).
+    pub expanded: usize,
+}
+
+/// The view of one search: map, weights and the goal cell.
+struct Search<'a> {
+    map: &'a Costmap,
+    params: &'a PlannerParams,
+    nx: usize,
+    goal: Cell,
+}
+
+impl Search<'_> {
+    fn cell(&self, index: u32) -> Cell {
+        (index as usize % self.nx, index as usize / self.nx)
+    }
+
+    fn index(&self, cell: Cell) -> u32 {
+        (cell.1 * self.nx + cell.0) as u32
+    }
+
+    fn distance(&self, a: Cell, b: Cell) -> f64 {
+        let (dx, dy) = (a.0 as f64 - b.0 as f64, a.1 as f64 - b.1 as f64);
+        dx.hypot(dy) * self.map.resolution()
+    }
+
+    fn heuristic(&self, c: Cell) -> f64 {
+        self.params.w_heuristic_cost * self.params.w_euc_cost * self.distance(c, self.goal)
+    }
+
+    /// The cost of the straight segment a → b, or `None` if it touches a cell that is not free.
+    fn segment_cost(&self, a: Cell, b: Cell) -> Option<f64> {
+        let (mut sum, mut count) = (0.0, 0usize);
+        let clear = supercover(a, b, |c| {
+            let cost = self.map.cost(c);
+            sum += f64::from(cost);
+            count += 1;
+            self.map.is_free(c)
+        });
+        clear.then(|| {
+            let mean = sum / (count as f64 * f64::from(MAX_NON_OBSTACLE));
+            self.distance(a, b) * (self.params.w_euc_cost + self.params.w_traversal_cost * mean)
+        })
+    }
+
+    /// An optimistic segment cost from the end cells only (Lazy Theta*'s guess, checked later).
+    fn guessed_cost(&self, a: Cell, b: Cell) -> f64 {
+        let mean = (f64::from(self.map.cost(a)) + f64::from(self.map.cost(b)))
+            / (2.0 * f64::from(MAX_NON_OBSTACLE));
+        self.distance(a, b) * (self.params.w_euc_cost + self.params.w_traversal_cost * mean)
+    }
+}
+
+impl Planner {
+    /// A planner with empty buffers.
+    pub fn new() -> Self {
+        Planner::default()
+    }
+
+    /// Plans from `start` to `goal` (world points) on `map`: the path's vertices, beginning at
+    /// `start` and ending at `goal`, or `None` if there is no plan (see the module docs).
+    pub fn plan(
+        &mut self,
+        map: &Costmap,
+        params: &PlannerParams,
+        start: (f64, f64),
+        goal: (f64, f64),
+    ) -> Option<Path> {
+        self.expanded = 0;
+        let start_cell = map.cell_of(start.0, start.1)?;
+        let goal_cell = map.cell_of(goal.0, goal.1)?;
+        let from = nearest_free(map, start_cell, start, params.escape_radius)?;
+        let to = nearest_free(map, goal_cell, goal, params.escape_radius)?;
+        let cells = self.search(map, params, from, to)?;
+        let mut path = Vec::with_capacity(cells.len() + 2);
+        path.push(start);
+        if from != start_cell {
+            path.push(map.cell_centre(from));
+        }
+        if cells.len() > 2 {
+            let interior = &cells[1..cells.len() - 1];
+            path.extend(interior.iter().map(|&c| map.cell_centre(c)));
+        }
+        if to != goal_cell && from != to {
+            path.push(map.cell_centre(to));
+        }
+        path.push(goal);
+        Some(path)
+    }
+
+    fn reset(&mut self, cells: usize) {
+        if self.g.len() < cells {
+            self.g.resize(cells, 0.0);
+            self.parent.resize(cells, 0);
+            self.seen.resize(cells, 0);
+            self.closed.resize(cells, 0);
+        }
+        self.search = self.search.wrapping_add(1);
+        if self.search == 0 {
+            self.seen.fill(0);
+            self.closed.fill(0);
+            self.search = 1;
+        }
+        self.open.clear();
+    }
+
+    /// The cells of the cheapest path from `from` to `goal`, both free.
+    fn search(
+        &mut self,
+        map: &Costmap,
+        params: &PlannerParams,
+        from: Cell,
+        goal: Cell,
+    ) -> Option<Vec<Cell>> {
+        let (nx, ny) = map.size();
+        self.reset(nx * ny);
+        let s = Search {
+            map,
+            params,
+            nx,
+            goal,
+        };
+        let stamp = self.search;
+        let start = s.index(from);
+        self.g[start as usize] = 0.0;
+        self.parent[start as usize] = start;
+        self.seen[start as usize] = stamp;
+        self.open.push(Open {
+            f: s.heuristic(from),
+            g: 0.0,
+            index: start,
+        });
+        while let Some(Open { g, index, .. }) = self.open.pop() {
+            let i = index as usize;
+            if self.closed[i] == stamp || g > self.g[i] {
+                continue;
+            }
+            let cell = s.cell(index);
+            if params.algorithm == Algorithm::LazyThetaStar {
+                self.settle_lazy(&s, index);
+            }
+            self.closed[i] = stamp;
+            self.expanded += 1;
+            if cell == goal {
+                return Some(self.trace(&s, index));
+            }
+            for (dx, dy) in NEIGHBOURS {
+                let (x, y) = (cell.0 as i64 + dx, cell.1 as i64 + dy);
+                if x < 0 || y < 0 || x >= nx as i64 || y >= ny as i64 {
+                    continue;
+                }
+                let next = (x as usize, y as usize);
+                let j = s.index(next);
+                if self.closed[j as usize] == stamp || !map.is_free(next) {
+                    continue;
+                }
+                let Some((parent, g_next)) = self.relax(&s, index, next) else {
+                    continue;
+                };
+                let ju = j as usize;
+                if self.seen[ju] != stamp || g_next < self.g[ju] {
+                    self.seen[ju] = stamp;
+                    self.g[ju] = g_next;
+                    self.parent[ju] = parent;
+                    self.open.push(Open {
+                        f: g_next + s.heuristic(next),
+                        g: g_next,
+                        index: j,
+                    });
+                }
+            }
+        }
+        None
+    }
+
+    /// The parent and cost-to-come `next` would get when reached from the expanded `node`.
+    fn relax(&self, s: &Search<'_>, node: u32, next: Cell) -> Option<(u32, f64)> {
+        let cell = s.cell(node);
+        let through_node = || {
+            s.segment_cost(cell, next)
+                .map(|c| (node, self.g[node as usize] + c))
+        };
+        match s.params.algorithm {
+            Algorithm::AStar => through_node(),
+            Algorithm::ThetaStar => {
+                let p = self.parent[node as usize];
+                match s.segment_cost(s.cell(p), next) {
+                    Some(c) if p != node => Some((p, self.g[p as usize] + c)),
+                    _ => through_node(),
+                }
+            }
+            Algorithm::LazyThetaStar => {
+                // The step from the node itself must be clear: it is the fallback on expansion.
+                let direct = through_node()?;
+                let p = self.parent[node as usize];
+                if p == node {
+                    return Some(direct);
+                }
+                Some((p, self.g[p as usize] + s.guessed_cost(s.cell(p), next)))
+            }
+        }
+    }
+
+    /// Lazy Theta*'s check on expansion: if the assumed parent is not in sight, take the best
+    /// expanded neighbour as parent; either way the cost-to-come becomes exact.
+    fn settle_lazy(&mut self, s: &Search<'_>, node: u32) {
+        let i = node as usize;
+        let p = self.parent[i];
+        if p == node {
+            return;
+        }
+        let cell = s.cell(node);
+        if let Some(c) = s.segment_cost(s.cell(p), cell) {
+            self.g[i] = self.g[p as usize] + c;
+            return;
+        }
+        let (nx, ny) = s.map.size();
+        let mut best: Option<(u32, f64)> = None;
+        for (dx, dy) in NEIGHBOURS {
+            let (x, y) = (cell.0 as i64 + dx, cell.1 as i64 + dy);
+            if x < 0 || y < 0 || x >= nx as i64 || y >= ny as i64 {
+                continue;
+            }
+            let n = (x as usize, y as usize);
+            let j = s.index(n);
+            if self.closed[j as usize] != self.search {
+                continue;
+            }
+            if let Some(c) = s.segment_cost(n, cell) {
+                let g = self.g[j as usize] + c;
+                if best.is_none_or(|(_, b)| g < b) {
+                    best = Some((j, g));
+                }
+            }
+        }
+        // The node was opened from an expanded neighbour with a clear step to it, so there is
+        // always a best one.
+        if let Some((parent, g)) = best {
+            self.parent[i] = parent;
+            self.g[i] = g;
+        }
+    }
+
+    fn trace(&self, s: &Search<'_>, mut index: u32) -> Vec<Cell> {
+        let mut cells = vec![s.cell(index)];
+        while self.parent[index as usize] != index {
+            index = self.parent[index as usize];
+            cells.push(s.cell(index));
+        }
+        cells.reverse();
+        cells
+    }
+}
+
+/// The eight neighbours of a cell.
+const NEIGHBOURS: [(i64, i64); 8] = [
+    (1, 0),
+    (-1, 0),
+    (0, 1),
+    (0, -1),
+    (1, 1),
+    (1, -1),
+    (-1, 1),
+    (-1, -1),
+];
+
+/// `cell` if it is free, else the free cell within `radius` nearest to `point`, if any.
+fn nearest_free(map: &Costmap, cell: Cell, point: (f64, f64), radius: f64) -> Option<Cell> {
+    if map.is_free(cell) {
+        return Some(cell);
+    }
+    let reach = (radius / map.resolution()).ceil() as i64;
+    let (nx, ny) = map.size();
+    let mut best: Option<(Cell, f64)> = None;
+    for dy in -reach..=reach {
+        for dx in -reach..=reach {
+            let (x, y) = (cell.0 as i64 + dx, cell.1 as i64 + dy);
+            if x < 0 || y < 0 || x >= nx as i64 || y >= ny as i64 {
+                continue;
+            }
+            let c = (x as usize, y as usize);
+            let (cx, cy) = map.cell_centre(c);
+            let d = (cx - point.0).hypot(cy - point.1);
+            if d <= radius && map.is_free(c) && best.is_none_or(|(_, b)| d < b) {
+                best = Some((c, d));
+            }
+        }
+    }
+    best.map(|(c, _)| c)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::costmap::{CostmapParams, INSCRIBED, LETHAL};
+    use env::footstep::Circle;
+
+    /// A 4 × 4 m map at 0.05 m without inflation beyond the obstacles themselves.
+    fn bare_params() -> CostmapParams {
+        CostmapParams {
+            resolution: 0.05,
+            width: 4.0,
+            height: 4.0,
+            robot_radius: 0.0,
+            inflation_radius: 0.0,
+            cost_scaling_factor: 3.0,
+        }
+    }
+
+    fn geometric(algorithm: Algorithm) -> PlannerParams {
+        PlannerParams {
+            algorithm,
+            w_euc_cost: 1.0,
+            w_traversal_cost: 0.0,
+            w_heuristic_cost: 1.0,
+            escape_radius: 0.3,
+        }
+    }
+
+    const ALL: [Algorithm; 3] = [
+        Algorithm::AStar,
+        Algorithm::ThetaStar,
+        Algorithm::LazyThetaStar,
+    ];
+
+    /// Every cell each segment of `path` touches is free.
+    fn assert_clear(map: &Costmap, path: &[(f64, f64)]) {
+        for p in densify(path, 0.005) {
+            assert!(map.cost_at(p.0, p.1) < INSCRIBED, "{p:?} is occupied");
+        }
+    }
+
+    #[test]
+    fn theta_star_crosses_an_open_field_in_a_straight_line() {
+        let map = Costmap::empty(&bare_params(), (0.0, 0.0));
+        let (start, goal): ((f64, f64), (f64, f64)) = ((-1.5, -0.8), (1.3, 1.1));
+        let straight: f64 = (goal.0 - start.0).hypot(goal.1 - start.1);
+        for algorithm in [Algorithm::ThetaStar, Algorithm::LazyThetaStar] {
+            let path = Planner::new()
+                .plan(&map, &geometric(algorithm), start, goal)
+                .unwrap();
+            assert_eq!(path.len(), 2, "{algorithm:?}: {path:?}");
+            assert!((path_length(&path) - straight).abs() < 1e-12);
+        }
+        // A* on the same grid zig-zags along edges and diagonals: longer.
+        let a = Planner::new()
+            .plan(&map, &geometric(Algorithm::AStar), start, goal)
+            .unwrap();
+        assert!(path_length(&a) > straight + 0.1, "{}", path_length(&a));
+    }
+
+    #[test]
+    fn around_one_obstacle_theta_star_is_no_longer_than_a_star_and_stays_clear() {
+        let obstacle = Circle {
+            x: 0.0,
+            y: 0.05,
+            radius: 0.5,
+        };
+        let map = Costmap::build(&bare_params(), (0.0, 0.0), [&obstacle]);
+        let (start, goal) = ((-1.5, 0.0), (1.5, 0.1));
+        let mut planner = Planner::new();
+        let a_star = planner
+            .plan(&map, &geometric(Algorithm::AStar), start, goal)
+            .unwrap();
+        assert_clear(&map, &a_star);
+        // The shortest way round a circle of radius 0.5 from 1.5 away: two tangents and an arc.
+        let tangent = (1.5f64 * 1.5 - 0.25).sqrt();
+        let arc = 0.5 * (std::f64::consts::PI - 2.0 * (0.5f64 / 1.5).acos());
+        let lower_bound = 2.0 * tangent + arc - 0.05;
+        for algorithm in [Algorithm::ThetaStar, Algorithm::LazyThetaStar] {
+            let path = planner
+                .plan(&map, &geometric(algorithm), start, goal)
+                .unwrap();
+            assert_clear(&map, &path);
+            let (len, a_len) = (path_length(&path), path_length(&a_star));
+            assert!(len <= a_len, "{algorithm:?}: {len} > A* {a_len}");
+            assert!(len > lower_bound, "{algorithm:?}: {len} < {lower_bound}");
+            assert!(len < lower_bound + 0.2, "{algorithm:?}: {len}");
+            assert!(path.len() > 2, "it must bend round the obstacle");
+        }
+    }
+
+    #[test]
+    fn traversal_cost_keeps_paths_away_from_obstacles() {
+        let obstacle = Circle {
+            x: 0.0,
+            y: 0.0,
+            radius: 0.3,
+        };
+        let params = CostmapParams {
+            inflation_radius: 1.0,
+            robot_radius: 0.1,
+            ..bare_params()
+        };
+        let map = Costmap::build(&params, (0.0, 0.0), [&obstacle]);
+        let clearance = |path: &[(f64, f64)]| {
+            densify(path, 0.01)
+                .iter()
+                .map(|p| obstacle.surface_distance(p.0, p.1))
+                .fold(f64::INFINITY, f64::min)
+        };
+        let mut planner = Planner::new();
+        let (start, goal) = ((-1.5, 0.0), (1.5, 0.0));
+        let short = planner
+            .plan(&map, &geometric(Algorithm::ThetaStar), start, goal)
+            .unwrap();
+        let cautious = PlannerParams {
+            w_traversal_cost: 2.0,
+            ..geometric(Algorithm::ThetaStar)
+        };
+        let wide = planner.plan(&map, &cautious, start, goal).unwrap();
+        assert!(clearance(&short) >= 0.1 - 0.04);
+        let (near, far) = (clearance(&short), clearance(&wide));
+        assert!(far > near + 0.02, "{near} {far} {short:?} {wide:?}");
+        assert!(path_length(&wide) > path_length(&short));
+    }
+
+    #[test]
+    fn no_path_through_a_wall_and_escape_from_an_inflated_start() {
+        let params = bare_params();
+        let mut map = Costmap::empty(&params, (0.0, 0.0));
+        let (nx, ny) = map.size();
+        for row in 0..ny {
+            map.set_cost((nx / 2, row), LETHAL);
+        }
+        for algorithm in ALL {
+            let p = Planner::new().plan(&map, &geometric(algorithm), (-1.0, 0.0), (1.0, 0.0));
+            assert_eq!(p, None, "{algorithm:?}");
+        }
+        // Start inside an inflated obstacle: the path leaves it by the nearest free cell.
+        let obstacle = Circle {
+            x: 0.0,
+            y: 0.0,
+            radius: 0.2,
+        };
+        let inflated = CostmapParams {
+            robot_radius: 0.2,
+            inflation_radius: 0.3,
+            ..params
+        };
+        let map = Costmap::build(&inflated, (0.0, 0.0), [&obstacle]);
+        let start = (0.0, 0.35); // 0.15 from the surface: inside the robot radius
+        assert!(map.cost_at(start.0, start.1) >= INSCRIBED);
+        for algorithm in ALL {
+            let path = Planner::new()
+                .plan(&map, &geometric(algorithm), start, (0.0, 1.5))
+                .unwrap();
+            assert_eq!(path[0], start);
+            let exit = path[1];
+            assert!(map.cost_at(exit.0, exit.1) < INSCRIBED);
+            assert!((exit.1 - 0.425).abs() < 0.03, "{exit:?}");
+            assert_clear(&map, &path[1..]);
+            assert_eq!(*path.last().unwrap(), (0.0, 1.5));
+        }
+        // Beyond the escape radius there is no plan.
+        let stuck = PlannerParams {
+            escape_radius: 0.02,
+            ..geometric(Algorithm::ThetaStar)
+        };
+        assert_eq!(Planner::new().plan(&map, &stuck, start, (0.0, 1.5)), None);
+    }
+
+    #[test]
+    fn densify_samples_the_polyline_evenly() {
+        let path = vec![(0.0, 0.0), (1.0, 0.0), (1.0, 0.52)];
+        let d = densify(&path, 0.1);
+        assert_eq!(d.first(), Some(&(0.0, 0.0)));
+        assert_eq!(d.last(), Some(&(1.0, 0.52)));
+        for w in d.windows(2).take(d.len() - 2) {
+            // Consecutive points are 0.1 apart along the path (less across the corner).
+            let gap = (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1);
+            assert!(gap <= 0.1 + 1e-9 && gap > 0.07, "{gap}");
+        }
+        assert_eq!(d.len(), 17);
+        assert!(densify(&[], 0.1).is_empty());
+    }
+}
