@@ -125,8 +125,14 @@ impl Episode {
             Some(path) => (path, true),
             None => (vec![from, to], false),
         };
-        let dense = densify(&path, map.resolution());
-        let command = self.local.command(pose, &dense, &target);
+        // §6.2.2: inside an inflated obstacle the plan begins with the way out.
+        let inside = !map.cell_of(pose.x, pose.y).is_some_and(|c| map.is_free(c));
+        let command = if planned && inside && params.local.escape_speed > 0.0 && path.len() > 2 {
+            self.local.escape(pose, path[1])
+        } else {
+            let dense = densify(&path, map.resolution());
+            self.local.command(pose, &dense, &target)
+        };
         self.last = Some(LastPlan {
             phase: self.phase,
             pose: *pose,
@@ -323,9 +329,9 @@ mod tests {
         let mut controller =
             BaselineController::new(BaselineParams::tuned(), WalkParams::default());
         let config = Footstep2dConfig::new(true, false);
-        let mut envs = vec![Footstep2d::new(config)];
+        let mut env = Footstep2d::new(config);
         let mut obs = vec![0.0; 53];
-        env::ScenarioEnv::reset_to(&mut envs[0], scenario.clone(), 0, &mut obs).unwrap();
+        env::ScenarioEnv::reset_to(&mut env, scenario.clone(), 0, &mut obs).unwrap();
         let task = env::evaluation::TaskState {
             pose_estimate: Pose2::IDENTITY,
             scenario: &scenario,
@@ -349,5 +355,47 @@ mod tests {
             assert!(scenario.obstacles[0].surface_distance(p.0, p.1) > 0.1);
         }
         assert!(controller.last_plan(1).is_none());
+    }
+
+    #[test]
+    fn inside_an_inflated_obstacle_it_first_walks_out_without_turning() {
+        // An obstacle just behind-left of the start, 0.11 from it: inside the inflation.
+        let obstacle = Circle {
+            x: -0.2,
+            y: 0.2,
+            radius: 0.17,
+        };
+        let goal = Pose2::new(-1.5, 1.0, 2.0);
+        let scenario = Scenario {
+            obstacles: vec![obstacle],
+            ball: Some(Scenario::ball_for(&goal)),
+            goal,
+        };
+        scenario.check().unwrap();
+        let mut controller =
+            BaselineController::new(BaselineParams::tuned(), WalkParams::default());
+        let obs = vec![0.0f32; 53];
+        let percept = Percept {
+            episode: 0,
+            observation: &obs,
+            task: Some(env::evaluation::TaskState {
+                pose_estimate: Pose2::IDENTITY,
+                scenario: &scenario,
+                steps: 0,
+            }),
+        };
+        let mut action = [0.0f32; 6];
+        controller.act(&[percept], &mut action);
+        let plan = controller.last_plan(0).unwrap().plan;
+        assert_eq!(plan.velocity.yaw, 0.0, "{plan:?}");
+        assert_eq!((action[2], action[5]), (0.0, 0.0));
+        // It walks away from the obstacle: the velocity points away from its centre.
+        let v = plan.velocity;
+        assert!(v.x * obstacle.x + v.y * obstacle.y < 0.0, "{v:?}");
+        // The robot in the footstep model ends farther from the obstacle.
+        let g = FootstepGeometry::default();
+        let feet = g.double_step(&Feet::standing(g.foot_distance), &action.map(f64::from));
+        let p = feet.navigation_pose();
+        assert!(obstacle.surface_distance(p.x, p.y) > obstacle.surface_distance(0.0, 0.0));
     }
 }

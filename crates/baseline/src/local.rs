@@ -50,6 +50,10 @@ pub struct LocalPlannerParams {
     pub position_accuracy: f64,
     /// Heading tolerance of a reached target [rad].
     pub rotation_accuracy: f64,
+    /// Speed at which the robot leaves an inflated obstacle, straight for the nearest free
+    /// cell and without turning (turning steps shift the robot, which there may mean a
+    /// collision); 0 follows the escape path like any other [m/s].
+    pub escape_speed: f64,
 }
 
 impl LocalPlannerParams {
@@ -68,6 +72,7 @@ impl LocalPlannerParams {
         smoothing_k_rotation: 1.0,
         position_accuracy: 0.05,
         rotation_accuracy: 0.1,
+        escape_speed: 0.0,
     };
 }
 
@@ -101,6 +106,43 @@ impl CarrotPlanner {
     /// The previous command (zero at the start).
     pub fn previous(&self) -> Velocity {
         self.previous
+    }
+
+    /// The command to leave an inflated obstacle towards `exit` (the nearest free cell): a
+    /// straight walk at `escape_speed` within the velocity limits, no turning, no smoothing.
+    pub fn escape(&mut self, pose: &Pose2, exit: (f64, f64)) -> LocalCommand {
+        let p = &self.params;
+        let bearing = (exit.1 - pose.y).atan2(exit.0 - pose.x) - pose.theta;
+        let (mut vx, mut vy) = (
+            bearing.cos() * p.escape_speed,
+            bearing.sin() * p.escape_speed,
+        );
+        let scale = [
+            if vx > p.max_vel_x {
+                p.max_vel_x / vx
+            } else {
+                1.0
+            },
+            if vx < p.min_vel_x {
+                p.min_vel_x / vx
+            } else {
+                1.0
+            },
+            if vy.abs() > p.max_vel_y {
+                p.max_vel_y / vy.abs()
+            } else {
+                1.0
+            },
+        ]
+        .into_iter()
+        .fold(1.0, f64::min);
+        (vx, vy) = (vx * scale, vy * scale);
+        self.previous = Velocity::new(vx, vy, 0.0);
+        LocalCommand {
+            velocity: self.previous,
+            carrot: exit,
+            reached: false,
+        }
     }
 
     /// The command for a robot at `pose` following the densified `path` (first sample at the
@@ -275,6 +317,25 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn escape_walks_straight_out_without_turning() {
+        let p = LocalPlannerParams {
+            escape_speed: 0.1,
+            ..LocalPlannerParams::REFERENCE
+        };
+        let mut planner = CarrotPlanner::new(p);
+        // Exit behind-left of a robot facing +x: backwards and sideways, limited by max_vel_y.
+        let cmd = planner.escape(&Pose2::new(0.0, 0.0, 0.0), (-0.1, 0.1));
+        let v = cmd.velocity;
+        assert_eq!(v.yaw, 0.0);
+        assert!(
+            (v.y - 0.08_f64.min(0.1 * 0.5f64.sqrt())).abs() < 1e-12,
+            "{v:?}"
+        );
+        assert!((v.x + v.y).abs() < 1e-12, "{v:?}");
+        assert_eq!(planner.previous(), v);
     }
 
     #[test]

@@ -112,42 +112,47 @@ impl BaselineParams {
         }
     }
 
-    /// The values tuned with `cli tune-baseline` on a training set of footstep2d scenarios.
+    /// The values tuned with `cli tune-baseline` (150 TPE trials, seed 1, started from our
+    /// first guess) on two training sets of 150 footstep2d scenarios each (seed 7, without and
+    /// with obstacles), each run without and with noise; rounded. Training-set success: 1.0,
+    /// 1.0, 0.967, 0.893. The search found the approach pose unhelpful in 2D (0.015 m behind the
+    /// goal) and a carrot only 2 cells ahead, which avoids cutting corners round obstacles.
     pub fn tuned() -> Self {
         BaselineParams {
             costmap: CostmapParams {
                 resolution: 0.05,
                 width: 7.0,
                 height: 7.0,
-                robot_radius: 0.13,
-                inflation_radius: 0.5,
-                cost_scaling_factor: 5.0,
+                robot_radius: 0.134,
+                inflation_radius: 0.672,
+                cost_scaling_factor: 17.9,
             },
             planner: PlannerParams {
-                algorithm: Algorithm::ThetaStar,
+                algorithm: Algorithm::LazyThetaStar,
                 w_euc_cost: 1.0,
-                w_traversal_cost: 2.0,
+                w_traversal_cost: 4.62,
                 w_heuristic_cost: 1.0,
                 escape_radius: 0.6,
             },
             local: LocalPlannerParams {
-                carrot_distance: 8,
-                max_vel_x: 0.45,
-                min_vel_x: -0.2,
-                max_vel_y: 0.13,
-                max_rotation_vel: 1.5,
-                translation_slow_down_factor: 2.0,
-                rotation_slow_down_factor: 1.5,
-                orient_to_goal_distance: 0.5,
-                smoothing_k: 0.7,
-                smoothing_k_rotation: 0.7,
-                position_accuracy: 0.03,
-                rotation_accuracy: 0.08,
+                carrot_distance: 2,
+                max_vel_x: 0.301,
+                min_vel_x: -0.0859,
+                max_vel_y: 0.0683,
+                max_rotation_vel: 0.341,
+                translation_slow_down_factor: 0.418,
+                rotation_slow_down_factor: 2.70,
+                orient_to_goal_distance: 0.611,
+                smoothing_k: 0.936,
+                smoothing_k_rotation: 0.574,
+                position_accuracy: 0.0174,
+                rotation_accuracy: 0.062,
+                escape_speed: 0.126,
             },
             approach: ApproachParams {
-                distance: 0.2,
-                switch_distance: 0.1,
-                switch_angle: 0.3,
+                distance: 0.0155,
+                switch_distance: 0.103,
+                switch_angle: 0.279,
                 ignore_ball_on_final: true,
             },
         }
@@ -196,7 +201,7 @@ impl BaselineParams {
     pub fn validate(&self) -> Result<(), ParamsError> {
         let (c, p, l, a) = (&self.costmap, &self.planner, &self.local, &self.approach);
         let cells = (c.width / c.resolution) * (c.height / c.resolution);
-        let checks: [(&'static str, f64, bool, &'static str); 26] = [
+        let checks: [(&'static str, f64, bool, &'static str); 27] = [
             (
                 "costmap.resolution",
                 c.resolution,
@@ -319,6 +324,12 @@ impl BaselineParams {
                 l.rotation_accuracy,
                 l.rotation_accuracy > 0.0,
                 "> 0",
+            ),
+            (
+                "local.escape_speed",
+                l.escape_speed,
+                l.escape_speed >= 0.0,
+                ">= 0",
             ),
             ("approach.distance", a.distance, a.distance >= 0.0, ">= 0"),
             (
