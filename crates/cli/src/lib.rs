@@ -28,10 +28,12 @@ pub enum Command {
     Replay(commands::replay::Args),
     /// Train a PPO policy (footstep2d without obstacles on tuned defaults if no options).
     Train(commands::train::Args),
-    /// Evaluate a policy on a scenario set: outcome rates and success times (Tables 6.1/6.2).
+    /// Evaluate a policy or the baseline on a scenario set: outcome rates and success times (Tables 6.1/6.2).
     Eval(commands::eval::Args),
     /// Search PPO hyperparameters with TPE and median pruning (rl-zoo's search space).
     Hpo(commands::hpo::Args),
+    /// Tune the navigation baseline's parameters with TPE on training scenario sets.
+    TuneBaseline(commands::tune_baseline::Args),
     /// Measure speed (physics real-time factor).
     #[command(subcommand)]
     Bench(commands::bench::Target),
@@ -46,6 +48,7 @@ pub fn run(cli: Cli, out: &mut dyn Write) -> anyhow::Result<()> {
         Command::Eval(args) => commands::eval::run(&args, out),
         Command::Bench(target) => commands::bench::run(&target, out),
         Command::Hpo(args) => commands::hpo::run(&args, out),
+        Command::TuneBaseline(args) => commands::tune_baseline::run(&args, out),
     }
 }
 

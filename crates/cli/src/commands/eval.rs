@@ -1,20 +1,60 @@
-//! `cli eval`: run a policy on every scenario of a set and print the outcome table (SPEC §8).
+//! `cli eval`: run a policy or the navigation baseline on every scenario of a set and print the
+//! outcome table (SPEC §8).
 
 use super::train::policy_dir;
 use anyhow::{Context, bail};
-use env::evaluation::{Summary, run_scenarios, write_episodes_csv};
+use baseline::{BaselineController, BaselineParams, Preset};
+use env::evaluation::{Controller, Summary, run_scenarios, write_episodes_csv};
 use env::footstep::task::{BASE_OBSERVATION_DIM, EVALUATION_MAX_STEPS, OBSTACLE_OBSERVATION_DIM};
 use env::{Footstep2d, Footstep2dConfig, ScenarioSet};
 use ppo::saved::DeterministicPolicy;
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use walk::WalkParams;
+
+/// Which controller drives the robot.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ControllerKind {
+    /// A trained policy (`--policy`).
+    Policy,
+    /// The navigation baseline (thesis §4).
+    Baseline,
+}
+
+/// The baseline's named parameter sets.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum PresetArg {
+    /// The Bit-Bots' 2022 navigation values.
+    Reference,
+    /// Our values, tuned on a training scenario set.
+    Tuned,
+}
+
+impl PresetArg {
+    /// The preset's parameters.
+    pub fn params(self) -> BaselineParams {
+        BaselineParams::preset(match self {
+            PresetArg::Reference => Preset::Reference,
+            PresetArg::Tuned => Preset::Tuned,
+        })
+    }
+}
 
 /// Options of `cli eval`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
+    /// The controller: a trained policy or the navigation baseline.
+    #[arg(long, value_enum, default_value = "policy")]
+    pub controller: ControllerKind,
     /// The policy: a run directory (its final/, best/ or checkpoint/) or a policy directory.
+    #[arg(long, required_if_eq("controller", "policy"))]
+    pub policy: Option<PathBuf>,
+    /// The baseline's parameter preset.
+    #[arg(long, value_enum, default_value = "tuned")]
+    pub baseline_preset: PresetArg,
+    /// A TOML file overriding some of the preset's baseline parameters.
     #[arg(long)]
-    pub policy: PathBuf,
+    pub baseline_params: Option<PathBuf>,
     /// The scenario set (from `cli scenarios`).
     #[arg(long)]
     pub scenarios: PathBuf,
@@ -32,14 +72,68 @@ pub struct Args {
     pub episodes_csv: Option<PathBuf>,
 }
 
+/// The baseline's parameters: the preset with the file's overrides.
+pub fn baseline_params(args: &Args) -> anyhow::Result<BaselineParams> {
+    let base = args.baseline_preset.params();
+    Ok(match &args.baseline_params {
+        Some(path) => BaselineParams::load(path, &base)?,
+        None => base,
+    })
+}
+
 /// Evaluates and prints the markdown table.
 pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
-    let dir = policy_dir(&args.policy)?;
     let set = ScenarioSet::load(&args.scenarios)?;
     if args.max_steps == 0 {
         bail!("--max-steps 0: an episode needs at least one step");
     }
-    let (mut policy, meta) = DeterministicPolicy::load(&dir, ppo::config::Backend::Flex.device())?;
+    let (mut controller, obstacles, label): (Box<dyn Controller>, bool, String) =
+        match args.controller {
+            ControllerKind::Policy => {
+                let policy = args
+                    .policy
+                    .as_ref()
+                    .context("--controller policy needs --policy")?;
+                let (policy, obstacles, dir) = load_policy(policy)?;
+                (Box::new(policy), obstacles, dir.display().to_string())
+            }
+            ControllerKind::Baseline => {
+                let params = baseline_params(args)?;
+                let obstacles = set
+                    .scenarios
+                    .iter()
+                    .any(|s| s.ball.is_some() || !s.obstacles.is_empty());
+                let controller = BaselineController::new(params, WalkParams::default());
+                let name = match &args.baseline_params {
+                    Some(path) => format!("baseline ({})", path.display()),
+                    None => format!("baseline ({:?})", args.baseline_preset).to_lowercase(),
+                };
+                (Box::new(controller), obstacles, name)
+            }
+        };
+    let mut config = Footstep2dConfig::new(obstacles, args.noise);
+    config.task.max_steps = args.max_steps;
+    let mut envs: Vec<Footstep2d> = set
+        .scenarios
+        .iter()
+        .map(|_| Footstep2d::new(config))
+        .collect();
+    let results = run_scenarios(&mut envs, &set.scenarios, args.seed, controller.as_mut())?;
+    let summary = Summary::new(&results);
+    let label = format!("{label}{}", if args.noise { " (noise)" } else { "" });
+    writeln!(out, "{}", Summary::markdown_header())?;
+    writeln!(out, "{}", summary.markdown_row(&label))?;
+    if let Some(path) = &args.episodes_csv {
+        write_episodes_csv(path, &results)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    Ok(())
+}
+
+/// A saved footstep2d policy, whether it sees obstacles, and its directory.
+fn load_policy(path: &Path) -> anyhow::Result<(DeterministicPolicy, bool, PathBuf)> {
+    let dir = policy_dir(path)?;
+    let (policy, meta) = DeterministicPolicy::load(&dir, ppo::config::Backend::Flex.device())?;
     if meta.env.name != "footstep2d" {
         bail!(
             "{}: trained on {}; eval runs footstep policies on scenario sets",
@@ -55,25 +149,5 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
             dir.display()
         ),
     };
-    let mut config = Footstep2dConfig::new(obstacles, args.noise);
-    config.task.max_steps = args.max_steps;
-    let mut envs: Vec<Footstep2d> = set
-        .scenarios
-        .iter()
-        .map(|_| Footstep2d::new(config))
-        .collect();
-    let results = run_scenarios(&mut envs, &set.scenarios, args.seed, &mut policy)?;
-    let summary = Summary::new(&results);
-    let label = format!(
-        "{}{}",
-        dir.display(),
-        if args.noise { " (noise)" } else { "" }
-    );
-    writeln!(out, "{}", Summary::markdown_header())?;
-    writeln!(out, "{}", summary.markdown_row(&label))?;
-    if let Some(path) = &args.episodes_csv {
-        write_episodes_csv(path, &results)
-            .with_context(|| format!("cannot write {}", path.display()))?;
-    }
-    Ok(())
+    Ok((policy, obstacles, dir))
 }

@@ -6,6 +6,7 @@ pub mod hpo;
 pub mod replay;
 pub mod scenarios;
 pub mod train;
+pub mod tune_baseline;
 
 /// The environments a command can run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
