@@ -29,7 +29,8 @@ pub enum Command {
     Replay(commands::replay::Args),
     /// Train a PPO policy (footstep2d without obstacles on tuned defaults if no options).
     Train(commands::train::Args),
-    /// Evaluate a policy on a scenario set: outcome rates and success times (Tables 6.1/6.2).
+    /// Evaluate a policy or the baseline on a scenario set: outcome rates and success times
+    /// (Tables 6.1/6.2).
     Eval(commands::eval::Args),
     /// Export a policy for robot-side programs: safetensors weights plus a JSON description.
     Export(commands::export::Args),
@@ -37,6 +38,8 @@ pub enum Command {
     Render(commands::render::Args),
     /// Search PPO hyperparameters with TPE and median pruning (rl-zoo's search space).
     Hpo(commands::hpo::Args),
+    /// Tune the navigation baseline's parameters with TPE on training scenario sets.
+    TuneBaseline(commands::tune_baseline::Args),
     /// Measure speed (physics real-time factor, footstep3d steps/s, default training) and
     /// the gap between the 2D model and the simulated robot.
     #[command(subcommand)]
@@ -54,6 +57,7 @@ pub fn run(cli: Cli, out: &mut dyn Write) -> anyhow::Result<()> {
         Command::Hpo(args) => commands::hpo::run(&args, out),
         Command::Export(args) => commands::export::run(&args, out),
         Command::Render(args) => commands::render::run(&args, out),
+        Command::TuneBaseline(args) => commands::tune_baseline::run(&args, out),
     }
 }
 

@@ -1,26 +1,67 @@
-//! `cli eval`: run a policy on every scenario of a set and print the outcome table (SPEC §8).
+//! `cli eval`: run a policy or the navigation baseline on every scenario of a set, in the 2D
+//! model or the simulated robot, and print the outcome table (SPEC §8).
 
 use super::EnvName;
 use super::train::policy_dir;
 use anyhow::{Context, bail};
-use env::evaluation::{Summary, run_scenarios, write_episodes_csv};
+use baseline::{BaselineController, BaselineParams, Preset};
+use env::evaluation::{Controller, Summary, run_scenarios, write_episodes_csv};
 use env::footstep::task::{BASE_OBSERVATION_DIM, EVALUATION_MAX_STEPS, OBSTACLE_OBSERVATION_DIM};
 use env::{Footstep2d, Footstep2dConfig, Footstep3d, Footstep3dConfig, ScenarioSet};
 use ppo::saved::{DeterministicPolicy, PolicyMeta};
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use walk::WalkParams;
+
+/// Which controller drives the robot.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ControllerKind {
+    /// A trained policy (`--policy`).
+    Policy,
+    /// The navigation baseline (thesis §4).
+    Baseline,
+}
+
+/// The baseline's named parameter sets.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum PresetArg {
+    /// The Bit-Bots' 2022 navigation values.
+    Reference,
+    /// Our values, tuned on a training scenario set.
+    Tuned,
+}
+
+impl PresetArg {
+    /// The preset's parameters.
+    pub fn params(self) -> BaselineParams {
+        BaselineParams::preset(match self {
+            PresetArg::Reference => Preset::Reference,
+            PresetArg::Tuned => Preset::Tuned,
+        })
+    }
+}
 
 /// Options of `cli eval`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
+    /// The controller: a trained policy or the navigation baseline.
+    #[arg(long, value_enum, default_value = "policy")]
+    pub controller: ControllerKind,
     /// The policy: a run directory (its final/, best/ or checkpoint/) or a policy directory.
+    #[arg(long, required_if_eq("controller", "policy"))]
+    pub policy: Option<PathBuf>,
+    /// The baseline's parameter preset.
+    #[arg(long, value_enum, default_value = "tuned")]
+    pub baseline_preset: PresetArg,
+    /// A TOML file overriding some of the preset's baseline parameters.
     #[arg(long)]
-    pub policy: PathBuf,
+    pub baseline_params: Option<PathBuf>,
     /// The scenario set (from `cli scenarios`).
     #[arg(long)]
     pub scenarios: PathBuf,
-    /// The environment to evaluate in [default: the one the policy was trained on]; a
-    /// footstep2d policy runs in footstep3d unchanged (same spaces, thesis §6.3).
+    /// The environment to evaluate in [default: the policy's training environment, footstep2d
+    /// for the baseline]; a footstep2d policy runs in footstep3d unchanged (same spaces,
+    /// thesis §6.3).
     #[arg(long, value_enum)]
     pub env: Option<EnvName>,
     /// Add localization noise to the observed pose.
@@ -37,44 +78,74 @@ pub struct Args {
     pub episodes_csv: Option<PathBuf>,
 }
 
+/// The baseline's parameters: the preset with the file's overrides.
+pub fn baseline_params(args: &Args) -> anyhow::Result<BaselineParams> {
+    let base = args.baseline_preset.params();
+    Ok(match &args.baseline_params {
+        Some(path) => BaselineParams::load(path, &base)?,
+        None => base,
+    })
+}
+
 /// Evaluates and prints the markdown table.
 pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
-    let dir = policy_dir(&args.policy)?;
     let set = ScenarioSet::load(&args.scenarios)?;
     if args.max_steps == 0 {
         bail!("--max-steps 0: an episode needs at least one step");
     }
-    let (mut policy, meta, obstacles) = load_footstep_policy(&dir)?;
-    let env_name: &str = match args.env {
-        Some(e) => e.name(),
-        None => meta.env.name.as_str(),
-    };
-    if !matches!(env_name, "footstep2d" | "footstep3d") {
-        bail!("--env {env_name}: eval runs footstep policies in footstep2d or footstep3d");
-    }
-    let results = if env_name == "footstep3d" {
-        let mut config = Footstep3dConfig::new(obstacles, args.noise);
-        config.task.max_steps = args.max_steps;
-        let mut envs = set
-            .scenarios
-            .iter()
-            .map(|_| Footstep3d::new(config))
-            .collect::<Result<Vec<_>, _>>()?;
-        run_scenarios(&mut envs, &set.scenarios, args.seed, &mut policy)?
-    } else {
-        let mut config = Footstep2dConfig::new(obstacles, args.noise);
-        config.task.max_steps = args.max_steps;
-        let mut envs: Vec<Footstep2d> = set
-            .scenarios
-            .iter()
-            .map(|_| Footstep2d::new(config))
-            .collect();
-        run_scenarios(&mut envs, &set.scenarios, args.seed, &mut policy)?
+    let (mut controller, obstacles, label, trained_in): (Box<dyn Controller>, bool, String, _) =
+        match args.controller {
+            ControllerKind::Policy => {
+                let path = args
+                    .policy
+                    .as_ref()
+                    .context("--controller policy needs --policy")?;
+                let dir = policy_dir(path)?;
+                let (policy, meta, obstacles) = load_footstep_policy(&dir)?;
+                let label = dir.display().to_string();
+                (Box::new(policy), obstacles, label, meta.env.name)
+            }
+            ControllerKind::Baseline => {
+                let params = baseline_params(args)?;
+                let obstacles = set
+                    .scenarios
+                    .iter()
+                    .any(|s| s.ball.is_some() || !s.obstacles.is_empty());
+                let controller = BaselineController::new(params, WalkParams::default());
+                let name = match &args.baseline_params {
+                    Some(path) => format!("baseline ({})", path.display()),
+                    None => format!("baseline ({:?})", args.baseline_preset).to_lowercase(),
+                };
+                (Box::new(controller), obstacles, name, "footstep2d".into())
+            }
+        };
+    let env_name: &str = args.env.map_or(trained_in.as_str(), |e| e.name());
+    let results = match env_name {
+        "footstep3d" => {
+            let mut config = Footstep3dConfig::new(obstacles, args.noise);
+            config.task.max_steps = args.max_steps;
+            let mut envs = set
+                .scenarios
+                .iter()
+                .map(|_| Footstep3d::new(config))
+                .collect::<Result<Vec<_>, _>>()?;
+            run_scenarios(&mut envs, &set.scenarios, args.seed, controller.as_mut())?
+        }
+        "footstep2d" => {
+            let mut config = Footstep2dConfig::new(obstacles, args.noise);
+            config.task.max_steps = args.max_steps;
+            let mut envs: Vec<Footstep2d> = set
+                .scenarios
+                .iter()
+                .map(|_| Footstep2d::new(config))
+                .collect();
+            run_scenarios(&mut envs, &set.scenarios, args.seed, controller.as_mut())?
+        }
+        other => bail!("--env {other}: eval runs the footstep task in footstep2d or footstep3d"),
     };
     let summary = Summary::new(&results);
     let label = format!(
-        "{} in {env_name}{}",
-        dir.display(),
+        "{label} in {env_name}{}",
         if args.noise { " (noise)" } else { "" }
     );
     writeln!(out, "{}", Summary::markdown_header())?;

@@ -8,6 +8,7 @@ pub mod render;
 pub mod replay;
 pub mod scenarios;
 pub mod train;
+pub mod tune_baseline;
 
 /// The environments a command can run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
