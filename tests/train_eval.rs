@@ -131,6 +131,21 @@ fn train_writes_a_run_that_eval_and_resume_accept() {
     .unwrap();
     assert!(said.starts_with("scenario 3: "), "{said}");
     assert_png(&figure, (900, 0));
+    let plan = dir.path().join("baseline.png");
+    let said = run_cli(&[
+        "render",
+        "--controller",
+        "baseline",
+        "--scenarios",
+        p(&set),
+        "--index",
+        "3",
+        "--out",
+        p(&plan),
+    ])
+    .unwrap();
+    assert!(said.starts_with("scenario 3: "), "{said}");
+    assert_png(&plan, (900, 0));
     let err = run_cli(&[
         "render",
         "--policy",

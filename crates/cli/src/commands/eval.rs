@@ -41,6 +41,49 @@ impl PresetArg {
     }
 }
 
+/// The baseline's options, shared by the commands that run it.
+#[derive(Debug, clap::Args)]
+pub struct BaselineArgs {
+    /// The baseline's parameter preset.
+    #[arg(long, value_enum, default_value = "tuned")]
+    pub baseline_preset: PresetArg,
+    /// A TOML file overriding some of the preset's baseline parameters.
+    #[arg(long)]
+    pub baseline_params: Option<PathBuf>,
+}
+
+impl BaselineArgs {
+    /// The preset with the file's overrides.
+    pub fn params(&self) -> anyhow::Result<BaselineParams> {
+        let base = self.baseline_preset.params();
+        Ok(match &self.baseline_params {
+            Some(path) => BaselineParams::load(path, &base)?,
+            None => base,
+        })
+    }
+
+    /// The baseline's name in tables and titles.
+    pub fn label(&self) -> String {
+        match &self.baseline_params {
+            Some(path) => format!("baseline ({})", path.display()),
+            None => format!("baseline ({:?})", self.baseline_preset).to_lowercase(),
+        }
+    }
+
+    /// The controller, and whether the scenario set has obstacles (the baseline's maps do not
+    /// depend on a policy's observation size, so the set decides).
+    pub fn controller(&self, set: &ScenarioSet) -> anyhow::Result<(BaselineController, bool)> {
+        let obstacles = set
+            .scenarios
+            .iter()
+            .any(|s| s.ball.is_some() || !s.obstacles.is_empty());
+        Ok((
+            BaselineController::new(self.params()?, WalkParams::default()),
+            obstacles,
+        ))
+    }
+}
+
 /// Options of `cli eval`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -50,12 +93,9 @@ pub struct Args {
     /// The policy: a run directory (its final/, best/ or checkpoint/) or a policy directory.
     #[arg(long, required_if_eq("controller", "policy"))]
     pub policy: Option<PathBuf>,
-    /// The baseline's parameter preset.
-    #[arg(long, value_enum, default_value = "tuned")]
-    pub baseline_preset: PresetArg,
-    /// A TOML file overriding some of the preset's baseline parameters.
-    #[arg(long)]
-    pub baseline_params: Option<PathBuf>,
+    /// The baseline's options.
+    #[command(flatten)]
+    pub baseline: BaselineArgs,
     /// The scenario set (from `cli scenarios`).
     #[arg(long)]
     pub scenarios: PathBuf,
@@ -78,15 +118,6 @@ pub struct Args {
     pub episodes_csv: Option<PathBuf>,
 }
 
-/// The baseline's parameters: the preset with the file's overrides.
-pub fn baseline_params(args: &Args) -> anyhow::Result<BaselineParams> {
-    let base = args.baseline_preset.params();
-    Ok(match &args.baseline_params {
-        Some(path) => BaselineParams::load(path, &base)?,
-        None => base,
-    })
-}
-
 /// Evaluates and prints the markdown table.
 pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
     let set = ScenarioSet::load(&args.scenarios)?;
@@ -106,17 +137,9 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
                 (Box::new(policy), obstacles, label, meta.env.name)
             }
             ControllerKind::Baseline => {
-                let params = baseline_params(args)?;
-                let obstacles = set
-                    .scenarios
-                    .iter()
-                    .any(|s| s.ball.is_some() || !s.obstacles.is_empty());
-                let controller = BaselineController::new(params, WalkParams::default());
-                let name = match &args.baseline_params {
-                    Some(path) => format!("baseline ({})", path.display()),
-                    None => format!("baseline ({:?})", args.baseline_preset).to_lowercase(),
-                };
-                (Box::new(controller), obstacles, name, "footstep2d".into())
+                let (controller, obstacles) = args.baseline.controller(&set)?;
+                let label = args.baseline.label();
+                (Box::new(controller), obstacles, label, "footstep2d".into())
             }
         };
     let env_name: &str = args.env.map_or(trained_in.as_str(), |e| e.name());

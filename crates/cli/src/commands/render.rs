@@ -1,13 +1,18 @@
-//! `cli render`: the top view of one episode of a scenario set as a PNG (thesis Figure 5.1).
+//! `cli render`: the top view of one episode of a scenario set as a PNG (thesis Figure 5.1),
+//! driven by a policy or the baseline, in the 2D model or the simulated robot.
 
-use super::eval::load_footstep_policy;
+use super::EnvName;
+use super::eval::{BaselineArgs, ControllerKind, load_footstep_policy};
 use super::train::policy_dir;
-use crate::plot::episode::{EpisodeTrace, draw_episode};
+use crate::plot::episode::{EpisodeTrace, PlanOverlay, draw_episode};
 use anyhow::{Context, bail};
+use baseline::{BaselineController, PlanView};
 use env::evaluation::{Controller, Percept, TaskState};
 use env::footstep::task::EVALUATION_MAX_STEPS;
 use env::seeding::derive_seed;
-use env::{Footstep2d, Footstep2dConfig, Outcome, ScenarioEnv, ScenarioSet};
+use env::{
+    Footstep2d, Footstep2dConfig, Footstep3d, Footstep3dConfig, Outcome, ScenarioEnv, ScenarioSet,
+};
 use std::io::Write;
 use std::path::PathBuf;
 use walk::{Feet, Pose2};
@@ -15,15 +20,25 @@ use walk::{Feet, Pose2};
 /// Options of `cli render`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
+    /// The controller: a trained policy or the navigation baseline.
+    #[arg(long, value_enum, default_value = "policy")]
+    pub controller: ControllerKind,
     /// The policy: a run directory (its final/, best/ or checkpoint/) or a policy directory.
-    #[arg(long)]
-    pub policy: PathBuf,
+    #[arg(long, required_if_eq("controller", "policy"))]
+    pub policy: Option<PathBuf>,
+    /// The baseline's options.
+    #[command(flatten)]
+    pub baseline: BaselineArgs,
     /// The scenario set (from `cli scenarios`).
     #[arg(long)]
     pub scenarios: PathBuf,
     /// Which scenario of the set (0-based).
     #[arg(long, default_value_t = 0)]
     pub index: usize,
+    /// The environment [default: the policy's training environment, footstep2d for the
+    /// baseline]; in footstep3d the footsteps drawn are where the simulated feet landed.
+    #[arg(long, value_enum)]
+    pub env: Option<EnvName>,
     /// Add localization noise to the observed pose.
     #[arg(long)]
     pub noise: bool,
@@ -33,6 +48,9 @@ pub struct Args {
     /// Episode time limit in steps [default: 196, i.e. 100 s of walking].
     #[arg(long, default_value_t = EVALUATION_MAX_STEPS)]
     pub max_steps: u32,
+    /// Baseline only: draw the costmap, global path and carrot of the plan made at this step.
+    #[arg(long, default_value_t = 0)]
+    pub plan_step: u32,
     /// The PNG to write.
     #[arg(long, default_value = "episode.png")]
     pub out: PathBuf,
@@ -55,6 +73,15 @@ impl Drawable for Footstep2d {
     }
 }
 
+impl Drawable for Footstep3d {
+    fn feet_now(&self) -> Feet {
+        self.feet()
+    }
+    fn pose_now(&self) -> Pose2 {
+        self.pose()
+    }
+}
+
 /// Runs scenario `index` of the set in `env` with `controller` (noise seeded as `cli eval`
 /// seeds that scenario) and records the feet and poses after every step.
 pub fn trace_episode<E: Drawable>(
@@ -64,13 +91,7 @@ pub fn trace_episode<E: Drawable>(
     seed: u64,
     controller: &mut dyn Controller,
 ) -> anyhow::Result<(Vec<Feet>, Vec<Pose2>, Outcome)> {
-    let scenario = set.scenarios.get(index).cloned().with_context(|| {
-        format!(
-            "--index {index}: the set has {} scenarios (0 to {})",
-            set.scenarios.len(),
-            set.scenarios.len().saturating_sub(1)
-        )
-    })?;
+    let scenario = set.scenarios[index].clone();
     let mut obs = vec![0.0; env.spec().observation.dim()];
     let mut action = vec![0.0; env.spec().action.dim()];
     env.reset_to(scenario, derive_seed(seed, index as u64), &mut obs)?;
@@ -96,18 +117,102 @@ pub fn trace_episode<E: Drawable>(
     }
 }
 
+/// The baseline, keeping a copy of the plan it made at one step for the figure.
+struct RecordingBaseline {
+    baseline: BaselineController,
+    at_step: u32,
+    overlay: Option<PlanOverlay>,
+}
+
+impl Controller for RecordingBaseline {
+    fn act(&mut self, percepts: &[Percept<'_>], actions: &mut [f32]) {
+        self.baseline.act(percepts, actions);
+        for p in percepts {
+            if p.task.is_some_and(|t| t.steps == self.at_step)
+                && let Some(view) = self.baseline.last_plan(p.episode)
+            {
+                self.overlay = Some(overlay(&view));
+            }
+        }
+    }
+}
+
+/// The costmap (cells with a cost, scaled to [0, 1]), the path and the carrot of a plan.
+fn overlay(view: &PlanView<'_>) -> PlanOverlay {
+    let map = view.costmap;
+    let (nx, ny) = map.size();
+    let cells = (0..nx)
+        .flat_map(|i| (0..ny).map(move |j| (i, j)))
+        .filter(|&c| map.cost(c) > 0)
+        .map(|c| {
+            let (x, y) = map.cell_centre(c);
+            (x, y, map.resolution(), f64::from(map.cost(c)) / 254.0)
+        })
+        .collect();
+    PlanOverlay {
+        cells,
+        path: view.plan.path.clone(),
+        carrot: Some(view.plan.carrot),
+    }
+}
+
 /// Renders the episode and says where the figure went.
 pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
     if args.max_steps == 0 {
         bail!("--max-steps 0: an episode needs at least one step");
     }
-    let dir = policy_dir(&args.policy)?;
     let set = ScenarioSet::load(&args.scenarios)?;
-    let (mut policy, _, obstacles) = load_footstep_policy(&dir)?;
-    let mut config = Footstep2dConfig::new(obstacles, args.noise);
-    config.task.max_steps = args.max_steps;
-    let mut env = Footstep2d::new(config);
-    let (feet, poses, outcome) = trace_episode(&mut env, &set, args.index, args.seed, &mut policy)?;
+    if args.index >= set.scenarios.len() {
+        bail!(
+            "--index {}: the set has {} scenarios (0 to {})",
+            args.index,
+            set.scenarios.len(),
+            set.scenarios.len().saturating_sub(1)
+        );
+    }
+    let (mut policy, mut baseline) = (None, None);
+    let (obstacles, label, trained_in) = match args.controller {
+        ControllerKind::Policy => {
+            let path = args
+                .policy
+                .as_ref()
+                .context("--controller policy needs --policy")?;
+            let dir = policy_dir(path)?;
+            let (loaded, meta, obstacles) = load_footstep_policy(&dir)?;
+            policy = Some(loaded);
+            (obstacles, dir.display().to_string(), meta.env.name)
+        }
+        ControllerKind::Baseline => {
+            let (controller, obstacles) = args.baseline.controller(&set)?;
+            baseline = Some(RecordingBaseline {
+                baseline: controller,
+                at_step: args.plan_step,
+                overlay: None,
+            });
+            (obstacles, args.baseline.label(), "footstep2d".into())
+        }
+    };
+    let controller: &mut dyn Controller = match (&mut policy, &mut baseline) {
+        (Some(p), _) => p,
+        (_, Some(b)) => b,
+        (None, None) => unreachable!("one controller was built above"),
+    };
+    let env_name = args.env.map_or(trained_in.as_str(), |e| e.name());
+    let (feet, poses, outcome) = match env_name {
+        "footstep2d" => {
+            let mut config = Footstep2dConfig::new(obstacles, args.noise);
+            config.task.max_steps = args.max_steps;
+            let mut env = Footstep2d::new(config);
+            trace_episode(&mut env, &set, args.index, args.seed, controller)?
+        }
+        "footstep3d" => {
+            let mut config = Footstep3dConfig::new(obstacles, args.noise);
+            config.task.max_steps = args.max_steps;
+            let mut env = Footstep3d::new(config)?;
+            trace_episode(&mut env, &set, args.index, args.seed, controller)?
+        }
+        other => bail!("--env {other}: render draws the footstep task in footstep2d or footstep3d"),
+    };
     let steps = poses.len() - 1;
     let trace = EpisodeTrace {
         scenario: set.scenarios[args.index].clone(),
@@ -115,13 +220,12 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
         poses,
         outcome,
         title: format!(
-            "footstep2d, scenario {} of {}: {} after {steps} steps ({})",
+            "{label} in {env_name}, scenario {} of {}: {} after {steps} steps",
             args.index,
             args.scenarios.display(),
             outcome.name(),
-            dir.display()
         ),
-        overlay: None,
+        overlay: baseline.and_then(|b| b.overlay),
     };
     draw_episode(&trace, &args.out)?;
     writeln!(

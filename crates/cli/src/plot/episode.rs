@@ -15,6 +15,8 @@ const SOLE: (f64, f64) = (0.18, 0.106);
 const LEFT: RGBColor = RGBColor(31, 119, 180);
 const RIGHT: RGBColor = RGBColor(214, 39, 40);
 const REACHED: RGBColor = RGBColor(44, 160, 44);
+const PATH: RGBColor = RGBColor(148, 103, 189);
+const CARROT: RGBColor = RGBColor(227, 119, 194);
 
 /// What a classical planner had in mind at the last step, drawn under the episode.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -133,26 +135,11 @@ pub fn draw_episode(trace: &EpisodeTrace, out: &Path) -> anyhow::Result<()> {
                             let shade = (255.0 * (1.0 - 0.6 * cost.clamp(0.0, 1.0))) as u8;
                             Rectangle::new(
                                 [(x - 0.5 * s, y - 0.5 * s), (x + 0.5 * s, y + 0.5 * s)],
-                                RGBColor(255, shade, 255).filled(),
+                                RGBColor(shade, shade, 255).filled(),
                             )
                         }),
                 )
                 .map_err(plot_error)?;
-            chart
-                .draw_series(std::iter::once(PathElement::new(
-                    overlay.path.clone(),
-                    RGBColor(148, 103, 189).stroke_width(2),
-                )))
-                .map_err(plot_error)?;
-            if let Some(carrot) = overlay.carrot {
-                chart
-                    .draw_series(std::iter::once(Circle::new(
-                        carrot,
-                        6,
-                        RGBColor(255, 127, 14).filled(),
-                    )))
-                    .map_err(plot_error)?;
-            }
         }
 
         let scenario = &trace.scenario;
@@ -252,6 +239,25 @@ pub fn draw_episode(trace: &EpisodeTrace, out: &Path) -> anyhow::Result<()> {
             .legend(move |(x, y)| {
                 Rectangle::new([(x, y - 2), (x + 15, y + 2)], goal_color.filled())
             });
+
+        // The planner's path and carrot on top of the footsteps.
+        if let Some(overlay) = &trace.overlay {
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    overlay.path.clone(),
+                    PATH.stroke_width(3),
+                )))
+                .map_err(plot_error)?
+                .label("global path")
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], PATH.stroke_width(3)));
+            if let Some(carrot) = overlay.carrot {
+                chart
+                    .draw_series(std::iter::once(Circle::new(carrot, 6, CARROT.filled())))
+                    .map_err(plot_error)?
+                    .label("carrot")
+                    .legend(|(x, y)| Circle::new((x + 7, y), 5, CARROT.filled()));
+            }
+        }
 
         // The 1 m scale bar in the lower left corner.
         let (bx, by) = (x0 + 0.15, y0 + 0.15);
