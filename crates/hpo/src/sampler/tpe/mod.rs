@@ -308,14 +308,12 @@ fn observations(trials: &[&FrozenTrial], space: &[(&str, &Distribution)]) -> Vec
     let mut obs = vec![Vec::with_capacity(trials.len()); space.len()];
     let mut row = Vec::with_capacity(space.len());
     for t in trials {
-        let recorded = if t.state == TrialState::Running {
-            recorded_relative_params(t, space)
-        } else {
-            BTreeMap::new()
-        };
+        // Only running trials can have a recorded relative sample; don't build one otherwise.
+        let recorded = (t.state == TrialState::Running).then(|| recorded_relative_params(t, space));
         row.clear();
         for (name, _) in space {
-            match t.params.get(*name).or_else(|| recorded.get(*name)) {
+            let value = t.params.get(*name);
+            match value.or_else(|| recorded.as_ref()?.get(*name)) {
                 Some(&v) => row.push(v),
                 None => break,
             }
