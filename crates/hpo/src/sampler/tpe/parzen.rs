@@ -221,8 +221,16 @@ impl ParzenEstimator {
                 } => match space.step {
                     None => {
                         // Per kernel: −ln σ − ln mass − ln √(2π), then −z²/2 per point.
+                        // Most bandwidths are the magic-clip minimum: ln σ of a repeated σ
+                        // is the previous one.
+                        let mut last = (f64::NAN, f64::NAN);
                         let c: Vec<f64> = (0..nk)
-                            .map(|k| truncnorm::ln_pdf(0.0) - sigma[k].ln() - log_mass[k])
+                            .map(|k| {
+                                if sigma[k] != last.0 {
+                                    last = (sigma[k], sigma[k].ln());
+                                }
+                                truncnorm::ln_pdf(0.0) - last.1 - log_mass[k]
+                            })
                             .collect();
                         let inv: Vec<f64> = sigma.iter().map(|s| 1.0 / s).collect();
                         for (i, x) in points.iter().enumerate() {

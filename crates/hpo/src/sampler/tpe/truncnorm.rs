@@ -62,7 +62,14 @@ pub fn log_gauss_mass(a: f64, b: f64) -> f64 {
                 0.5 * libm::erfc(z * FRAC_1_SQRT_2)
             }
         };
-        (-tail(-a) - tail(b)).ln_1p()
+        let (left, right) = (tail(-a), tail(b));
+        if left == 0.0 && right == 0.0 {
+            // ln(1 − 0 − 0) is −0, as ln_1p(−0) gives, without calling it: most kernels lie
+            // well inside their interval.
+            -0.0
+        } else {
+            (-left - right).ln_1p()
+        }
     }
 }
 
