@@ -4,7 +4,7 @@
 use std::f64::consts::{FRAC_1_SQRT_2, LN_2, PI};
 
 /// ln √(2π).
-const LN_SQRT_2PI: f64 = 0.918_938_533_204_672_8;
+pub const LN_SQRT_2PI: f64 = 0.918_938_533_204_672_8;
 
 /// ln φ(z), the log-density of the standard normal.
 pub fn ln_pdf(z: f64) -> f64 {
@@ -62,7 +62,14 @@ pub fn log_gauss_mass(a: f64, b: f64) -> f64 {
                 0.5 * libm::erfc(z * FRAC_1_SQRT_2)
             }
         };
-        (-tail(-a) - tail(b)).ln_1p()
+        let (left, right) = (tail(-a), tail(b));
+        if left == 0.0 && right == 0.0 {
+            // ln(1 − 0 − 0) is −0, as ln_1p(−0) gives, without calling it: most kernels lie
+            // well inside their interval.
+            -0.0
+        } else {
+            (-left - right).ln_1p()
+        }
     }
 }
 
