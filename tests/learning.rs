@@ -17,7 +17,7 @@ use std::time::Instant;
 
 fn train(args: &[&str], run: &Path) {
     let start = Instant::now();
-    let mut argv = vec!["cli", "train", "--quiet", "--eval-freq", "0", "--out"];
+    let mut argv = vec!["cli", "train", "--quiet", "--out"];
     argv.push(run.to_str().unwrap());
     argv.extend_from_slice(args);
     let cli = cli::Cli::try_parse_from(argv).unwrap();
@@ -31,8 +31,10 @@ fn train(args: &[&str], run: &Path) {
     );
 }
 
+/// The run's best evaluated policy (kept by the periodic evaluation, like stable-baselines3's
+/// `EvalCallback`).
 fn policy(run: &Path) -> DeterministicPolicy {
-    DeterministicPolicy::load(&run.join("final"), ppo::config::Backend::Flex.device())
+    DeterministicPolicy::load(&run.join("best"), ppo::config::Backend::Flex.device())
         .unwrap()
         .0
 }
@@ -69,7 +71,17 @@ fn footstep_summary(run: &Path, obstacles: bool) -> Summary {
 fn pendulum_gaussian_reaches_minus_300() {
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run");
-    train(&["--env", "pendulum"], &run);
+    train(
+        &[
+            "--env",
+            "pendulum",
+            "--eval-freq",
+            "50000",
+            "--eval-episodes",
+            "20",
+        ],
+        &run,
+    );
     let mean = pendulum_return(&run);
     eprintln!("pendulum, Gaussian: mean return {mean:.1}");
     assert!(mean >= -300.0, "mean return {mean}");
@@ -81,7 +93,9 @@ fn pendulum_beta_reaches_minus_300() {
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run");
     let config = dir.path().join("beta.toml");
-    std::fs::write(&config, "distribution = \"beta\"\n").unwrap();
+    // The Beta mode is erratic while α and β are still near 1, so the Beta head needs more
+    // steps than the Gaussian mean before its deterministic action is good.
+    std::fs::write(&config, "distribution = \"beta\"\nn_timesteps = 1000000\n").unwrap();
     train(
         &["--env", "pendulum", "--config", config.to_str().unwrap()],
         &run,
