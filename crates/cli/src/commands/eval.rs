@@ -84,9 +84,10 @@ impl BaselineArgs {
     }
 }
 
-/// Options of `cli eval`.
+/// Which controller runs which scenarios in which environment: the options `cli eval` and
+/// `cli render` share.
 #[derive(Debug, clap::Args)]
-pub struct Args {
+pub struct RunArgs {
     /// The controller: a trained policy or the navigation baseline.
     #[arg(long, value_enum, default_value = "policy")]
     pub controller: ControllerKind,
@@ -99,9 +100,8 @@ pub struct Args {
     /// The scenario set (from `cli scenarios`).
     #[arg(long)]
     pub scenarios: PathBuf,
-    /// The environment to evaluate in [default: the policy's training environment, footstep2d
-    /// for the baseline]; a footstep2d policy runs in footstep3d unchanged (same spaces,
-    /// thesis §6.3).
+    /// The environment [default: the policy's training environment, footstep2d for the
+    /// baseline]; a footstep2d policy runs in footstep3d unchanged (same spaces, thesis §6.3).
     #[arg(long, value_enum)]
     pub env: Option<EnvName>,
     /// Add localization noise to the observed pose.
@@ -113,6 +113,44 @@ pub struct Args {
     /// Episode time limit in steps [default: 196, i.e. 100 s of walking].
     #[arg(long, default_value_t = EVALUATION_MAX_STEPS)]
     pub max_steps: u32,
+}
+
+impl RunArgs {
+    /// The scenario set, once the episode limit is known to be usable.
+    pub fn scenario_set(&self) -> anyhow::Result<ScenarioSet> {
+        if self.max_steps == 0 {
+            bail!("--max-steps 0: an episode needs at least one step");
+        }
+        Ok(ScenarioSet::load(&self.scenarios)?)
+    }
+
+    /// For `--controller policy`: the policy, whether it observes obstacles, its label and the
+    /// environment it was trained in.
+    pub fn load_policy(&self) -> anyhow::Result<(DeterministicPolicy, bool, String, String)> {
+        let path = self
+            .policy
+            .as_ref()
+            .context("--controller policy needs --policy")?;
+        let dir = policy_dir(path)?;
+        let (policy, meta, obstacles) = load_footstep_policy(&dir)?;
+        Ok((policy, obstacles, dir.display().to_string(), meta.env.name))
+    }
+
+    /// The environment to run in: `--env`, else `default`.
+    pub fn env_name<'a>(&self, default: &'a str) -> &'a str {
+        match self.env {
+            Some(env) => env.name(),
+            None => default,
+        }
+    }
+}
+
+/// Options of `cli eval`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The controller, scenarios and environment.
+    #[command(flatten)]
+    pub run: RunArgs,
     /// Also write one row per episode (scenario, outcome, steps, time, return) to this CSV file.
     #[arg(long)]
     pub episodes_csv: Option<PathBuf>,
@@ -120,56 +158,48 @@ pub struct Args {
 
 /// Evaluates and prints the markdown table.
 pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
-    let set = ScenarioSet::load(&args.scenarios)?;
-    if args.max_steps == 0 {
-        bail!("--max-steps 0: an episode needs at least one step");
-    }
+    let run = &args.run;
+    let set = run.scenario_set()?;
     let (mut controller, obstacles, label, trained_in): (Box<dyn Controller>, bool, String, _) =
-        match args.controller {
+        match run.controller {
             ControllerKind::Policy => {
-                let path = args
-                    .policy
-                    .as_ref()
-                    .context("--controller policy needs --policy")?;
-                let dir = policy_dir(path)?;
-                let (policy, meta, obstacles) = load_footstep_policy(&dir)?;
-                let label = dir.display().to_string();
-                (Box::new(policy), obstacles, label, meta.env.name)
+                let (policy, obstacles, label, trained_in) = run.load_policy()?;
+                (Box::new(policy), obstacles, label, trained_in)
             }
             ControllerKind::Baseline => {
-                let (controller, obstacles) = args.baseline.controller(&set)?;
-                let label = args.baseline.label();
+                let (controller, obstacles) = run.baseline.controller(&set)?;
+                let label = run.baseline.label();
                 (Box::new(controller), obstacles, label, "footstep2d".into())
             }
         };
-    let env_name: &str = args.env.map_or(trained_in.as_str(), |e| e.name());
+    let env_name = run.env_name(&trained_in);
     let results = match env_name {
         "footstep3d" => {
-            let mut config = Footstep3dConfig::new(obstacles, args.noise);
-            config.task.max_steps = args.max_steps;
+            let mut config = Footstep3dConfig::new(obstacles, run.noise);
+            config.task.max_steps = run.max_steps;
             let mut envs = set
                 .scenarios
                 .iter()
                 .map(|_| Footstep3d::new(config))
                 .collect::<Result<Vec<_>, _>>()?;
-            run_scenarios(&mut envs, &set.scenarios, args.seed, controller.as_mut())?
+            run_scenarios(&mut envs, &set.scenarios, run.seed, controller.as_mut())?
         }
         "footstep2d" => {
-            let mut config = Footstep2dConfig::new(obstacles, args.noise);
-            config.task.max_steps = args.max_steps;
+            let mut config = Footstep2dConfig::new(obstacles, run.noise);
+            config.task.max_steps = run.max_steps;
             let mut envs: Vec<Footstep2d> = set
                 .scenarios
                 .iter()
                 .map(|_| Footstep2d::new(config))
                 .collect();
-            run_scenarios(&mut envs, &set.scenarios, args.seed, controller.as_mut())?
+            run_scenarios(&mut envs, &set.scenarios, run.seed, controller.as_mut())?
         }
         other => bail!("--env {other}: eval runs the footstep task in footstep2d or footstep3d"),
     };
     let summary = Summary::new(&results);
     let label = format!(
         "{label} in {env_name}{}",
-        if args.noise { " (noise)" } else { "" }
+        if run.noise { " (noise)" } else { "" }
     );
     writeln!(out, "{}", Summary::markdown_header())?;
     writeln!(out, "{}", summary.markdown_row(&label))?;

@@ -1,14 +1,11 @@
 //! `cli render`: the top view of one episode of a scenario set as a PNG (thesis Figure 5.1),
 //! driven by a policy or the baseline, in the 2D model or the simulated robot.
 
-use super::EnvName;
-use super::eval::{BaselineArgs, ControllerKind, load_footstep_policy};
-use super::train::policy_dir;
+use super::eval::{ControllerKind, RunArgs};
 use crate::plot::episode::{EpisodeTrace, PlanOverlay, draw_episode};
 use anyhow::{Context, bail};
 use baseline::{BaselineController, PlanView};
 use env::evaluation::{Controller, Percept, TaskState};
-use env::footstep::task::EVALUATION_MAX_STEPS;
 use env::seeding::derive_seed;
 use env::{
     Footstep2d, Footstep2dConfig, Footstep3d, Footstep3dConfig, Outcome, ScenarioEnv, ScenarioSet,
@@ -20,34 +17,13 @@ use walk::{Feet, Pose2};
 /// Options of `cli render`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// The controller: a trained policy or the navigation baseline.
-    #[arg(long, value_enum, default_value = "policy")]
-    pub controller: ControllerKind,
-    /// The policy: a run directory (its final/, best/ or checkpoint/) or a policy directory.
-    #[arg(long, required_if_eq("controller", "policy"))]
-    pub policy: Option<PathBuf>,
-    /// The baseline's options.
+    /// The controller, scenarios and environment (in footstep3d the footsteps drawn are where
+    /// the simulated feet landed).
     #[command(flatten)]
-    pub baseline: BaselineArgs,
-    /// The scenario set (from `cli scenarios`).
-    #[arg(long)]
-    pub scenarios: PathBuf,
+    pub run: RunArgs,
     /// Which scenario of the set (0-based).
     #[arg(long, default_value_t = 0)]
     pub index: usize,
-    /// The environment [default: the policy's training environment, footstep2d for the
-    /// baseline]; in footstep3d the footsteps drawn are where the simulated feet landed.
-    #[arg(long, value_enum)]
-    pub env: Option<EnvName>,
-    /// Add localization noise to the observed pose.
-    #[arg(long)]
-    pub noise: bool,
-    /// Seed of the noise: the same as `cli eval --seed` gives the same episode.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Episode time limit in steps [default: 196, i.e. 100 s of walking].
-    #[arg(long, default_value_t = EVALUATION_MAX_STEPS)]
-    pub max_steps: u32,
     /// Baseline only: draw the costmap, global path and carrot of the plan made at this step.
     #[arg(long, default_value_t = 0)]
     pub plan_step: u32,
@@ -91,7 +67,11 @@ pub fn trace_episode<E: Drawable>(
     seed: u64,
     controller: &mut dyn Controller,
 ) -> anyhow::Result<(Vec<Feet>, Vec<Pose2>, Outcome)> {
-    let scenario = set.scenarios[index].clone();
+    let scenario = set
+        .scenarios
+        .get(index)
+        .cloned()
+        .with_context(|| format!("scenario {index} is not in the set"))?;
     let mut obs = vec![0.0; env.spec().observation.dim()];
     let mut action = vec![0.0; env.spec().action.dim()];
     env.reset_to(scenario, derive_seed(seed, index as u64), &mut obs)?;
@@ -158,10 +138,8 @@ fn overlay(view: &PlanView<'_>) -> PlanOverlay {
 
 /// Renders the episode and says where the figure went.
 pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
-    if args.max_steps == 0 {
-        bail!("--max-steps 0: an episode needs at least one step");
-    }
-    let set = ScenarioSet::load(&args.scenarios)?;
+    let run = &args.run;
+    let set = run.scenario_set()?;
     if args.index >= set.scenarios.len() {
         bail!(
             "--index {}: the set has {} scenarios (0 to {})",
@@ -171,25 +149,20 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
         );
     }
     let (mut policy, mut baseline) = (None, None);
-    let (obstacles, label, trained_in) = match args.controller {
+    let (obstacles, label, trained_in) = match run.controller {
         ControllerKind::Policy => {
-            let path = args
-                .policy
-                .as_ref()
-                .context("--controller policy needs --policy")?;
-            let dir = policy_dir(path)?;
-            let (loaded, meta, obstacles) = load_footstep_policy(&dir)?;
+            let (loaded, obstacles, label, trained_in) = run.load_policy()?;
             policy = Some(loaded);
-            (obstacles, dir.display().to_string(), meta.env.name)
+            (obstacles, label, trained_in)
         }
         ControllerKind::Baseline => {
-            let (controller, obstacles) = args.baseline.controller(&set)?;
+            let (controller, obstacles) = run.baseline.controller(&set)?;
             baseline = Some(RecordingBaseline {
                 baseline: controller,
                 at_step: args.plan_step,
                 overlay: None,
             });
-            (obstacles, args.baseline.label(), "footstep2d".into())
+            (obstacles, run.baseline.label(), "footstep2d".into())
         }
     };
     let controller: &mut dyn Controller = match (&mut policy, &mut baseline) {
@@ -197,19 +170,19 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
         (_, Some(b)) => b,
         (None, None) => unreachable!("one controller was built above"),
     };
-    let env_name = args.env.map_or(trained_in.as_str(), |e| e.name());
+    let env_name = run.env_name(&trained_in);
     let (feet, poses, outcome) = match env_name {
         "footstep2d" => {
-            let mut config = Footstep2dConfig::new(obstacles, args.noise);
-            config.task.max_steps = args.max_steps;
+            let mut config = Footstep2dConfig::new(obstacles, run.noise);
+            config.task.max_steps = run.max_steps;
             let mut env = Footstep2d::new(config);
-            trace_episode(&mut env, &set, args.index, args.seed, controller)?
+            trace_episode(&mut env, &set, args.index, run.seed, controller)?
         }
         "footstep3d" => {
-            let mut config = Footstep3dConfig::new(obstacles, args.noise);
-            config.task.max_steps = args.max_steps;
+            let mut config = Footstep3dConfig::new(obstacles, run.noise);
+            config.task.max_steps = run.max_steps;
             let mut env = Footstep3d::new(config)?;
-            trace_episode(&mut env, &set, args.index, args.seed, controller)?
+            trace_episode(&mut env, &set, args.index, run.seed, controller)?
         }
         other => bail!("--env {other}: render draws the footstep task in footstep2d or footstep3d"),
     };
@@ -222,7 +195,7 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
         title: format!(
             "{label} in {env_name}, scenario {} of {}: {} after {steps} steps",
             args.index,
-            args.scenarios.display(),
+            run.scenarios.display(),
             outcome.name(),
         ),
         overlay: baseline.and_then(|b| b.overlay),
