@@ -126,12 +126,16 @@ impl ActionDistribution {
         }
     }
 
-    /// The deterministic action in distribution space: the Beta mode (α − 1)/(α + β − 2),
-    /// or the Gaussian mean.
+    /// The deterministic action in distribution space: the Beta mode (α − 1)/(α + β − 2)
+    /// (0.5 for the uniform α = β = 1), or the Gaussian mean.
     pub fn mode(&self) -> Tensor<2> {
         match self {
             ActionDistribution::Beta { alpha, beta } => {
-                alpha.clone().sub_scalar(1.0) / (alpha.clone() + beta.clone()).sub_scalar(2.0)
+                let spread = (alpha.clone() + beta.clone()).sub_scalar(2.0);
+                let mode = alpha.clone().sub_scalar(1.0) / spread.clone();
+                // α = β = 1 (both softplus terms underflow in f32) is the uniform Beta, which
+                // has no single mode: take the middle rather than 0 / 0.
+                mode.mask_fill(spread.lower_equal_elem(0.0), 0.5)
             }
             ActionDistribution::Gaussian { mean, .. } => mean.clone(),
         }
@@ -146,7 +150,9 @@ impl ActionDistribution {
                 a.iter()
                     .zip(&b)
                     .map(|(&a, &b)| {
-                        let u: f32 = BetaSampler::new(a, b).map_or(0.5, |d| d.sample(rng));
+                        // α, β ≥ 1 always make a valid Beta; NaN parameters give a NaN
+                        // sample, which the trainer reports instead of acting on.
+                        let u: f32 = BetaSampler::new(a, b).map_or(f32::NAN, |d| d.sample(rng));
                         u.clamp(BETA_EPS, 1.0 - BETA_EPS)
                     })
                     .collect()
@@ -219,6 +225,16 @@ mod tests {
         let beta = t2(BETA_CASES.iter().map(|c| c.1).collect(), 3, 1);
         let u = t2(BETA_CASES.iter().map(|c| c.2).collect(), 3, 1);
         (ActionDistribution::Beta { alpha, beta }, u)
+    }
+
+    #[test]
+    fn the_uniform_beta_acts_in_the_middle_instead_of_nan() {
+        // Logits at the lower limit make both softplus terms vanish next to 1 in f32.
+        let z = t2(vec![-100.0, -100.0, -100.0, 3.0], 2, 2);
+        let dist = ActionDistribution::beta_from_logits(z);
+        let mode = to_vec(&dist.mode());
+        assert_eq!(mode[0], 0.5);
+        assert!(mode[1].is_finite() && mode[1] < 1e-3, "{}", mode[1]);
     }
 
     #[test]

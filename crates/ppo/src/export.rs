@@ -32,7 +32,8 @@ pub const RECIPE_BETA: &str = "z = clip((obs - mean) / sqrt(var + epsilon), -cli
 (skip if normalization is null); h = activation(W h + b) for every layer but the last, \
 y = W h + b for the last; y = clamp(y, -logit_limit, logit_limit); \
 alpha = softplus(y[0..dim]) + 1, beta = softplus(y[dim..2 dim]) + 1; \
-u = (alpha - 1) / (alpha + beta - 2) (the Beta mode); action = low + u (high - low)";
+u = (alpha - 1) / (alpha + beta - 2) (the Beta mode; u = 0.5 where alpha + beta - 2 <= 0, \
+i.e. alpha = beta = 1); action = low + u (high - low)";
 /// How a Gaussian policy's deterministic action is computed, stated in the description.
 pub const RECIPE_GAUSSIAN: &str = "z = clip((obs - mean) / sqrt(var + epsilon), -clip, clip) \
 (skip if normalization is null); h = activation(W h + b) for every layer but the last, \

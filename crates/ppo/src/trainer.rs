@@ -227,6 +227,13 @@ impl<E: Env> Trainer<E> {
             let obs = self.normalized(self.venv.observations());
             let obs_t = Tensor::<2>::from_data(TensorData::new(obs.clone(), [n, obs_dim]), &plain);
             let actions = inference.distribution(obs_t).sample(&mut self.rng);
+            if let Some(&bad) = actions.iter().find(|a| !a.is_finite()) {
+                return Err(TrainError::NonFinite {
+                    what: "sampled action",
+                    value: f64::from(bad),
+                    iteration: self.iteration + 1,
+                });
+            }
             let env_actions = inference.spec().to_env_actions(&actions);
             self.venv.step(&env_actions)?;
             self.buffer.observations.extend_from_slice(&obs);
@@ -390,6 +397,14 @@ impl<E: Env> Trainer<E> {
                     break 'epochs;
                 }
                 let grad_norm = clip_global_norm(&self.policy, &mut grads, c.max_grad_norm);
+                // A non-finite norm would slip past the clipping and poison every weight.
+                if !grad_norm.is_finite() {
+                    return Err(TrainError::NonFinite {
+                        what: "gradient norm",
+                        value: grad_norm,
+                        iteration: self.iteration + 1,
+                    });
+                }
                 self.policy = self.optim.step(lr, self.policy.clone(), grads);
 
                 sums[0] += f64::from(pg_loss.into_scalar::<f32>());

@@ -40,10 +40,12 @@ fn an_update_on_a_fixed_batch_lowers_the_surrogate_loss() {
     }
 }
 
-/// An environment whose rewards turn NaN after a few steps.
+/// An environment whose rewards (or, with `observations`, observations) turn NaN after a
+/// few steps.
 struct Poisoned {
     spec: EnvSpec,
     steps: u32,
+    observations: bool,
 }
 
 impl Env for Poisoned {
@@ -56,8 +58,17 @@ impl Env for Poisoned {
     }
     fn step(&mut self, _action: &[f32], obs: &mut [f32]) -> Result<Transition, EnvError> {
         self.steps += 1;
-        obs.fill(0.5);
-        let reward = if self.steps > 10 { f32::NAN } else { 1.0 };
+        let poisoned = self.steps > 10;
+        obs.fill(if poisoned && self.observations {
+            f32::NAN
+        } else {
+            0.5
+        });
+        let reward = if poisoned && !self.observations {
+            f32::NAN
+        } else {
+            1.0
+        };
         Ok(Transition::new(
             reward,
             self.steps.is_multiple_of(20).then_some(Outcome::Timeout),
@@ -65,9 +76,8 @@ impl Env for Poisoned {
     }
 }
 
-#[test]
-fn non_finite_rewards_stop_training_with_an_error() {
-    let envs = (0..4)
+fn poisoned(observations: bool) -> Vec<Poisoned> {
+    (0..4)
         .map(|_| Poisoned {
             spec: EnvSpec {
                 name: "poisoned".into(),
@@ -76,11 +86,29 @@ fn non_finite_rewards_stop_training_with_an_error() {
                 max_episode_steps: 20,
             },
             steps: 0,
+            observations,
         })
-        .collect();
-    let mut trainer = Trainer::new(small_config(), envs, 0).unwrap();
+        .collect()
+}
+
+#[test]
+fn non_finite_rewards_stop_training_with_an_error() {
+    let mut trainer = Trainer::new(small_config(), poisoned(false), 0).unwrap();
     match trainer.iterate() {
         Err(TrainError::NonFinite { iteration, .. }) => assert_eq!(iteration, 1),
         other => panic!("expected a non-finite error, got {other:?}"),
+    }
+}
+
+#[test]
+fn non_finite_actions_stop_training_before_they_reach_the_environment() {
+    let mut trainer = Trainer::new(small_config(), poisoned(true), 0).unwrap();
+    match trainer.iterate() {
+        Err(TrainError::NonFinite {
+            what, iteration, ..
+        }) => {
+            assert_eq!((what, iteration), ("sampled action", 1));
+        }
+        other => panic!("expected a non-finite action, got {other:?}"),
     }
 }
