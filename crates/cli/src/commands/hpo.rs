@@ -50,15 +50,25 @@ pub struct Args {
     /// Seed of the sampler and of the trainings.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Smallest minibatch size in the search (a power of two, 4 to 1024). rl-zoo searches from
+    /// 4, but every minibatch costs about a millisecond of fixed overhead on a CPU, so trials
+    /// with tiny minibatches take tens of minutes; 64 keeps a search within a session.
+    #[arg(long, default_value_t = 4)]
+    pub min_batch_size: usize,
     /// Where to write the best configuration (a file `cli train --config` accepts).
     #[arg(long, default_value = "best-hyperparameters.toml")]
     pub out: PathBuf,
 }
 
 /// rl-baselines3-zoo's PPO search space (SPEC §6), on top of the environment's defaults.
-fn sample(trial: &mut Trial, base: &PpoConfig) -> Result<PpoConfig, TrialError> {
+/// `min_batch_pow` (2 in rl-zoo) raises the smallest minibatch size to `2^min_batch_pow`.
+fn sample(
+    trial: &mut Trial,
+    base: &PpoConfig,
+    min_batch_pow: i64,
+) -> Result<PpoConfig, TrialError> {
     let mut c = base.clone();
-    c.batch_size = 1 << trial.suggest_int("batch_size_pow", 2, 10)?;
+    c.batch_size = 1 << trial.suggest_int("batch_size_pow", min_batch_pow, 10)?;
     c.n_steps = 1 << trial.suggest_int("n_steps_pow", 5, 12)?;
     c.gamma = 1.0 - trial.suggest_float_log("one_minus_gamma", 1e-4, 0.03)?;
     c.gae_lambda = 1.0 - trial.suggest_float_log("one_minus_gae_lambda", 1e-4, 0.1)?;
@@ -104,6 +114,13 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
     if args.evals == 0 || args.budget == 0 || args.trials == 0 || args.jobs == 0 {
         bail!("--trials, --jobs, --budget and --evals must all be at least 1");
     }
+    if !args.min_batch_size.is_power_of_two() || !(4..=1024).contains(&args.min_batch_size) {
+        bail!(
+            "--min-batch-size {}: must be a power of two from 4 to 1024",
+            args.min_batch_size
+        );
+    }
+    let min_batch_pow = i64::from(args.min_batch_size.trailing_zeros());
     let mut base = config::resolve(args.env, args.task.obstacles, None)?;
     base.n_timesteps = args.budget;
     let storage: Arc<dyn hpo::Storage> = match &args.storage {
@@ -137,7 +154,7 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
     let task = args.task;
     let make = move || task.footstep2d();
     let objective = |trial: &mut Trial| -> Result<f64, TrialError> {
-        let config = sample(trial, &base)?;
+        let config = sample(trial, &base, min_batch_pow)?;
         let seed = args.seed.wrapping_add(trial.number() as u64);
         let envs = (0..config.n_envs).map(|_| make()).collect();
         let mut trainer = Trainer::new(config, envs, seed).map_err(TrialError::failed)?;
@@ -219,7 +236,7 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
     let Some(best) = study.best_trial()? else {
         bail!("no trial completed; nothing to write");
     };
-    let best_config: PpoConfig = best
+    let mut best_config: PpoConfig = best
         .user_attrs
         .get("config")
         .cloned()
@@ -227,6 +244,8 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
         .transpose()
         .context("the best trial's configuration attribute")?
         .context("the best trial has no configuration attribute")?;
+    // The budget was the search's, not a training length: keep the environment's.
+    best_config.n_timesteps = config::resolve(args.env, args.task.obstacles, None)?.n_timesteps;
     env::files::write_atomic(&args.out, config::to_toml(&best_config).as_bytes())
         .with_context(|| format!("cannot write {}", args.out.display()))?;
     writeln!(
