@@ -2,20 +2,11 @@
 //! JSON description only, with a forward pass written here in plain Rust (no burn, no ppo
 //! types), must reproduce the trained policy's deterministic actions.
 
-use clap::Parser;
+mod common;
+
+use common::{p, run_cli};
 use serde_json::Value;
 use std::path::Path;
-
-fn run_cli(args: &[&str]) -> anyhow::Result<String> {
-    let cli = cli::Cli::try_parse_from(std::iter::once("cli").chain(args.iter().copied()))?;
-    let mut out = Vec::new();
-    cli::run(cli, &mut out)?;
-    Ok(String::from_utf8(out)?)
-}
-
-fn p(path: &Path) -> &str {
-    path.to_str().unwrap()
-}
 
 /// A policy read from an export directory, knowing only the documented format.
 struct Exported {
@@ -98,7 +89,11 @@ impl Exported {
                 (0..dim)
                     .map(|d| {
                         let (a, b) = (softplus(x[d]) + 1.0, softplus(x[dim + d]) + 1.0);
-                        (a - 1.0) / (a + b - 2.0)
+                        if a + b - 2.0 <= 0.0 {
+                            0.5
+                        } else {
+                            (a - 1.0) / (a + b - 2.0)
+                        }
                     })
                     .collect()
             }

@@ -1,40 +1,9 @@
 //! The user's path end to end: scenarios → train → eval → resume, and a tiny search whose best
 //! configuration `train` accepts.
 
-use clap::Parser;
-use std::path::Path;
+mod common;
 
-fn run_cli(args: &[&str]) -> anyhow::Result<String> {
-    let cli = cli::Cli::try_parse_from(std::iter::once("cli").chain(args.iter().copied()))?;
-    let mut out = Vec::new();
-    cli::run(cli, &mut out)?;
-    Ok(String::from_utf8(out)?)
-}
-
-fn p(path: &Path) -> &str {
-    path.to_str().unwrap()
-}
-
-/// Checks the PNG signature and the image width (and height, if not 0) in its header.
-fn assert_png(path: &Path, (width, height): (u32, u32)) {
-    let bytes = std::fs::read(path).unwrap();
-    assert!(
-        bytes.starts_with(b"\x89PNG\r\n\x1a\n"),
-        "{} is not a PNG",
-        path.display()
-    );
-    let be = |at: usize| u32::from_be_bytes(bytes[at..at + 4].try_into().unwrap());
-    assert_eq!(be(16), width, "{}", path.display());
-    if height > 0 {
-        assert_eq!(be(20), height, "{}", path.display());
-    }
-    assert!(
-        bytes.len() > 10_000,
-        "{}: only {} bytes",
-        path.display(),
-        bytes.len()
-    );
-}
+use common::{assert_png, p, run_cli};
 
 #[test]
 fn train_writes_a_run_that_eval_and_resume_accept() {
@@ -197,6 +166,8 @@ fn a_tiny_search_writes_a_configuration_train_accepts() {
         "2",
         "--eval-episodes",
         "2",
+        "--min-batch-size",
+        "64",
         "--storage",
         p(&journal),
         "--out",
@@ -210,4 +181,8 @@ fn a_tiny_search_writes_a_configuration_train_accepts() {
         cli::config::resolve(cli::commands::EnvName::Footstep2d, false, Some(&best)).unwrap();
     config.validate().unwrap();
     assert!(config.batch_size <= config.rollout_size());
+    assert!(config.batch_size >= 64, "{}", config.batch_size);
+    // The search's budget is not a training length: the best file keeps the default.
+    let default = cli::config::resolve(cli::commands::EnvName::Footstep2d, false, None).unwrap();
+    assert_eq!(config.n_timesteps, default.n_timesteps);
 }

@@ -36,6 +36,9 @@ pub enum Command {
     Export(commands::export::Args),
     /// Draw one episode of a scenario set from above: footsteps, poses, obstacles, rays, goal.
     Render(commands::render::Args),
+    /// The thesis' evaluation in one command: every policy and the baseline on every scenario
+    /// set, without and with noise; tables, per-episode CSV and figures in one directory.
+    Report(commands::report::Args),
     /// Search PPO hyperparameters with TPE and median pruning (rl-zoo's search space).
     Hpo(commands::hpo::Args),
     /// Tune the navigation baseline's parameters with TPE on training scenario sets.
@@ -57,6 +60,7 @@ pub fn run(cli: Cli, out: &mut dyn Write) -> anyhow::Result<()> {
         Command::Hpo(args) => commands::hpo::run(&args, out),
         Command::Export(args) => commands::export::run(&args, out),
         Command::Render(args) => commands::render::run(&args, out),
+        Command::Report(args) => commands::report::run(&args, out),
         Command::TuneBaseline(args) => commands::tune_baseline::run(&args, out),
     }
 }

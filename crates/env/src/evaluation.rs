@@ -240,17 +240,26 @@ impl Summary {
          |---|---|---|---|---|---|---|---|"
     }
 
-    /// One markdown table row, labelled `label`.
+    /// One markdown table row, labelled `label`; "–" for the success time and steps when no
+    /// episode succeeded.
     pub fn markdown_row(&self, label: &str) -> String {
         let [s, t, f, c] = self.rates;
         format!(
-            "| {label} | {} | {s:.3} | {t:.3} | {f:.3} | {c:.3} | {:.2} ± {:.2} | {:.1} ± {:.1} |",
+            "| {label} | {} | {s:.3} | {t:.3} | {f:.3} | {c:.3} | {} | {} |",
             self.episodes,
-            self.success_time.0,
-            self.success_time.1,
-            self.success_steps.0,
-            self.success_steps.1
+            mean_std_cell(self.success_time, 2),
+            mean_std_cell(self.success_steps, 1),
         )
+    }
+}
+
+/// A table cell "mean ± std" with `digits` decimals, or "–" if there is no mean (no
+/// successful episode).
+pub fn mean_std_cell((mean, std): (f64, f64), digits: usize) -> String {
+    if mean.is_finite() {
+        format!("{mean:.digits$} ± {std:.digits$}")
+    } else {
+        "–".to_string()
     }
 }
 

@@ -5,7 +5,7 @@ use super::EnvName;
 use super::train::policy_dir;
 use anyhow::{Context, bail};
 use baseline::{BaselineController, BaselineParams, Preset};
-use env::evaluation::{Controller, Summary, run_scenarios, write_episodes_csv};
+use env::evaluation::{Controller, EpisodeResult, Summary, run_scenarios, write_episodes_csv};
 use env::footstep::task::{BASE_OBSERVATION_DIM, EVALUATION_MAX_STEPS, OBSTACLE_OBSERVATION_DIM};
 use env::{Footstep2d, Footstep2dConfig, Footstep3d, Footstep3dConfig, ScenarioSet};
 use ppo::saved::{DeterministicPolicy, PolicyMeta};
@@ -173,29 +173,14 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
             }
         };
     let env_name = run.env_name(&trained_in);
-    let results = match env_name {
-        "footstep3d" => {
-            let mut config = Footstep3dConfig::new(obstacles, run.noise);
-            config.task.max_steps = run.max_steps;
-            let mut envs = set
-                .scenarios
-                .iter()
-                .map(|_| Footstep3d::new(config))
-                .collect::<Result<Vec<_>, _>>()?;
-            run_scenarios(&mut envs, &set.scenarios, run.seed, controller.as_mut())?
-        }
-        "footstep2d" => {
-            let mut config = Footstep2dConfig::new(obstacles, run.noise);
-            config.task.max_steps = run.max_steps;
-            let mut envs: Vec<Footstep2d> = set
-                .scenarios
-                .iter()
-                .map(|_| Footstep2d::new(config))
-                .collect();
-            run_scenarios(&mut envs, &set.scenarios, run.seed, controller.as_mut())?
-        }
-        other => bail!("--env {other}: eval runs the footstep task in footstep2d or footstep3d"),
+    let setting = Setting {
+        env: env_name,
+        obstacles,
+        noise: run.noise,
+        seed: run.seed,
+        max_steps: run.max_steps,
     };
+    let results = evaluate(&set, &setting, controller.as_mut())?;
     let summary = Summary::new(&results);
     let label = format!(
         "{label} in {env_name}{}",
@@ -208,6 +193,54 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
     Ok(())
+}
+
+/// How `cli eval` and `cli report` run a scenario set: the environment, the task options and
+/// the episode limit.
+#[derive(Clone, Copy, Debug)]
+pub struct Setting<'a> {
+    /// `footstep2d` or `footstep3d`.
+    pub env: &'a str,
+    /// Whether the environment observes obstacles (53 values instead of 17).
+    pub obstacles: bool,
+    /// Localization noise on the observed pose.
+    pub noise: bool,
+    /// Seed of the noise; scenario i uses a stream derived from it.
+    pub seed: u64,
+    /// Episode time limit in steps.
+    pub max_steps: u32,
+}
+
+/// Runs every scenario of `set` once with `controller` (all episodes in parallel, one batched
+/// controller call per step) and returns the results in scenario order.
+pub fn evaluate(
+    set: &ScenarioSet,
+    setting: &Setting<'_>,
+    controller: &mut dyn Controller,
+) -> anyhow::Result<Vec<EpisodeResult>> {
+    Ok(match setting.env {
+        "footstep3d" => {
+            let mut config = Footstep3dConfig::new(setting.obstacles, setting.noise);
+            config.task.max_steps = setting.max_steps;
+            let mut envs = set
+                .scenarios
+                .iter()
+                .map(|_| Footstep3d::new(config))
+                .collect::<Result<Vec<_>, _>>()?;
+            run_scenarios(&mut envs, &set.scenarios, setting.seed, controller)?
+        }
+        "footstep2d" => {
+            let mut config = Footstep2dConfig::new(setting.obstacles, setting.noise);
+            config.task.max_steps = setting.max_steps;
+            let mut envs: Vec<Footstep2d> = set
+                .scenarios
+                .iter()
+                .map(|_| Footstep2d::new(config))
+                .collect();
+            run_scenarios(&mut envs, &set.scenarios, setting.seed, controller)?
+        }
+        other => bail!("--env {other}: the footstep task runs in footstep2d or footstep3d"),
+    })
 }
 
 /// Loads a footstep policy for deterministic control, with its description and whether it

@@ -6,6 +6,7 @@ pub mod export;
 pub mod hpo;
 pub mod render;
 pub mod replay;
+pub mod report;
 pub mod scenarios;
 pub mod train;
 pub mod tune_baseline;

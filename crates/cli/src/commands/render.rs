@@ -1,7 +1,7 @@
 //! `cli render`: the top view of one episode of a scenario set as a PNG (thesis Figure 5.1),
 //! driven by a policy or the baseline, in the 2D model or the simulated robot.
 
-use super::eval::{ControllerKind, RunArgs};
+use super::eval::{ControllerKind, RunArgs, Setting};
 use crate::plot::episode::{EpisodeTrace, PlanOverlay, draw_episode};
 use anyhow::{Context, bail};
 use baseline::{BaselineController, PlanView};
@@ -97,6 +97,30 @@ pub fn trace_episode<E: Drawable>(
     }
 }
 
+/// [`trace_episode`] in the environment `setting` names, built as `cli eval` builds it.
+pub fn trace_in(
+    setting: &Setting<'_>,
+    set: &ScenarioSet,
+    index: usize,
+    controller: &mut dyn Controller,
+) -> anyhow::Result<(Vec<Feet>, Vec<Pose2>, Outcome)> {
+    match setting.env {
+        "footstep2d" => {
+            let mut config = Footstep2dConfig::new(setting.obstacles, setting.noise);
+            config.task.max_steps = setting.max_steps;
+            let mut env = Footstep2d::new(config);
+            trace_episode(&mut env, set, index, setting.seed, controller)
+        }
+        "footstep3d" => {
+            let mut config = Footstep3dConfig::new(setting.obstacles, setting.noise);
+            config.task.max_steps = setting.max_steps;
+            let mut env = Footstep3d::new(config)?;
+            trace_episode(&mut env, set, index, setting.seed, controller)
+        }
+        other => bail!("--env {other}: the footstep task runs in footstep2d or footstep3d"),
+    }
+}
+
 /// The baseline, keeping a copy of the plan it made at one step for the figure.
 struct RecordingBaseline {
     baseline: BaselineController,
@@ -171,21 +195,14 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
         (None, None) => unreachable!("one controller was built above"),
     };
     let env_name = run.env_name(&trained_in);
-    let (feet, poses, outcome) = match env_name {
-        "footstep2d" => {
-            let mut config = Footstep2dConfig::new(obstacles, run.noise);
-            config.task.max_steps = run.max_steps;
-            let mut env = Footstep2d::new(config);
-            trace_episode(&mut env, &set, args.index, run.seed, controller)?
-        }
-        "footstep3d" => {
-            let mut config = Footstep3dConfig::new(obstacles, run.noise);
-            config.task.max_steps = run.max_steps;
-            let mut env = Footstep3d::new(config)?;
-            trace_episode(&mut env, &set, args.index, run.seed, controller)?
-        }
-        other => bail!("--env {other}: render draws the footstep task in footstep2d or footstep3d"),
+    let setting = Setting {
+        env: env_name,
+        obstacles,
+        noise: run.noise,
+        seed: run.seed,
+        max_steps: run.max_steps,
     };
+    let (feet, poses, outcome) = trace_in(&setting, &set, args.index, controller)?;
     let steps = poses.len() - 1;
     let trace = EpisodeTrace {
         scenario: set.scenarios[args.index].clone(),

@@ -1,9 +1,11 @@
 //! Figures as PNG files (plotters with a bundled font, so no system fonts are needed).
 //!
 //! - [`learning`]: learning curves of training runs (return and success rate over steps).
-//! - [`episode`]: the top view of one footstep episode (thesis Figure 5.1).
+//! - [`episode`]: the top view of footstep episodes (thesis Figures 5.1 and 6.4).
+//! - [`goals`]: the goals of a scenario set coloured by the time taken (Figures 6.3, 6.5).
 
 pub mod episode;
+pub mod goals;
 pub mod learning;
 
 use anyhow::{Context, anyhow};
