@@ -79,8 +79,8 @@ pub struct Args {
     #[arg(long, default_value_t = EVALUATION_MAX_STEPS)]
     pub max_steps: u32,
     /// Scenarios (0-based, comma-separated) whose paths are drawn side by side for every
-    /// approach (Figure 6.4); empty for none.
-    #[arg(long, value_delimiter = ',', default_value = "0")]
+    /// approach (Figure 6.4); `--paths` alone for none.
+    #[arg(long, value_delimiter = ',', num_args = 0.., default_value = "0")]
     pub paths: Vec<usize>,
     /// The directory to write the report into (created if missing).
     #[arg(long, default_value = "report")]
@@ -125,15 +125,11 @@ impl Args {
             self.max_steps
         );
         let paths: Vec<String> = self.paths.iter().map(usize::to_string).collect();
-        line += &format!(
-            " --paths {} --out {}",
-            if paths.is_empty() {
-                "\"\"".into()
-            } else {
-                paths.join(",")
-            },
-            self.out.display()
-        );
+        line += " --paths";
+        if !paths.is_empty() {
+            line += &format!(" {}", paths.join(","));
+        }
+        line += &format!(" --out {}", self.out.display());
         line
     }
 }
@@ -265,8 +261,10 @@ fn load_approaches(args: &Args) -> anyhow::Result<Vec<Approach>> {
         approaches.push(Approach {
             label: dir.display().to_string(),
             description: format!(
-                "policy in {}: trained {} steps in {}{}{}",
-                dir.display(),
+                "{:?} policy, {:?} {:?}, trained {} steps in {}{}{}",
+                meta.spec.distribution,
+                meta.spec.activation,
+                meta.spec.net_arch,
                 meta.timesteps,
                 meta.env.name,
                 if meta.env.obstacles {
@@ -275,7 +273,8 @@ fn load_approaches(args: &Args) -> anyhow::Result<Vec<Approach>> {
                     ""
                 },
                 if meta.env.noise { ", with noise" } else { "" },
-            ),
+            )
+            .to_lowercase(),
             driver: Driver::Policy(Box::new(policy)),
             obstacles: Some(obstacles),
             envs: if forced.is_empty() {
@@ -455,7 +454,8 @@ fn write_tables(
     }
     text += "\nThe rows in italics are the thesis' own figures (Tables 6.1 and 6.2); its 3D \
              policy and baseline ran in Webots. *time / baseline* is the mean success time over \
-             the baseline's in the same environment.\n\n";
+             the baseline's in the same environment (for the thesis' rows, over its Webots \
+             baseline's, as the thesis compares them).\n\n";
     let mut records = Vec::new();
     for (s, set) in sets.iter().enumerate() {
         text += &format!(

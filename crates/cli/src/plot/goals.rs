@@ -6,6 +6,7 @@ use super::{FONT, plot_error, save_png};
 use env::Outcome;
 use plotters::prelude::*;
 use plotters::style::colors::colormaps::ViridisRGB;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
 use walk::Pose2;
 
@@ -128,20 +129,34 @@ fn draw_color_bar(
     let mut chart = ChartBuilder::on(area)
         .margin_top(40)
         .margin_bottom(90)
-        .margin_right(50)
+        .margin_right(8)
         .caption("time [s]", (FONT, 13))
-        .y_label_area_size(0)
-        .right_y_label_area_size(40)
-        .build_cartesian_2d(0.0..1.0, l0..l1)
+        .build_cartesian_2d(0.0..2.4, l0..l1)
         .map_err(plot_error)?;
+    // Ticks at 1-2-5 steps of each decade inside the range.
+    let ticks: Vec<f64> = (-2..=3)
+        .flat_map(|e| [1.0, 2.0, 5.0].map(|m| m * 10f64.powi(e)))
+        .filter(|t| (lo..=hi).contains(t))
+        .collect();
     chart
         .configure_mesh()
         .disable_mesh()
         .disable_x_axis()
-        .y_labels(6)
-        .y_label_formatter(&|v| format!("{:.1}", v.exp()))
-        .label_style((FONT, 12))
+        .disable_y_axis()
         .draw()
+        .map_err(plot_error)?;
+    chart
+        .draw_series(ticks.iter().flat_map(|t| {
+            [
+                PathElement::new(vec![(1.0, t.ln()), (1.2, t.ln())], BLACK).into_dyn(),
+                Text::new(
+                    format!("{t}"),
+                    (1.3, t.ln()),
+                    TextStyle::from((FONT, 12).into_font()).pos(Pos::new(HPos::Left, VPos::Center)),
+                )
+                .into_dyn(),
+            ]
+        }))
         .map_err(plot_error)?;
     let steps = 64;
     chart
