@@ -193,6 +193,25 @@ struct Evaluation {
     summary: Summary,
 }
 
+/// A controller passed through, moving the progress bar as episodes end: every call sees
+/// one percept per episode still running.
+struct Counting<'a> {
+    inner: &'a mut dyn Controller,
+    bar: &'a ProgressBar,
+    /// Episodes of earlier evaluations.
+    before: usize,
+    /// Episodes of this one.
+    episodes: usize,
+}
+
+impl Controller for Counting<'_> {
+    fn act(&mut self, percepts: &[env::evaluation::Percept<'_>], actions: &mut [f32]) {
+        let finished = self.episodes.saturating_sub(percepts.len());
+        self.bar.set_position((self.before + finished) as u64);
+        self.inner.act(percepts, actions);
+    }
+}
+
 /// A row of `summary.json`.
 #[derive(Serialize)]
 struct SummaryRecord<'a> {
@@ -365,16 +384,18 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
             }
         }
     }
+    let episodes: usize = jobs.iter().map(|j| sets[j.1].set.scenarios.len()).sum();
     let bar = if args.quiet {
         ProgressBar::hidden()
     } else {
-        ProgressBar::with_draw_target(Some(jobs.len() as u64), ProgressDrawTarget::stderr())
+        ProgressBar::with_draw_target(Some(episodes as u64), ProgressDrawTarget::stderr())
     };
     bar.set_style(
-        ProgressStyle::with_template("{bar:30} {pos}/{len} evaluations, {elapsed} {msg}")
+        ProgressStyle::with_template("{bar:30} {pos}/{len} episodes, {elapsed}, ETA {eta} {msg}")
             .expect("the template is valid"),
     );
     let mut evaluations = Vec::new();
+    let mut done = 0;
     for (a, s, env, noise) in jobs {
         let approach = &mut approaches[a];
         let set = &sets[s];
@@ -391,9 +412,20 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
             seed: args.seed,
             max_steps: args.max_steps,
         };
+        let n = set.set.scenarios.len();
         let results = approach
-            .with_controller(|c| evaluate(&set.set, &setting, c))
+            .with_controller(|c| {
+                let mut counting = Counting {
+                    inner: c,
+                    bar: &bar,
+                    before: done,
+                    episodes: n,
+                };
+                evaluate(&set.set, &setting, &mut counting)
+            })
             .with_context(|| format!("{} on {}", approach.label, set.path.display()))?;
+        done += n;
+        bar.set_position(done as u64);
         let summary = Summary::new(&results);
         evaluations.push(Evaluation {
             approach: a,
@@ -403,7 +435,6 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
             results,
             summary,
         });
-        bar.inc(1);
     }
     bar.finish_and_clear();
 
