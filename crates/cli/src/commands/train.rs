@@ -333,14 +333,20 @@ fn train<E: Env + 'static>(
         trainer.policy(),
         &trainer.policy_meta(&env_options),
     )?;
+    let episodes = if last_log.ep_rew_mean.is_finite() {
+        format!(
+            "last 100 episodes: return {:.2}, success {:.3}",
+            last_log.ep_rew_mean, last_log.success_rate
+        )
+    } else {
+        "no training episode finished".to_string()
+    };
     writeln!(
         out,
-        "trained {} steps in {:.1} s ({:.0} steps/s); last 100 episodes: return {:.2}, success {:.3}; policy in {}",
+        "trained {} steps in {:.1} s ({:.0} steps/s); {episodes}; policy in {}",
         trainer.num_timesteps(),
         trainer.elapsed(),
         last_log.fps,
-        last_log.ep_rew_mean,
-        last_log.success_rate,
         run_dir.join("final").display()
     )?;
     Ok(())
