@@ -51,8 +51,9 @@ pub struct Args {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Smallest minibatch size in the search (a power of two, 4 to 1024). rl-zoo searches from
-    /// 4, but every minibatch costs about a millisecond of fixed overhead on a CPU, so trials
-    /// with tiny minibatches take tens of minutes; 64 keeps a search within a session.
+    /// 4, but every minibatch costs milliseconds of fixed overhead on a CPU (measured: 3 ms at
+    /// 4 samples, 5 ms at 64), so a trial with tiny minibatches and 20 epochs takes most of an
+    /// hour; 64 kept a 30-trial search of 200 k steps within 25 minutes.
     #[arg(long, default_value_t = 4)]
     pub min_batch_size: usize,
     /// Where to write the best configuration (a file `cli train --config` accepts).
