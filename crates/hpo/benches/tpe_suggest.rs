@@ -2,7 +2,10 @@
 //! (issue 4 aims at ≤ 1 ms at 1000), independent and multivariate. A study is filled with random
 //! trials of the same space; each iteration then samples a next trial's parameters from that
 //! fixed history, as `Study::ask` and the `suggest_*` calls do (storage lookups left out, so the
-//! history does not grow while measuring).
+//! history does not grow while measuring). Iterations take turns among eight trial numbers, so
+//! that what the sampler keeps for one trial (its below/above split) is rebuilt every time, as
+//! in a study, while what it keeps for the history carries over; and the time is that of eight
+//! trials' candidates, not of one trial's.
 
 use std::sync::Arc;
 
@@ -62,15 +65,21 @@ fn bench(c: &mut Criterion) {
             } else {
                 "independent"
             };
+            let turns: Vec<FrozenTrial> = (history..history + 8)
+                .map(|n| FrozenTrial::new(n, n, TrialState::Running))
+                .collect();
             group.bench_with_input(BenchmarkId::new(label, history), &history, |b, _| {
+                let mut turn = 0;
                 b.iter(|| {
-                    let relative_space = sampler.infer_relative_search_space(&ctx, &me);
-                    let relative = sampler.sample_relative(&ctx, &me, &relative_space).unwrap();
+                    turn = (turn + 1) % turns.len();
+                    let me = &turns[turn];
+                    let relative_space = sampler.infer_relative_search_space(&ctx, me);
+                    let relative = sampler.sample_relative(&ctx, me, &relative_space).unwrap();
                     let mut sum = 0.0;
                     for (name, d) in &space {
                         sum += match relative.get(name) {
                             Some(v) => *v,
-                            None => sampler.sample_independent(&ctx, &me, name, d).unwrap(),
+                            None => sampler.sample_independent(&ctx, me, name, d).unwrap(),
                         };
                     }
                     sum
