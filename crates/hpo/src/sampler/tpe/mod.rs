@@ -8,6 +8,8 @@
 //! parameters every finished trial has are drawn jointly from product kernels; with
 //! `constant_liar`, running trials count as "above", so parallel workers avoid each other.
 
+mod density;
+mod logsumexp;
 mod parzen;
 pub mod truncnorm;
 

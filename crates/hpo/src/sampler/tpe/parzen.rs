@@ -5,6 +5,7 @@
 use rand::RngExt;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
+use super::density::Density;
 use super::truncnorm;
 use crate::distributions::{Distribution, NumericSpace};
 
@@ -61,21 +62,8 @@ pub struct ParzenEstimator {
     pub weights: Vec<f64>,
     /// Per parameter, in the search space's order, its kernels.
     pub kernels: Vec<Kernels>,
-    /// Whether the last kernel is the prior (wide enough that no point is far from it).
-    has_prior: bool,
-    /// Per parameter, for stepped numeric ones, its distinct kernels (see [`KernelKinds`]).
-    kinds: Vec<Option<KernelKinds>>,
-}
-
-/// The distinct (centre, bandwidth) pairs among a stepped parameter's kernels: many
-/// observations share a grid value and a bandwidth, and a grid cell's probability under each
-/// distinct pair is computed once (as Optuna does).
-#[derive(Debug, Clone, PartialEq)]
-struct KernelKinds {
-    /// (centre, bandwidth, ln mass) of each distinct kernel.
-    kinds: Vec<(f64, f64, f64)>,
-    /// Per kernel, the index of its kind.
-    kind_of: Vec<usize>,
+    /// The kernels laid out for [`ParzenEstimator::log_pdf`].
+    density: Density,
 }
 
 impl ParzenEstimator {
@@ -100,25 +88,13 @@ impl ParzenEstimator {
         for w in &mut weights {
             *w /= total;
         }
-        let (kernels, kinds) = space
+        let (kernels, orders): (Vec<Kernels>, Vec<Option<Vec<usize>>>) = space
             .iter()
             .zip(observations)
             .map(|(d, obs)| match d.numeric_space() {
                 Some(s) => {
                     let (kernels, order) = numeric_kernels(s, obs, prior, opts);
-                    let kinds = match (&kernels, s.step) {
-                        (
-                            Kernels::Numeric {
-                                mu,
-                                sigma,
-                                log_mass,
-                                ..
-                            },
-                            Some(_),
-                        ) => Some(kernel_kinds(mu, sigma, log_mass, &order)),
-                        _ => None,
-                    };
-                    (kernels, kinds)
+                    (kernels, Some(order))
                 }
                 None => {
                     let Distribution::Categorical(c) = d else {
@@ -128,11 +104,11 @@ impl ParzenEstimator {
                 }
             })
             .unzip();
+        let density = Density::new(&weights, &kernels, &orders, prior);
         Self {
             weights,
             kernels,
-            has_prior: prior,
-            kinds,
+            density,
         }
     }
 
@@ -191,199 +167,8 @@ impl ParzenEstimator {
     /// log-scaled parameter's density is taken in the log space (no Jacobian), and a stepped
     /// one's is the probability of its grid cell.
     pub fn log_pdf(&self, points: &[Vec<f64>]) -> Vec<f64> {
-        let nk = self.weights.len();
-        // acc[i * nk + k]: ln(weight_k · kernel_k(point_i)).
-        let log_weights: Vec<f64> = self.weights.iter().map(|w| w.ln()).collect();
-        let mut acc: Vec<f64> = Vec::with_capacity(points.len() * nk);
-        for _ in points {
-            acc.extend_from_slice(&log_weights);
-        }
-        for (p, kern) in self.kernels.iter().enumerate() {
-            match kern {
-                Kernels::Categorical { weights } => {
-                    // ln weights[k][c], per choice c, computed once.
-                    let n_choices = weights.first().map_or(0, Vec::len);
-                    let by_choice: Vec<Vec<f64>> = (0..n_choices)
-                        .map(|c| weights.iter().map(|row| row[c].ln()).collect())
-                        .collect();
-                    for (i, x) in points.iter().enumerate() {
-                        let column = &by_choice[(x[p] as usize).min(n_choices - 1)];
-                        for (a, b) in acc[i * nk..(i + 1) * nk].iter_mut().zip(column) {
-                            *a += b;
-                        }
-                    }
-                }
-                Kernels::Numeric {
-                    space,
-                    mu,
-                    sigma,
-                    log_mass,
-                } => match space.step {
-                    None => {
-                        // Per kernel: −ln σ − ln mass − ln √(2π), then −z²/2 per point.
-                        // Most bandwidths are the magic-clip minimum: ln σ of a repeated σ
-                        // is the previous one.
-                        let mut last = (f64::NAN, f64::NAN);
-                        let c: Vec<f64> = (0..nk)
-                            .map(|k| {
-                                if sigma[k] != last.0 {
-                                    last = (sigma[k], sigma[k].ln());
-                                }
-                                truncnorm::ln_pdf(0.0) - last.1 - log_mass[k]
-                            })
-                            .collect();
-                        let inv: Vec<f64> = sigma.iter().map(|s| 1.0 / s).collect();
-                        for (i, x) in points.iter().enumerate() {
-                            let t = space.transform(x[p]);
-                            let row = &mut acc[i * nk..(i + 1) * nk];
-                            for k in 0..nk {
-                                let z = (t - mu[k]) * inv[k];
-                                row[k] += c[k] - 0.5 * z * z;
-                            }
-                        }
-                    }
-                    Some(step) => {
-                        // The probability of the cell [x − step/2, x + step/2]. Candidates
-                        // repeat grid values and kernels repeat (centre, bandwidth) pairs, so
-                        // each distinct pair of them is computed once (as Optuna does).
-                        let Some(KernelKinds { kinds, kind_of }) = &self.kinds[p] else {
-                            unreachable!("stepped parameters have their kinds")
-                        };
-                        // Alone (one parameter) and beside the prior, a kind's term can be
-                        // shown negligible without its error functions (see `negligible`).
-                        let bound = (self.has_prior && self.kernels.len() == 1)
-                            .then(|| ln_weight_per_kind(&log_weights, kinds.len(), kind_of));
-                        let prior_kind = kind_of[nk - 1];
-                        let mut cache: Vec<(f64, Vec<f64>)> = Vec::new();
-                        for (i, x) in points.iter().enumerate() {
-                            let v = x[p];
-                            let idx = match cache.iter().position(|(u, _)| *u == v) {
-                                Some(j) => j,
-                                None => {
-                                    let (l, r) = if space.log {
-                                        ((v - step / 2.0).ln(), (v + step / 2.0).ln())
-                                    } else {
-                                        (v - step / 2.0, v + step / 2.0)
-                                    };
-                                    let term = |&(m, s, lm): &(f64, f64, f64)| {
-                                        let (a, b) = ((l - m) / s, (r - m) / s);
-                                        // A cell 40 bandwidths out has mass below e⁻⁸⁰⁰:
-                                        // beside the prior kernel's share it is nothing.
-                                        if self.has_prior && (a > 40.0 || b < -40.0) {
-                                            f64::NEG_INFINITY
-                                        } else {
-                                            truncnorm::log_gauss_mass(a, b) - lm
-                                        }
-                                    };
-                                    let row = match &bound {
-                                        None => kinds.iter().map(term).collect(),
-                                        Some(ln_w) => {
-                                            // The prior kernel's term, exactly as the sum below
-                                            // computes it: the largest term is at least this.
-                                            let prior = term(&kinds[prior_kind]);
-                                            let floor = log_weights[nk - 1] + prior;
-                                            kinds
-                                                .iter()
-                                                .zip(ln_w)
-                                                .enumerate()
-                                                .map(|(j, (kind, &w))| {
-                                                    if j == prior_kind {
-                                                        prior
-                                                    } else if negligible(kind, w, l, r, floor) {
-                                                        f64::NEG_INFINITY
-                                                    } else {
-                                                        term(kind)
-                                                    }
-                                                })
-                                                .collect()
-                                        }
-                                    };
-                                    cache.push((v, row));
-                                    cache.len() - 1
-                                }
-                            };
-                            let per_kind = &cache[idx].1;
-                            for (a, &kind) in acc[i * nk..(i + 1) * nk].iter_mut().zip(kind_of) {
-                                *a += per_kind[kind];
-                            }
-                        }
-                    }
-                },
-            }
-        }
-        acc.chunks(nk.max(1))
-            .map(|row| {
-                let m = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-                if m == f64::NEG_INFINITY {
-                    return m;
-                }
-                // A term below e⁻³⁷ (1e-16) of the largest is under its rounding error.
-                let sum: f64 = row
-                    .iter()
-                    .map(|v| v - m)
-                    .filter(|d| *d > -37.0)
-                    .map(f64::exp)
-                    .sum();
-                m + sum.ln()
-            })
-            .collect()
+        self.density.log_pdf(points)
     }
-}
-
-/// The largest ln weight among the kernels of each kind.
-fn ln_weight_per_kind(log_weights: &[f64], n_kinds: usize, kind_of: &[usize]) -> Vec<f64> {
-    let mut best = vec![f64::NEG_INFINITY; n_kinds];
-    for (&w, &kind) in log_weights.iter().zip(kind_of) {
-        best[kind] = best[kind].max(w);
-    }
-    best
-}
-
-/// Whether the term of a kind (centre m, bandwidth s, ln mass lm, largest ln weight `ln_w`) at
-/// the cell [l, r] is surely dropped by the log-sum-exp of [`ParzenEstimator::log_pdf`], which
-/// keeps only terms within 37 of the largest, given a term `floor` that the largest is at
-/// least. For a cell at least one bandwidth from the centre, Φ's tail beyond z ≥ 1 is below
-/// φ(z)/z ≤ φ(z) (Mills' ratio), so the cell's ln mass is below −z²/2 − ln √(2π). Dropping such
-/// a term (as −∞) changes no bit of the result: it was neither kept nor the largest.
-fn negligible(&(m, s, lm): &(f64, f64, f64), ln_w: f64, l: f64, r: f64, floor: f64) -> bool {
-    let (a, b) = ((l - m) / s, (r - m) / s);
-    let z = if a >= 1.0 {
-        a
-    } else if b <= -1.0 {
-        -b
-    } else {
-        return false;
-    };
-    // A margin far above the rounding errors of the terms and of their difference.
-    ln_w - 0.5 * z * z - truncnorm::LN_SQRT_2PI - lm < floor - 37.0 - 1e-3
-}
-
-/// Groups kernels with equal centre and bandwidth, given the observations' kernels in the order
-/// of their centres (`order`, from [`sorted_order`]); the prior kernel, if any, is the last one
-/// and not in `order`. Equal pairs have equal masses, so which member's is kept does not matter.
-fn kernel_kinds(mu: &[f64], sigma: &[f64], log_mass: &[f64], order: &[usize]) -> KernelKinds {
-    let mut kinds: Vec<(f64, f64, f64)> = Vec::new();
-    let mut kind_of = vec![0; mu.len()];
-    // The kinds of the current run of equal centres start here.
-    let mut run = 0;
-    for &k in order {
-        if kinds.get(run).is_some_and(|&(m, _, _)| m != mu[k]) {
-            run = kinds.len();
-        }
-        kind_of[k] = match kinds[run..].iter().position(|&(_, s, _)| s == sigma[k]) {
-            Some(j) => run + j,
-            None => {
-                kinds.push((mu[k], sigma[k], log_mass[k]));
-                kinds.len() - 1
-            }
-        };
-    }
-    if mu.len() > order.len() {
-        let prior = mu.len() - 1;
-        kinds.push((mu[prior], sigma[prior], log_mass[prior]));
-        kind_of[prior] = kinds.len() - 1;
-    }
-    KernelKinds { kinds, kind_of }
 }
 
 /// The indices of `values` in ascending order (`total_cmp`), equal values by index: what a
@@ -506,9 +291,10 @@ mod tests {
         CategoricalDistribution, Choice, FloatDistribution, IntDistribution,
     };
 
-    /// The straightforward evaluation that [`ParzenEstimator::log_pdf`] speeds up (kinds found
-    /// per call, every cell's mass computed): the oracle its results must equal bit for bit.
-    fn plain_log_pdf(pe: &ParzenEstimator, points: &[Vec<f64>]) -> Vec<f64> {
+    /// The straightforward evaluation that [`ParzenEstimator::log_pdf`] speeds up (every
+    /// kernel's term computed, kinds found per call, libm's exp, a sequential sum): the oracle
+    /// its results must agree with. `has_prior`: whether the last kernel is the prior.
+    fn plain_log_pdf(pe: &ParzenEstimator, points: &[Vec<f64>], has_prior: bool) -> Vec<f64> {
         let nk = pe.weights.len();
         // acc[i * nk + k]: ln(weight_k · kernel_k(point_i)).
         let log_weights: Vec<f64> = pe.weights.iter().map(|w| w.ln()).collect();
@@ -574,7 +360,7 @@ mod tests {
                                             let (a, b) = ((l - m) / s, (r - m) / s);
                                             // A cell 40 bandwidths out has mass below e⁻⁸⁰⁰:
                                             // beside the prior kernel's share it is nothing.
-                                            if pe.has_prior && (a > 40.0 || b < -40.0) {
+                                            if has_prior && (a > 40.0 || b < -40.0) {
                                                 f64::NEG_INFINITY
                                             } else {
                                                 truncnorm::log_gauss_mass(a, b) - lm
@@ -662,17 +448,28 @@ mod tests {
             .collect()
     }
 
-    /// The fast paths (kinds kept from construction, cells shown negligible beside the prior
-    /// left out) give exactly the plain evaluation's bits, alone and jointly, for small and
-    /// large histories, clustered observations, and without the prior.
+    /// The fast evaluation (kernels laid out per parameter, far ones left out unseen, its own
+    /// exp and summation order) agrees with the plain one to 1e-12 (relative, absolute below
+    /// 1), alone and jointly (all parameters, only stepped ones, none stepped), for small and
+    /// large histories, clustered observations, without the prior and without the magic clip
+    /// (bandwidths down to 1e-12 of the range), at points drawn from the estimator and across
+    /// the whole space.
     #[test]
-    fn log_pdf_equals_the_plain_evaluation_bit_for_bit() {
+    fn log_pdf_is_the_plain_evaluation_to_1e_12() {
         let spaces = spaces();
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
+        let variants = [
+            (false, true, true),
+            (true, true, true),
+            (false, false, true),
+            (true, true, false),
+            (false, false, false),
+        ];
         for n in [0, 1, 3, 30, 1000] {
-            for (clustered, consider_prior) in [(false, true), (true, true), (false, false)] {
+            for (clustered, consider_prior, consider_magic_clip) in variants {
                 let opts = ParzenOptions {
                     consider_prior,
+                    consider_magic_clip,
                     ..ParzenOptions::default()
                 };
                 let obs: Vec<Vec<f64>> = spaces
@@ -689,24 +486,32 @@ mod tests {
                     })
                     .collect();
                 let weights = crate::sampler::tpe::default_weights(n);
+                let has_prior = consider_prior || n == 0;
                 let mut check = |pe: &ParzenEstimator, dims: &[&Distribution]| {
                     let mut points = pe.sample(&mut rng, 24);
-                    points.push(dims.iter().map(|d| draws(d, &mut rng, 1)[0]).collect());
-                    let (fast, plain) = (pe.log_pdf(&points), plain_log_pdf(pe, &points));
-                    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                    assert_eq!(
-                        bits(&fast),
-                        bits(&plain),
-                        "n {n}, {} parameters",
-                        dims.len()
-                    );
+                    for _ in 0..8 {
+                        points.push(dims.iter().map(|d| draws(d, &mut rng, 1)[0]).collect());
+                    }
+                    let fast = pe.log_pdf(&points);
+                    let plain = plain_log_pdf(pe, &points, has_prior);
+                    for (a, b) in fast.iter().zip(&plain) {
+                        assert!(
+                            a == b || (a - b).abs() <= 1e-12 * b.abs().max(1.0),
+                            "n {n}, {} parameters, prior {consider_prior}, clip \
+                             {consider_magic_clip}: {a} vs {b}",
+                            dims.len()
+                        );
+                    }
                 };
                 for (d, o) in spaces.iter().zip(&obs) {
                     let pe = ParzenEstimator::new(std::slice::from_ref(o), &[d], &weights, &opts);
                     check(&pe, &[d]);
                 }
-                let all: Vec<&Distribution> = spaces.iter().collect();
-                check(&ParzenEstimator::new(&obs, &all, &weights, &opts), &all);
+                for subset in [&[0, 1, 2, 3, 4, 5, 6][..], &[2, 3, 4, 5], &[0, 1, 6]] {
+                    let dims: Vec<&Distribution> = subset.iter().map(|&j| &spaces[j]).collect();
+                    let o: Vec<Vec<f64>> = subset.iter().map(|&j| obs[j].clone()).collect();
+                    check(&ParzenEstimator::new(&o, &dims, &weights, &opts), &dims);
+                }
             }
         }
     }
