@@ -98,6 +98,7 @@ pub struct TpeSampler {
     seed: u64,
     random: RandomSampler,
     space_cache: Mutex<SpaceCache>,
+    value_cache: Mutex<ValueCache>,
     split_cache: Mutex<Option<CachedSplit>>,
 }
 
@@ -122,9 +123,101 @@ struct SplitKey {
 struct SpaceCache {
     /// The study's identity and the id of the trial before the cursor, to notice a different
     /// history.
-    anchor: Option<((usize, usize), Option<usize>)>,
+    anchor: Anchor,
     cursor: usize,
     space: Option<SearchSpace>,
+}
+
+/// Where a cache of a history stands: the study's identity and the id of the trial before the
+/// cursor (`None` for an empty history), to notice a different history.
+type Anchor = Option<((usize, usize), Option<usize>)>;
+
+/// The anchor of `trials` at `cursor`.
+fn anchor_at(trials: &[Arc<FrozenTrial>], cursor: usize) -> Anchor {
+    trials.first()?;
+    let before = cursor.checked_sub(1).and_then(|i| trials.get(i));
+    Some((study_identity(trials), before.map(|t| t.trial_id)))
+}
+
+/// The parameter values of the finished trials, by name and trial number, kept incrementally
+/// with a cursor as [`SpaceCache`] is: a finished trial's parameters never change, so each
+/// trial is read once, walking its parameters in order, instead of every suggestion looking
+/// up every trial's parameter by name (those string comparisons were a large part of a
+/// suggestion's time with a long history).
+#[derive(Debug, Default)]
+struct ValueCache {
+    anchor: Anchor,
+    cursor: usize,
+    /// The parameter names met so far.
+    names: Vec<String>,
+    /// `columns[j][i]`: trial i's value of `names[j]`, if trial i was finished when read and
+    /// has that parameter.
+    columns: Vec<Vec<Option<f64>>>,
+}
+
+impl ValueCache {
+    /// Reads the trials finished since the last call; false (and nothing kept) if the trials
+    /// are not indexed by number, which the columns rely on.
+    fn update(&mut self, trials: &[Arc<FrozenTrial>]) -> bool {
+        if self.cursor > trials.len() || self.anchor != anchor_at(trials, self.cursor) {
+            *self = Self::default();
+        }
+        for column in &mut self.columns {
+            column.resize(trials.len(), None);
+        }
+        let mut next_cursor = trials.len();
+        // The columns of the previous trial's parameters, in their (sorted) order: most trials
+        // have the same ones.
+        let mut layout: Vec<usize> = Vec::new();
+        for (i, t) in trials.iter().enumerate().skip(self.cursor) {
+            if t.number != i {
+                *self = Self::default();
+                return false;
+            }
+            match t.state {
+                TrialState::Complete | TrialState::Pruned => {
+                    let same = t.params.len() == layout.len()
+                        && t.params
+                            .keys()
+                            .zip(&layout)
+                            .all(|(k, &j)| *k == self.names[j]);
+                    if !same {
+                        layout = t
+                            .params
+                            .keys()
+                            .map(|k| self.column_of(k, trials.len()))
+                            .collect();
+                    }
+                    for (&v, &j) in t.params.values().zip(&layout) {
+                        self.columns[j][i] = Some(v);
+                    }
+                }
+                TrialState::Running | TrialState::Waiting => next_cursor = next_cursor.min(i),
+                TrialState::Fail => {}
+            }
+        }
+        self.cursor = next_cursor;
+        self.anchor = anchor_at(trials, next_cursor);
+        true
+    }
+
+    /// The index of the column of `name`, added if new.
+    fn column_of(&mut self, name: &str, len: usize) -> usize {
+        match self.names.iter().position(|n| n == name) {
+            Some(j) => j,
+            None => {
+                self.names.push(name.to_owned());
+                self.columns.push(vec![None; len]);
+                self.names.len() - 1
+            }
+        }
+    }
+
+    /// The column of `name`: per trial number, its value.
+    fn column(&self, name: &str) -> Option<&[Option<f64>]> {
+        let j = self.names.iter().position(|n| n == name)?;
+        Some(&self.columns[j])
+    }
 }
 
 /// The system attribute prefix under which Optuna's TPE records relative samples.
@@ -139,6 +232,7 @@ impl TpeSampler {
             seed,
             random: RandomSampler::new(seed),
             space_cache: Mutex::new(SpaceCache::default()),
+            value_cache: Mutex::new(ValueCache::default()),
             split_cache: Mutex::new(None),
         }
     }
@@ -228,12 +322,19 @@ impl TpeSampler {
     ) -> BTreeMap<String, f64> {
         let (below, above) = self.split(ctx, trial);
         let dists: Vec<&Distribution> = space.iter().map(|(_, d)| *d).collect();
-        let build = |group: &[&FrozenTrial]| {
-            let obs = observations(group, space);
-            let w = (self.opts.weights)(obs.first().map_or(0, Vec::len));
-            ParzenEstimator::new(&obs, &dists, &w, &self.opts.parzen)
+        let (obs_below, obs_above) = {
+            let mut values = self.value_cache.lock().unwrap_or_else(|e| e.into_inner());
+            let values = values.update(ctx.trials).then_some(&*values);
+            (
+                observations(&below, space, values),
+                observations(&above, space, values),
+            )
         };
-        let (l, g) = (build(&below), build(&above));
+        let build = |obs: &[Vec<f64>]| {
+            let w = (self.opts.weights)(obs.first().map_or(0, Vec::len));
+            ParzenEstimator::new(obs, &dists, &w, &self.opts.parzen)
+        };
+        let (l, g) = (build(&obs_below), build(&obs_above));
         let mut rng = rng_for(self.seed, trial.number, label);
         let candidates = l.sample(&mut rng, self.opts.n_ei_candidates.max(1));
         let (ll, lg) = (l.log_pdf(&candidates), g.log_pdf(&candidates));
@@ -305,19 +406,40 @@ fn internal_from_json(d: &Distribution, v: &Value) -> Option<f64> {
 }
 
 /// Internal values per parameter of the trials that have every parameter of `space` (a running
-/// trial also by the relative sample it recorded).
-fn observations(trials: &[&FrozenTrial], space: &[(&str, &Distribution)]) -> Vec<Vec<f64>> {
+/// trial also by the relative sample it recorded); finished trials' values from `values`, if
+/// given (up to date for these trials).
+fn observations(
+    trials: &[&FrozenTrial],
+    space: &[(&str, &Distribution)],
+    values: Option<&ValueCache>,
+) -> Vec<Vec<f64>> {
     let mut obs = vec![Vec::with_capacity(trials.len()); space.len()];
+    let columns: Option<Vec<Option<&[Option<f64>]>>> =
+        values.map(|c| space.iter().map(|(name, _)| c.column(name)).collect());
     let mut row = Vec::with_capacity(space.len());
     for t in trials {
-        // Only running trials can have a recorded relative sample; don't build one otherwise.
-        let recorded = (t.state == TrialState::Running).then(|| recorded_relative_params(t, space));
         row.clear();
-        for (name, _) in space {
-            let value = t.params.get(*name);
-            match value.or_else(|| recorded.as_ref()?.get(*name)) {
-                Some(&v) => row.push(v),
-                None => break,
+        match (&columns, t.state) {
+            (Some(columns), TrialState::Complete | TrialState::Pruned) => {
+                for column in columns {
+                    match column.and_then(|c| c.get(t.number).copied().flatten()) {
+                        Some(v) => row.push(v),
+                        None => break,
+                    }
+                }
+            }
+            _ => {
+                // Only running trials can have a recorded relative sample; don't build one
+                // otherwise.
+                let recorded =
+                    (t.state == TrialState::Running).then(|| recorded_relative_params(t, space));
+                for (name, _) in space {
+                    let value = t.params.get(*name);
+                    match value.or_else(|| recorded.as_ref()?.get(*name)) {
+                        Some(&v) => row.push(v),
+                        None => break,
+                    }
+                }
             }
         }
         if row.len() == space.len() {
@@ -404,12 +526,7 @@ impl Sampler for TpeSampler {
         }
         let trials = ctx.trials;
         let mut c = self.space_cache.lock().unwrap_or_else(|e| e.into_inner());
-        let anchor_at = |cursor: usize| {
-            trials.first()?;
-            let before = cursor.checked_sub(1).and_then(|i| trials.get(i));
-            Some((study_identity(trials), before.map(|t| t.trial_id)))
-        };
-        if c.cursor > trials.len() || c.anchor != anchor_at(c.cursor) {
+        if c.cursor > trials.len() || c.anchor != anchor_at(trials, c.cursor) {
             *c = SpaceCache::default();
         }
         let mut next_cursor = trials.len();
@@ -424,7 +541,7 @@ impl Sampler for TpeSampler {
             }
         }
         c.cursor = next_cursor;
-        c.anchor = anchor_at(next_cursor);
+        c.anchor = anchor_at(trials, next_cursor);
         let mut space = c.space.clone().unwrap_or_default();
         space.retain(|_, d| !d.single());
         space
@@ -492,6 +609,70 @@ pub fn relative_params_attrs(
 mod tests {
     use super::*;
     use crate::distributions::{FloatDistribution, IntDistribution};
+
+    /// Observations read through the incremental value cache equal those looked up trial by
+    /// trial, at every point of a history where trials finish out of order (one gaining a
+    /// parameter while it runs), parameter sets differ and another study's history comes.
+    #[test]
+    fn cached_values_give_the_observations_of_a_fresh_lookup() {
+        let x = Distribution::Float(FloatDistribution::new("x", 0.0, 1.0, false, None).unwrap());
+        let n = Distribution::Int(IntDistribution::new("n", 1, 9, false, 1).unwrap());
+        let spaces: [&[(&str, &Distribution)]; 4] = [
+            &[("x", &x)],
+            &[("n", &n)],
+            &[("n", &n), ("x", &x)],
+            &[("z", &x)],
+        ];
+        let make = |i: usize, state: TrialState, names: &[&str]| {
+            let mut t = FrozenTrial::new(i, i, state);
+            for (j, k) in names.iter().enumerate() {
+                t.params.insert((*k).to_owned(), (i * 10 + j) as f64);
+            }
+            Arc::new(t)
+        };
+        let mut cache = ValueCache::default();
+        let check = |trials: &[Arc<FrozenTrial>], cache: &mut ValueCache| {
+            assert!(cache.update(trials));
+            let group: Vec<&FrozenTrial> = trials.iter().map(Arc::as_ref).collect();
+            for space in spaces {
+                assert_eq!(
+                    observations(&group, space, Some(cache)),
+                    observations(&group, space, None),
+                    "{} trials, space {:?}",
+                    trials.len(),
+                    space.iter().map(|(k, _)| *k).collect::<Vec<_>>()
+                );
+            }
+        };
+        let mut trials: Vec<Arc<FrozenTrial>> = Vec::new();
+        for i in 0..12 {
+            let (state, names): (TrialState, &[&str]) = match i % 5 {
+                1 => (TrialState::Running, &["x"]),
+                2 => (TrialState::Pruned, &["x"]),
+                3 => (TrialState::Fail, &["n", "x"]),
+                4 => (TrialState::Complete, &["n", "x", "z"]),
+                _ => (TrialState::Complete, &["n", "x"]),
+            };
+            trials.push(make(i, state, names));
+            check(&trials, &mut cache);
+        }
+        // Running trials gain a parameter, then finish.
+        trials[1] = make(1, TrialState::Running, &["n", "x"]);
+        check(&trials, &mut cache);
+        trials[1] = make(1, TrialState::Complete, &["n", "x"]);
+        trials[6] = make(6, TrialState::Pruned, &["z"]);
+        check(&trials, &mut cache);
+        trials[11] = make(11, TrialState::Complete, &["n", "x"]);
+        check(&trials, &mut cache);
+        // Another study's history resets the cache.
+        let other: Vec<Arc<FrozenTrial>> = (0..3)
+            .map(|i| make(i, TrialState::Complete, &["x"]))
+            .collect();
+        check(&other, &mut cache);
+        // Trials not indexed by number are not cached.
+        let shuffled = vec![trials[1].clone(), trials[0].clone()];
+        assert!(!cache.update(&shuffled));
+    }
 
     /// The cached, incremental search space equals a full recomputation at every point of a
     /// history where trials finish out of order and a parameter changes its range.
