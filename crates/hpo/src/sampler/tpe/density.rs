@@ -14,9 +14,10 @@
 
 use std::ops::Range;
 
-use super::logsumexp::{CUTOFF, log_sum_exp, max};
-use super::parzen::Kernels;
+use super::fastmath::{CUTOFF, ln, log_sum_exp, max};
+use super::parzen::{ByCentre, Kernels};
 use super::truncnorm::{self, LN_SQRT_2PI};
+use crate::distributions::NumericSpace;
 
 /// Per kernel, what the log-density needs of one parameter. Kernels are in the estimator's
 /// order, except with a single numeric parameter, where they are sorted by centre (the prior
@@ -68,7 +69,8 @@ pub(super) struct Density {
     /// Whether the last kernel is the prior.
     has_prior: bool,
     /// Per kernel, ln w − Σ over stepped parameters of ln mass: its term's bound before the
-    /// continuous and categorical terms are added (a cell's probability is at most 1).
+    /// continuous and categorical terms are added (a cell's probability is at most 1). Empty for
+    /// a single continuous parameter, which needs none.
     base_bound: Vec<f64>,
     /// With a single numeric parameter, what bounds its sorted kernels' terms.
     window: Option<Window>,
@@ -191,35 +193,26 @@ fn cell_bound(a: f64, b: f64, ln_width: f64) -> f64 {
     (width - 0.5 * z * z - LN_SQRT_2PI).min(0.0)
 }
 
-/// ln σ of each bandwidth; most bandwidths are the magic-clip minimum, so a repeated σ reuses
-/// the previous logarithm.
-fn ln_of(sigma: &[f64]) -> Vec<f64> {
-    let mut last = (f64::NAN, f64::NAN);
-    sigma
-        .iter()
-        .map(|&s| {
-            if s != last.0 {
-                last = (s, s.ln());
-            }
-            last.1
-        })
-        .collect()
+/// The largest of `values` (−∞ for none, NaNs ignored).
+fn fold_max(values: impl Iterator<Item = f64>) -> f64 {
+    values.fold(f64::NEG_INFINITY, f64::max)
 }
 
 /// Groups kernels with equal centre and bandwidth, given the observations' kernels in the order
-/// of their centres (`order`); the prior kernel, if any, is the last one and not in `order`.
-/// Equal pairs have equal masses, so which member's is kept does not matter.
+/// of their centres (`order`, `n_obs` of them); the prior kernel, if any, is the last one and
+/// not in `order`. Equal pairs have equal masses, so which member's is kept does not matter.
 fn kernel_kinds(
     mu: &[f64],
     sigma: &[f64],
     log_mass: &[f64],
-    order: &[usize],
+    order: impl Iterator<Item = usize>,
+    n_obs: usize,
 ) -> (Vec<(f64, f64, f64)>, Vec<usize>) {
     let mut kinds: Vec<(f64, f64, f64)> = Vec::new();
     let mut kind_of = vec![0; mu.len()];
     // The kinds of the current run of equal centres start here.
     let mut run = 0;
-    for &k in order {
+    for k in order {
         if kinds.get(run).is_some_and(|&(m, _, _)| m != mu[k]) {
             run = kinds.len();
         }
@@ -231,7 +224,7 @@ fn kernel_kinds(
             }
         };
     }
-    if mu.len() > order.len() {
+    if mu.len() > n_obs {
         let prior = mu.len() - 1;
         kinds.push((mu[prior], sigma[prior], log_mass[prior]));
         kind_of[prior] = kinds.len() - 1;
@@ -241,22 +234,127 @@ fn kernel_kinds(
 
 impl Density {
     /// Lays out the kernels of an estimator: its mixture `weights`, its `kernels` per parameter
-    /// and, for numeric parameters, the order of the observations' centres (`orders`).
+    /// and, for numeric parameters, the same kernels by centre.
     pub(super) fn new(
         weights: &[f64],
+        kernels: &[Kernels],
+        by_centre: Vec<Option<ByCentre>>,
+        has_prior: bool,
+    ) -> Self {
+        let log_weights: Vec<f64> = weights.iter().map(|&w| ln(w)).collect();
+        match (kernels, <[_; 1]>::try_from(by_centre)) {
+            ([Kernels::Numeric { space, .. }], Ok([Some(sorted)])) => {
+                Self::by_centre(*space, &log_weights, &kernels[0], sorted, has_prior)
+            }
+            (_, by_centre) => {
+                let orders: Vec<Option<Vec<usize>>> = match by_centre {
+                    Ok([b]) => vec![b.map(|b| b.order)],
+                    Err(v) => v.into_iter().map(|b| b.map(|b| b.order)).collect(),
+                };
+                Self::in_order(log_weights, kernels, &orders, has_prior)
+            }
+        }
+    }
+
+    /// One numeric parameter: its kernels sorted by centre, the prior last, with the bounds of
+    /// the window.
+    fn by_centre(
+        space: NumericSpace,
+        log_weights: &[f64],
+        kernels: &Kernels,
+        sorted: ByCentre,
+        has_prior: bool,
+    ) -> Self {
+        let ByCentre {
+            order,
+            mut mu,
+            mut sigma,
+            mut log_mass,
+        } = sorted;
+        let n_obs = order.len();
+        let mut lw = Vec::with_capacity(n_obs + 1);
+        lw.extend(order.iter().map(|&k| log_weights[k]));
+        if has_prior {
+            let Kernels::Numeric {
+                mu: m,
+                sigma: s,
+                log_mass: l,
+                ..
+            } = kernels
+            else {
+                unreachable!("numeric kernels")
+            };
+            lw.push(log_weights[n_obs]);
+            mu.push(m[n_obs]);
+            sigma.push(s[n_obs]);
+            log_mass.push(l[n_obs]);
+        }
+        let block_sigma: Vec<f64> = sigma[..n_obs]
+            .chunks(BLOCK)
+            .map(|b| b.iter().copied().fold(0.0, f64::max))
+            .collect();
+        let sigma_max = block_sigma.iter().copied().fold(0.0, f64::max);
+        // The arrays are turned into what the terms need in place: few allocations here keep
+        // the allocator from handing memory back to the system and faulting it in again.
+        let (terms, base_bound, top) = match space.step {
+            None => {
+                // log_mass becomes c = −ln √(2π) − ln σ − ln mass, sigma becomes 1/σ.
+                for (m, s) in log_mass.iter_mut().zip(&mut sigma) {
+                    *m = -LN_SQRT_2PI - ln(*s) - *m;
+                    *s = 1.0 / *s;
+                }
+                let top = fold_max(lw[..n_obs].iter().zip(&log_mass).map(|(w, c)| w + c));
+                let terms = Terms::Continuous {
+                    log: space.log,
+                    mu,
+                    inv: sigma,
+                    c: log_mass,
+                };
+                (terms, Vec::new(), top)
+            }
+            Some(step) => {
+                let (kinds, kind_of) = kernel_kinds(&mu, &sigma, &log_mass, 0..n_obs, n_obs);
+                // log_mass becomes ln w − ln mass, sigma becomes 1/σ.
+                let mut ln_sigma = Vec::with_capacity(sigma.len());
+                for ((m, s), w) in log_mass.iter_mut().zip(&mut sigma).zip(&lw) {
+                    ln_sigma.push(ln(*s));
+                    *m = w - *m;
+                    *s = 1.0 / *s;
+                }
+                let top = fold_max(log_mass[..n_obs].iter().copied()) - LN_SQRT_2PI;
+                let terms = Terms::Stepped {
+                    log: space.log,
+                    step,
+                    mu,
+                    inv: sigma,
+                    ln_sigma,
+                    kinds,
+                    kind_of,
+                };
+                (terms, log_mass, top)
+            }
+        };
+        Self {
+            log_weights: lw,
+            params: vec![terms],
+            has_prior,
+            base_bound,
+            window: Some(Window {
+                sigma_max,
+                block_sigma,
+                top,
+            }),
+        }
+    }
+
+    /// Any parameters, kernels in the estimator's order; `orders`: for numeric parameters, the
+    /// order of the observations' centres.
+    fn in_order(
+        log_weights: Vec<f64>,
         kernels: &[Kernels],
         orders: &[Option<Vec<usize>>],
         has_prior: bool,
     ) -> Self {
-        let nk = weights.len();
-        let single = kernels.len() == 1;
-        // One numeric parameter: kernels by centre, the prior last.
-        let perm: Vec<usize> = match (single, orders.first()) {
-            (true, Some(Some(order))) => order.iter().copied().chain(order.len()..nk).collect(),
-            _ => (0..nk).collect(),
-        };
-        let permuted = |v: &[f64]| perm.iter().map(|&k| v[k]).collect::<Vec<f64>>();
-        let log_weights = permuted(&weights.iter().map(|w| w.ln()).collect::<Vec<_>>());
         let mut base_bound = log_weights.clone();
         let params = kernels
             .iter()
@@ -268,34 +366,39 @@ impl Density {
                     sigma,
                     log_mass,
                 } => {
-                    let ln_sigma = ln_of(sigma);
-                    let inv = permuted(&sigma.iter().map(|s| 1.0 / s).collect::<Vec<_>>());
+                    let inv: Vec<f64> = sigma.iter().map(|s| 1.0 / s).collect();
+                    let ln_sigma: Vec<f64> = sigma.iter().map(|&s| ln(s)).collect();
                     match space.step {
-                        None => {
-                            let c: Vec<f64> = (0..nk)
-                                .map(|k| truncnorm::ln_pdf(0.0) - ln_sigma[k] - log_mass[k])
-                                .collect();
-                            Terms::Continuous {
-                                log: space.log,
-                                mu: permuted(mu),
-                                inv,
-                                c: permuted(&c),
-                            }
-                        }
+                        None => Terms::Continuous {
+                            log: space.log,
+                            mu: mu.clone(),
+                            inv,
+                            c: ln_sigma
+                                .iter()
+                                .zip(log_mass)
+                                .map(|(s, m)| -LN_SQRT_2PI - s - m)
+                                .collect(),
+                        },
                         Some(step) => {
                             let order = order.as_deref().unwrap_or(&[]);
-                            let (kinds, kind_of) = kernel_kinds(mu, sigma, log_mass, order);
-                            for (b, &k) in base_bound.iter_mut().zip(&perm) {
-                                *b -= log_mass[k];
+                            let (kinds, kind_of) = kernel_kinds(
+                                mu,
+                                sigma,
+                                log_mass,
+                                order.iter().copied(),
+                                order.len(),
+                            );
+                            for (b, m) in base_bound.iter_mut().zip(log_mass) {
+                                *b -= m;
                             }
                             Terms::Stepped {
                                 log: space.log,
                                 step,
-                                mu: permuted(mu),
+                                mu: mu.clone(),
                                 inv,
-                                ln_sigma: permuted(&ln_sigma),
+                                ln_sigma,
                                 kinds,
-                                kind_of: perm.iter().map(|&k| kind_of[k]).collect(),
+                                kind_of,
                             }
                         }
                     }
@@ -304,41 +407,18 @@ impl Density {
                     let n_choices = weights.first().map_or(0, Vec::len);
                     Terms::Categorical {
                         by_choice: (0..n_choices)
-                            .map(|c| perm.iter().map(|&k| weights[k][c].ln()).collect())
+                            .map(|c| weights.iter().map(|row| ln(row[c])).collect())
                             .collect(),
                     }
                 }
             })
-            .collect::<Vec<_>>();
-        let n_obs = nk - usize::from(has_prior);
-        let window = match (single, kernels.first()) {
-            (true, Some(Kernels::Numeric { sigma, .. })) => {
-                let sorted: Vec<f64> = perm[..n_obs].iter().map(|&k| sigma[k]).collect();
-                let block_sigma: Vec<f64> = sorted
-                    .chunks(BLOCK)
-                    .map(|b| b.iter().copied().fold(0.0, f64::max))
-                    .collect();
-                let sigma_max = block_sigma.iter().copied().fold(0.0, f64::max);
-                let top = match &params[0] {
-                    Terms::Continuous { c, .. } => max(&(0..n_obs)
-                        .map(|k| log_weights[k] + c[k])
-                        .collect::<Vec<_>>()),
-                    _ => max(&base_bound[..n_obs]) - LN_SQRT_2PI,
-                };
-                Some(Window {
-                    sigma_max,
-                    block_sigma,
-                    top,
-                })
-            }
-            _ => None,
-        };
+            .collect();
         Self {
             log_weights,
             params,
             has_prior,
             base_bound,
-            window,
+            window: None,
         }
     }
 
@@ -437,7 +517,7 @@ impl Density {
         if self.has_prior {
             terms.push(term(n));
         }
-        log_sum_exp(terms, &mut scratch.lse)
+        log_sum_exp(terms)
     }
 
     /// One stepped parameter at a cell [l, r]. A kernel z ≥ 1 bandwidths from the cell has a
@@ -479,7 +559,7 @@ impl Density {
         if has_prior {
             terms.push(term(n));
         }
-        log_sum_exp(terms, &mut scratch.lse)
+        log_sum_exp(terms)
     }
 
     /// The largest of the terms of the sorted kernels either side of position `near` (of `n`)
@@ -593,7 +673,7 @@ impl Density {
             }
         }
         if !any_stepped {
-            return log_sum_exp(row, &mut scratch.lse);
+            return log_sum_exp(row);
         }
         let top = max(row);
         let best = row.iter().position(|&v| v == top).unwrap_or(0);
@@ -621,7 +701,7 @@ impl Density {
         let mut terms = std::mem::take(&mut scratch.terms);
         terms.clear();
         terms.extend(kept.iter().map(|&k| self.exact(x, i, k, cells)));
-        let d = log_sum_exp(&terms, &mut scratch.lse);
+        let d = log_sum_exp(&terms);
         scratch.terms = terms;
         d
     }
@@ -636,8 +716,6 @@ struct Scratch {
     kept: Vec<usize>,
     /// Exact terms of the kernels that matter.
     terms: Vec<f64>,
-    /// For [`log_sum_exp`].
-    lse: Vec<f64>,
     /// Ranges of sorted kernels near a point.
     ranges: Vec<Range<usize>>,
 }

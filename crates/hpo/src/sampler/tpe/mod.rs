@@ -9,7 +9,7 @@
 //! `constant_liar`, running trials count as "above", so parallel workers avoid each other.
 
 mod density;
-mod logsumexp;
+mod fastmath;
 mod parzen;
 pub mod truncnorm;
 
@@ -471,7 +471,10 @@ pub fn split_trials<'a>(
         }
     }
     let loss = |t: &FrozenTrial| direction.as_loss(t.value().unwrap_or(f64::NAN));
-    complete.sort_by(|a, b| loss(a).total_cmp(&loss(b)));
+    // Keys computed once per trial, not per comparison; the sort is stable, as before.
+    let mut by_loss: Vec<(f64, &FrozenTrial)> = complete.iter().map(|t| (loss(t), *t)).collect();
+    by_loss.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let complete: Vec<&FrozenTrial> = by_loss.into_iter().map(|(_, t)| t).collect();
     let pruned_score = |t: &FrozenTrial| -> (f64, f64) {
         match t.intermediate_values.iter().next_back() {
             Some((&step, &v)) if v.is_nan() => (-(step as f64), f64::INFINITY),
@@ -479,10 +482,10 @@ pub fn split_trials<'a>(
             None => (1.0, 0.0),
         }
     };
-    pruned.sort_by(|a, b| {
-        let (x, y) = (pruned_score(a), pruned_score(b));
-        x.0.total_cmp(&y.0).then(x.1.total_cmp(&y.1))
-    });
+    let mut by_score: Vec<((f64, f64), &FrozenTrial)> =
+        pruned.iter().map(|t| (pruned_score(t), *t)).collect();
+    by_score.sort_by(|(x, _), (y, _)| x.0.total_cmp(&y.0).then(x.1.total_cmp(&y.1)));
+    let pruned: Vec<&FrozenTrial> = by_score.into_iter().map(|(_, t)| t).collect();
     let nc = n_below.min(complete.len());
     let np = (n_below - nc).min(pruned.len());
     let mut below: Vec<&FrozenTrial> = complete[..nc]
@@ -496,8 +499,9 @@ pub fn split_trials<'a>(
         .chain(&running)
         .copied()
         .collect();
-    below.sort_by_key(|t| t.number);
-    above.sort_by_key(|t| t.number);
+    // Trial numbers are distinct: an unstable sort gives the one order.
+    below.sort_unstable_by_key(|t| t.number);
+    above.sort_unstable_by_key(|t| t.number);
     (below, above)
 }
 

@@ -88,13 +88,13 @@ impl ParzenEstimator {
         for w in &mut weights {
             *w /= total;
         }
-        let (kernels, orders): (Vec<Kernels>, Vec<Option<Vec<usize>>>) = space
+        let (kernels, by_centre): (Vec<Kernels>, Vec<Option<ByCentre>>) = space
             .iter()
             .zip(observations)
             .map(|(d, obs)| match d.numeric_space() {
                 Some(s) => {
-                    let (kernels, order) = numeric_kernels(s, obs, prior, opts);
-                    (kernels, Some(order))
+                    let (kernels, by_centre) = numeric_kernels(s, obs, prior, opts);
+                    (kernels, Some(by_centre))
                 }
                 None => {
                     let Distribution::Categorical(c) = d else {
@@ -104,7 +104,7 @@ impl ParzenEstimator {
                 }
             })
             .unzip();
-        let density = Density::new(&weights, &kernels, &orders, prior);
+        let density = Density::new(&weights, &kernels, by_centre, prior);
         Self {
             weights,
             kernels,
@@ -189,31 +189,48 @@ fn sorted_order(values: &[f64]) -> Vec<usize> {
     keyed.into_iter().map(|(_, i)| i).collect()
 }
 
-/// The kernels of a numeric parameter, and the order of the observations' centres.
+/// A numeric parameter's kernels of observations in the order of their centres (the prior, if
+/// any, not among them), as the one-parameter evaluation walks them.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct ByCentre {
+    /// The kernels' indices: `order[j]` has the j-th smallest centre (equal ones by index).
+    pub(super) order: Vec<usize>,
+    /// Their centres, ascending.
+    pub(super) mu: Vec<f64>,
+    /// Their bandwidths.
+    pub(super) sigma: Vec<f64>,
+    /// Their ln masses on the sampling interval.
+    pub(super) log_mass: Vec<f64>,
+}
+
+/// The kernels of a numeric parameter, and the same kernels (but the prior) by centre.
 fn numeric_kernels(
     space: NumericSpace,
     obs: &[f64],
     prior: bool,
     opts: &ParzenOptions,
-) -> (Kernels, Vec<usize>) {
+) -> (Kernels, ByCentre) {
     let (lo, hi) = (space.adapted_low(), space.adapted_high());
+    let log_mass_of = |m: f64, s: f64| truncnorm::log_gauss_mass((lo - m) / s, (hi - m) / s);
     let mut mu: Vec<f64> = obs.iter().map(|&v| space.transform(v)).collect();
     let n = mu.len();
-    let mut sigma = vec![0.0; n];
     let order = sorted_order(&mu);
+    let mut sigma = vec![0.0; n];
+    let mut log_mass = vec![0.0; n];
+    // Room for the prior, which the one-parameter evaluation appends.
+    let mut by_centre = ByCentre {
+        mu: Vec::with_capacity(n + 1),
+        sigma: Vec::with_capacity(n + 1),
+        log_mass: Vec::with_capacity(n + 1),
+        order,
+    };
     if n > 0 {
         // Bandwidth: the larger gap to the neighbouring centres (or interval ends), sorted.
         let mut ext = Vec::with_capacity(n + 2);
         ext.push(lo);
-        ext.extend(order.iter().map(|&i| mu[i]));
+        ext.extend(by_centre.order.iter().map(|&i| mu[i]));
         ext.push(hi);
-        let mut sorted: Vec<f64> = (1..=n)
-            .map(|j| (ext[j] - ext[j - 1]).max(ext[j + 1] - ext[j]))
-            .collect();
-        if !opts.consider_endpoints && ext.len() >= 4 {
-            sorted[0] = ext[2] - ext[1];
-            sorted[n - 1] = ext[n] - ext[n - 1];
-        }
+        let gap = |j: usize| (ext[j] - ext[j - 1]).max(ext[j + 1] - ext[j]);
         let max_sigma = hi - lo;
         let min_sigma = if opts.consider_magic_clip {
             let kernels = n + usize::from(prior);
@@ -221,26 +238,34 @@ fn numeric_kernels(
         } else {
             1e-12
         };
-        for (j, &i) in order.iter().enumerate() {
-            sigma[i] = sorted[j].clamp(min_sigma, max_sigma);
+        let ends = !opts.consider_endpoints && n >= 2;
+        for (j, &k) in by_centre.order.iter().enumerate() {
+            let raw = match j {
+                0 if ends => ext[2] - ext[1],
+                _ if ends && j == n - 1 => ext[n] - ext[n - 1],
+                _ => gap(j + 1),
+            };
+            let (m, s) = (ext[j + 1], raw.clamp(min_sigma, max_sigma));
+            let lm = log_mass_of(m, s);
+            (sigma[k], log_mass[k]) = (s, lm);
+            by_centre.mu.push(m);
+            by_centre.sigma.push(s);
+            by_centre.log_mass.push(lm);
         }
     }
     if prior {
-        mu.push(0.5 * (lo + hi));
-        sigma.push(hi - lo);
+        let (m, s) = (0.5 * (lo + hi), hi - lo);
+        mu.push(m);
+        sigma.push(s);
+        log_mass.push(log_mass_of(m, s));
     }
-    let log_mass = mu
-        .iter()
-        .zip(&sigma)
-        .map(|(m, s)| truncnorm::log_gauss_mass((lo - m) / s, (hi - m) / s))
-        .collect();
     let kernels = Kernels::Numeric {
         space,
         mu,
         sigma,
         log_mass,
     };
-    (kernels, order)
+    (kernels, by_centre)
 }
 
 fn categorical_kernels(

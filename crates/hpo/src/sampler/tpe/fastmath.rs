@@ -1,6 +1,7 @@
-//! The log-sum-exp that ends every Parzen log-density, ln Σ eᵛ over the kernels' terms, with an
-//! exp written for it: Cody–Waite range reduction and a polynomial, free of branches and calls,
-//! so that LLVM vectorises the loop over the terms (libm's `exp` is one call per term).
+//! exp and ln for the loops over a Parzen estimator's kernels, and the log-sum-exp that ends
+//! every log-density (ln Σ eᵛ over the kernels' terms). Both functions reduce the argument by
+//! powers of two and evaluate a series, free of branches and calls, so that LLVM vectorises the
+//! loops they sit in (libm's are one call per element).
 
 use std::f64::consts::LOG2_E;
 
@@ -62,6 +63,65 @@ pub fn exp(x: f64) -> f64 {
     p * f64::from_bits(e1 << 52) * f64::from_bits(e2 << 52)
 }
 
+/// √2: the upper end of the mantissa's range in [`ln`].
+const SQRT_2: f64 = std::f64::consts::SQRT_2;
+
+/// 2/(2k + 1) for k = 1 … 11: ln(1 + f) = 2 atanh(s), s = f/(2 + f), is 2s + s R(s²) with R(z)
+/// = Σ 2zᵏ/(2k + 1); for |s| ≤ 0.1716 (f between √½ − 1 and √2 − 1) the terms left out are
+/// below 1e-18 of the result.
+const ATANH: [f64; 11] = [
+    2.0 / 3.0,
+    2.0 / 5.0,
+    2.0 / 7.0,
+    2.0 / 9.0,
+    2.0 / 11.0,
+    2.0 / 13.0,
+    2.0 / 15.0,
+    2.0 / 17.0,
+    2.0 / 19.0,
+    2.0 / 21.0,
+    2.0 / 23.0,
+];
+
+/// ln x within two ulp of the correctly rounded value for positive x (subnormal included); −∞
+/// at 0, ∞ at ∞, NaN below 0 and for NaN.
+///
+/// x = 2ᵉ m with m in [√½, √2), f = m − 1 (exact), ln x = e ln 2 + ln(1 + f), and ln(1 + f)
+/// = f − (f²/2 − s (f²/2 + R)) so that the leading f carries no rounding (fdlibm's
+/// arrangement), with s and R as for [`ATANH`].
+#[inline(always)]
+pub fn ln(x: f64) -> f64 {
+    // Subnormals are scaled into the normal range first.
+    let tiny = x < f64::MIN_POSITIVE;
+    let y = if tiny { x * TWO_52 } else { x };
+    let bits = y.to_bits();
+    // The biased exponent as a float, through the same low-bits trick as in `exp`.
+    let biased = f64::from_bits((bits >> 52) | TWO_52.to_bits()) - TWO_52;
+    let m = f64::from_bits((bits & MANTISSA) | 1f64.to_bits());
+    let big = m > SQRT_2;
+    let m = if big { 0.5 * m } else { m };
+    let e = biased - 1023.0 + if big { 1.0 } else { 0.0 } - if tiny { 52.0 } else { 0.0 };
+    let f = m - 1.0;
+    let s = f / (2.0 + f);
+    let z = s * s;
+    let mut q = ATANH[10];
+    for &c in ATANH[..10].iter().rev() {
+        q = q * z + c;
+    }
+    let r = z * q;
+    let hfsq = 0.5 * f * f;
+    let v = e * LN2_HI + ((f - (hfsq - s * (hfsq + r))) + e * LN2_LO);
+    let v = if x == 0.0 { f64::NEG_INFINITY } else { v };
+    let v = if x == f64::INFINITY { x } else { v };
+    if x >= 0.0 { v } else { f64::NAN }
+}
+
+/// 2⁵².
+const TWO_52: f64 = 4_503_599_627_370_496.0;
+
+/// The mantissa bits of an f64.
+const MANTISSA: u64 = (1 << 52) - 1;
+
 /// Number of independent accumulators: lanes the vectoriser maps onto SIMD registers, and a
 /// fixed summation order (so the result is the same on every machine).
 const LANES: usize = 4;
@@ -84,33 +144,29 @@ pub fn max(values: &[f64]) -> f64 {
 }
 
 /// ln Σ eᵛ over `terms`, leaving out those more than [`CUTOFF`] below the largest; −∞ for no
-/// terms or all −∞. `scratch` is working memory, reused between calls.
-pub fn log_sum_exp(terms: &[f64], scratch: &mut Vec<f64>) -> f64 {
+/// terms or all −∞. Two vectorised passes: the largest, then the sum of the exps, each term
+/// kept or dropped by a mask rather than a branch.
+pub fn log_sum_exp(terms: &[f64]) -> f64 {
     let m = max(terms);
     if m == f64::NEG_INFINITY {
         return m;
     }
-    // Differences to the largest that are kept, packed without branches.
-    scratch.clear();
-    scratch.resize(terms.len(), 0.0);
-    let mut n = 0;
-    for &v in terms {
+    let term = |v: f64| {
         let d = v - m;
-        scratch[n] = d;
-        n += usize::from(d > -CUTOFF);
-    }
-    let kept = &scratch[..n];
+        let keep = 0u64.wrapping_sub(u64::from(d > -CUTOFF));
+        f64::from_bits(exp(d).to_bits() & keep)
+    };
     let mut lanes = [0.0; LANES];
-    let chunks = kept.chunks_exact(LANES);
+    let chunks = terms.chunks_exact(LANES);
     let rest = chunks.remainder();
     for c in chunks {
-        for (l, &d) in lanes.iter_mut().zip(c) {
-            *l += exp(d);
+        for (l, &v) in lanes.iter_mut().zip(c) {
+            *l += term(v);
         }
     }
     let mut sum = (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]);
-    for &d in rest {
-        sum += exp(d);
+    for &v in rest {
+        sum += term(v);
     }
     m + sum.ln()
 }
@@ -158,6 +214,52 @@ mod tests {
         assert!(worst.0 <= 2, "{} ulp at x = {:e}", worst.0, worst.1);
     }
 
+    /// Within two ulp of libm's ln across all exponents (normal and subnormal), near 1, at
+    /// powers of two and around the switch at √2.
+    #[test]
+    fn ln_is_within_two_ulp_of_libm() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(13);
+        // Random bit patterns of positive finite numbers: every exponent equally often.
+        let mut xs: Vec<f64> = (0..500_000)
+            .map(|_| f64::from_bits(rng.random_range(1..0x7ff0_0000_0000_0000u64)))
+            .collect();
+        xs.extend((0..300_000).map(|_| rng.random_range(1e-3..1e3)));
+        xs.extend((0..100_000).map(|_| 1.0 + rng.random_range(-1e-6..1e-6)));
+        xs.extend((-1074..1024).map(|e| 2f64.powi(e)));
+        for edge in [
+            std::f64::consts::SQRT_2,
+            std::f64::consts::FRAC_1_SQRT_2,
+            1.0,
+        ] {
+            xs.extend((-1000..=1000).map(|i| edge + f64::from(i) * 1e-15));
+        }
+        let mut worst = (0, 0.0);
+        for &x in &xs {
+            let (got, want) = (ln(x), x.ln());
+            // Results of either sign: representations of one sign are ordered as the numbers
+            // are; across zero the distances to it add up.
+            let d = if got.is_sign_negative() == want.is_sign_negative() {
+                ulps(got.abs(), want.abs())
+            } else {
+                got.abs().to_bits() + want.abs().to_bits()
+            };
+            if d > worst.0 {
+                worst = (d, x);
+            }
+        }
+        assert!(worst.0 <= 2, "{} ulp at x = {:e}", worst.0, worst.1);
+    }
+
+    #[test]
+    fn ln_handles_the_ends_of_the_range() {
+        assert_eq!(ln(1.0), 0.0);
+        assert_eq!(ln(0.0), f64::NEG_INFINITY);
+        assert_eq!(ln(f64::INFINITY), f64::INFINITY);
+        assert!(ln(-1.0).is_nan() && ln(f64::NAN).is_nan() && ln(f64::NEG_INFINITY).is_nan());
+        assert_eq!(ln(f64::MAX), f64::MAX.ln());
+        assert!((ln(5e-324) - (5e-324f64).ln()).abs() < 1e-12);
+    }
+
     #[test]
     fn exp_handles_the_ends_of_the_range() {
         assert_eq!(exp(0.0), 1.0);
@@ -189,7 +291,6 @@ mod tests {
             m + s.ln()
         };
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
-        let mut scratch = Vec::new();
         for n in [1, 2, 3, 5, 8, 30, 1000, 5000] {
             for scale in [1.0, 30.0, 1e6] {
                 let mut terms: Vec<f64> = (0..n)
@@ -198,16 +299,16 @@ mod tests {
                 if n > 3 {
                     terms[1] = f64::NEG_INFINITY;
                 }
-                let (got, want) = (log_sum_exp(&terms, &mut scratch), plain(&terms));
+                let (got, want) = (log_sum_exp(&terms), plain(&terms));
                 assert!(
                     (got - want).abs() <= 1e-15 * want.abs().max(1.0),
                     "{n} terms at scale {scale}: {got} vs {want}"
                 );
             }
         }
-        assert_eq!(log_sum_exp(&[], &mut scratch), f64::NEG_INFINITY);
+        assert_eq!(log_sum_exp(&[]), f64::NEG_INFINITY);
         let none = [f64::NEG_INFINITY; 3];
-        assert_eq!(log_sum_exp(&none, &mut scratch), f64::NEG_INFINITY);
+        assert_eq!(log_sum_exp(&none), f64::NEG_INFINITY);
         assert_eq!(max(&[1.0, f64::NAN, 3.0, 2.0, -1.0]), 3.0);
     }
 }
