@@ -153,8 +153,9 @@ impl Cell {
         }
     }
 
-    /// The term of a kind at this cell: ln(Φ(b) − Φ(a)) − ln mass. Beside the prior, a cell 40
-    /// bandwidths out (mass below e⁻⁸⁰⁰) counts as nothing.
+    /// The term of a kind at this cell: ln(Φ(b) − Φ(a)) − ln mass, by the series for short
+    /// intervals where it applies (most cells of fine grids, log-scaled ones among them).
+    /// Beside the prior, a cell 40 bandwidths out (mass below e⁻⁸⁰⁰) counts as nothing.
     fn term(&mut self, kinds: &[(f64, f64, f64)], kind: usize, has_prior: bool) -> f64 {
         let known = self.by_kind[kind];
         if !known.is_nan() {
@@ -165,7 +166,7 @@ impl Cell {
         let t = if has_prior && (a > 40.0 || b < -40.0) {
             f64::NEG_INFINITY
         } else {
-            truncnorm::log_gauss_mass(a, b) - lm
+            truncnorm::log_short_mass(a, b).unwrap_or_else(|| truncnorm::log_gauss_mass(a, b)) - lm
         };
         self.by_kind[kind] = t;
         t

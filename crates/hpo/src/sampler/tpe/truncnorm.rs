@@ -73,6 +73,38 @@ pub fn log_gauss_mass(a: f64, b: f64) -> f64 {
     }
 }
 
+/// ln(Φ(b) − Φ(a)) for a short interval, from the Taylor series of φ about its midpoint c, with
+/// h the half-width: Φ(b) − Φ(a) = 2h φ(c) Σₖ He₂ₖ(c) h²ᵏ/(2k + 1)!, He the (probabilists')
+/// Hermite polynomials (φ⁽ⁿ⁾ = (−1)ⁿ Heₙ φ). For h ≤ ½ and h|c| ≤ 2 the terms after the
+/// twelfth sum to less than 1e-20 of the whole, and the sum stops earlier where the terms have
+/// become negligible (4 to 7 terms for a cell a tenth of a bandwidth wide), with the same
+/// result to the last bit over that range (both checked numerically on a fine grid); there is
+/// no cancellation. Cheaper than two error functions, and accurate far into the tails, where
+/// the difference of two tail probabilities loses digits. `None` outside that range.
+pub fn log_short_mass(a: f64, b: f64) -> Option<f64> {
+    let (c, h) = (0.5 * (a + b), 0.5 * (b - a));
+    if !(h > 0.0 && h <= 0.5 && h * c.abs() <= 2.0) {
+        return None;
+    }
+    let h2 = h * h;
+    // He₂ₖ and He₂ₖ₊₁ by the recurrence Heₙ₊₁ = c Heₙ − n Heₙ₋₁; p = h²ᵏ/(2k + 1)!.
+    let (mut even, mut odd) = (1.0, c);
+    let (mut p, mut sum) = (1.0, 1.0);
+    for k in 1..=12 {
+        let n = f64::from(2 * k);
+        even = c * odd - (n - 1.0) * even;
+        odd = c * even - n * odd;
+        p *= h2 / (n * (n + 1.0));
+        sum += even * p;
+        // Done when this term and the next odd polynomial's are negligible: He₂ₖ and He₂ₖ₊₁
+        // have no common root, so a term that is small by accident does not stop the sum.
+        if (even.abs() + h * odd.abs()) * p <= 1e-17 * sum {
+            break;
+        }
+    }
+    Some(-0.5 * c * c - LN_SQRT_2PI + (2.0 * h * sum).ln())
+}
+
 /// Φ⁻¹(eʸ) for y ≤ ln ½: Acklam's rational approximation (or the tail asymptote where eʸ
 /// underflows), polished by Newton steps on ln Φ.
 pub fn ndtri_exp(y: f64) -> f64 {
@@ -214,6 +246,42 @@ mod tests {
                 assert!((cdf - u).abs() < 1e-7, "u {u} on [{a}, {b}]: cdf {cdf}");
             }
         }
+    }
+
+    /// The short-interval series agrees with the error-function difference where that is
+    /// accurate, and is additive (the halves' masses sum to the whole's) deep in the tails,
+    /// where it is not.
+    #[test]
+    fn short_interval_series_matches_the_error_functions() {
+        for i in -80..=80 {
+            let c = f64::from(i) * 0.1;
+            for h in [0.49, 0.3, 0.1, 0.01, 1e-3] {
+                if h * c.abs() > 1.99 {
+                    continue;
+                }
+                let (a, b) = (c - h, c + h);
+                let got = log_short_mass(a, b).expect("in range");
+                let want = log_gauss_mass(a, b);
+                assert!(
+                    (got - want).abs() <= 1e-13 * want.abs().max(1.0),
+                    "[{a}, {b}]: {got} vs {want}"
+                );
+            }
+        }
+        for c in [-37.0f64, -20.0, -9.5, 12.0, 30.0] {
+            let h = 1.0 / (2.0 * c.abs());
+            let whole = log_short_mass(c - h, c + h).unwrap();
+            let left = log_short_mass(c - h, c).unwrap();
+            let right = log_short_mass(c, c + h).unwrap();
+            let sum = left.max(right) + (-(left - right).abs()).exp().ln_1p();
+            assert!(
+                (whole - sum).abs() < 1e-13 * whole.abs(),
+                "c {c}: {whole} vs {sum}"
+            );
+        }
+        assert!(log_short_mass(0.0, 1.5).is_none());
+        assert!(log_short_mass(10.0, 10.5).is_none());
+        assert!(log_short_mass(1.0, 1.0).is_none());
     }
 
     #[test]
