@@ -148,11 +148,17 @@ fn anchor_at(trials: &[Arc<FrozenTrial>], cursor: usize) -> Anchor {
 struct ValueCache {
     anchor: Anchor,
     cursor: usize,
+    /// The length of the longest history read: parallel workers hand in snapshots of
+    /// different lengths, and a shorter one must not cut the columns.
+    len: usize,
     /// The parameter names met so far.
     names: Vec<String>,
     /// `columns[j][i]`: trial i's value of `names[j]`, if trial i was finished when read and
     /// has that parameter.
     columns: Vec<Vec<Option<f64>>>,
+    /// `sorted[j]`: the trials with a value in column j, by value (`total_cmp`), equal values
+    /// by trial number; so that estimators need not sort their centres every suggestion.
+    sorted: Vec<Vec<u32>>,
 }
 
 impl ValueCache {
@@ -162,13 +168,18 @@ impl ValueCache {
         if self.cursor > trials.len() || self.anchor != anchor_at(trials, self.cursor) {
             *self = Self::default();
         }
-        for column in &mut self.columns {
-            column.resize(trials.len(), None);
+        if trials.len() > self.len {
+            self.len = trials.len();
+            for column in &mut self.columns {
+                column.resize(self.len, None);
+            }
         }
         let mut next_cursor = trials.len();
         // The columns of the previous trial's parameters, in their (sorted) order: most trials
         // have the same ones.
         let mut layout: Vec<usize> = Vec::new();
+        // Values read for the first time, as (column, trial).
+        let mut fresh: Vec<(usize, u32)> = Vec::new();
         for (i, t) in trials.iter().enumerate().skip(self.cursor) {
             if t.number != i {
                 *self = Self::default();
@@ -182,14 +193,12 @@ impl ValueCache {
                             .zip(&layout)
                             .all(|(k, &j)| *k == self.names[j]);
                     if !same {
-                        layout = t
-                            .params
-                            .keys()
-                            .map(|k| self.column_of(k, trials.len()))
-                            .collect();
+                        layout = t.params.keys().map(|k| self.column_of(k)).collect();
                     }
                     for (&v, &j) in t.params.values().zip(&layout) {
-                        self.columns[j][i] = Some(v);
+                        if self.columns[j][i].replace(v).is_none() {
+                            fresh.push((j, i as u32));
+                        }
                     }
                 }
                 TrialState::Running | TrialState::Waiting => next_cursor = next_cursor.min(i),
@@ -198,16 +207,40 @@ impl ValueCache {
         }
         self.cursor = next_cursor;
         self.anchor = anchor_at(trials, next_cursor);
+        self.sort_in(&mut fresh);
         true
     }
 
+    /// Adds trials read for the first time (`fresh`, as (column, trial)) to the sorted lists:
+    /// one at a time by binary search where they are few against the list, else appended and
+    /// the list sorted again.
+    fn sort_in(&mut self, fresh: &mut [(usize, u32)]) {
+        fresh.sort_unstable();
+        for run in fresh.chunk_by(|a, b| a.0 == b.0) {
+            let j = run[0].0;
+            let column = &self.columns[j];
+            let key = |i: u32| (column[i as usize].map(order_key), i);
+            let sorted = &mut self.sorted[j];
+            if run.len() * 16 < sorted.len() {
+                for &(_, i) in run {
+                    let at = sorted.partition_point(|&k| key(k) < key(i));
+                    sorted.insert(at, i);
+                }
+            } else {
+                sorted.extend(run.iter().map(|&(_, i)| i));
+                sorted.sort_unstable_by_key(|&i| key(i));
+            }
+        }
+    }
+
     /// The index of the column of `name`, added if new.
-    fn column_of(&mut self, name: &str, len: usize) -> usize {
+    fn column_of(&mut self, name: &str) -> usize {
         match self.names.iter().position(|n| n == name) {
             Some(j) => j,
             None => {
                 self.names.push(name.to_owned());
-                self.columns.push(vec![None; len]);
+                self.columns.push(vec![None; self.len]);
+                self.sorted.push(Vec::new());
                 self.names.len() - 1
             }
         }
@@ -218,6 +251,45 @@ impl ValueCache {
         let j = self.names.iter().position(|n| n == name)?;
         Some(&self.columns[j])
     }
+
+    /// For a group of finished trials (their numbers, in the order of their observations) and
+    /// each parameter of `space`, the order of their values that [`ParzenEstimator`] would
+    /// find by sorting: the parameter's sorted list with the group's trials kept. (A log
+    /// transform keeps that order, except where it makes distinct values equal; the estimator
+    /// checks.)
+    fn order_hints(
+        &self,
+        numbers: &[usize],
+        space: &[(&str, &Distribution)],
+    ) -> Vec<Option<Vec<usize>>> {
+        let mut position = vec![u32::MAX; self.len];
+        for (k, &i) in numbers.iter().enumerate() {
+            if let Some(p) = position.get_mut(i) {
+                *p = k as u32;
+            }
+        }
+        space
+            .iter()
+            .map(|(name, _)| {
+                let j = self.names.iter().position(|n| n == name)?;
+                Some(
+                    self.sorted[j]
+                        .iter()
+                        .filter_map(|&i| match position[i as usize] {
+                            u32::MAX => None,
+                            k => Some(k as usize),
+                        })
+                        .collect(),
+                )
+            })
+            .collect()
+    }
+}
+
+/// The unsigned integer whose order is `f64::total_cmp`'s.
+fn order_key(x: f64) -> u64 {
+    let b = x.to_bits();
+    if b >> 63 == 1 { !b } else { b | 1 << 63 }
 }
 
 /// The system attribute prefix under which Optuna's TPE records relative samples.
@@ -322,19 +394,25 @@ impl TpeSampler {
     ) -> BTreeMap<String, f64> {
         let (below, above) = self.split(ctx, trial);
         let dists: Vec<&Distribution> = space.iter().map(|(_, d)| *d).collect();
-        let (obs_below, obs_above) = {
+        let (below, above) = {
             let mut values = self.value_cache.lock().unwrap_or_else(|e| e.into_inner());
             let values = values.update(ctx.trials).then_some(&*values);
-            (
-                observations(&below, space, values),
-                observations(&above, space, values),
-            )
+            let gather = |group: &[&FrozenTrial]| {
+                let (obs, numbers) = observations(group, space, values);
+                // Orders from the cache, when every observation came from it.
+                let hints = match (values, numbers) {
+                    (Some(v), Some(numbers)) => v.order_hints(&numbers, space),
+                    _ => Vec::new(),
+                };
+                (obs, hints)
+            };
+            (gather(&below), gather(&above))
         };
-        let build = |obs: &[Vec<f64>]| {
+        let build = |(obs, hints): (Vec<Vec<f64>>, Vec<Option<Vec<usize>>>)| {
             let w = (self.opts.weights)(obs.first().map_or(0, Vec::len));
-            ParzenEstimator::new(obs, &dists, &w, &self.opts.parzen)
+            ParzenEstimator::with_order_hints(&obs, &dists, &w, &self.opts.parzen, hints)
         };
-        let (l, g) = (build(&obs_below), build(&obs_above));
+        let (l, g) = (build(below), build(above));
         let mut rng = rng_for(self.seed, trial.number, label);
         let candidates = l.sample(&mut rng, self.opts.n_ei_candidates.max(1));
         let (ll, lg) = (l.log_pdf(&candidates), g.log_pdf(&candidates));
@@ -407,19 +485,21 @@ fn internal_from_json(d: &Distribution, v: &Value) -> Option<f64> {
 
 /// Internal values per parameter of the trials that have every parameter of `space` (a running
 /// trial also by the relative sample it recorded); finished trials' values from `values`, if
-/// given (up to date for these trials).
+/// given (up to date for these trials). Also the numbers of the trials observed, if all were
+/// read from `values`.
 fn observations(
     trials: &[&FrozenTrial],
     space: &[(&str, &Distribution)],
     values: Option<&ValueCache>,
-) -> Vec<Vec<f64>> {
+) -> (Vec<Vec<f64>>, Option<Vec<usize>>) {
     let mut obs = vec![Vec::with_capacity(trials.len()); space.len()];
+    let mut numbers = Some(Vec::with_capacity(trials.len()));
     let columns: Option<Vec<Option<&[Option<f64>]>>> =
         values.map(|c| space.iter().map(|(name, _)| c.column(name)).collect());
     let mut row = Vec::with_capacity(space.len());
     for t in trials {
         row.clear();
-        match (&columns, t.state) {
+        let cached = match (&columns, t.state) {
             (Some(columns), TrialState::Complete | TrialState::Pruned) => {
                 for column in columns {
                     match column.and_then(|c| c.get(t.number).copied().flatten()) {
@@ -427,6 +507,7 @@ fn observations(
                         None => break,
                     }
                 }
+                true
             }
             _ => {
                 // Only running trials can have a recorded relative sample; don't build one
@@ -440,15 +521,20 @@ fn observations(
                         None => break,
                     }
                 }
+                false
             }
-        }
+        };
         if row.len() == space.len() {
             for (o, &v) in obs.iter_mut().zip(&row) {
                 o.push(v);
             }
+            numbers = numbers.filter(|_| cached).map(|mut n| {
+                n.push(t.number);
+                n
+            });
         }
     }
-    obs
+    (obs, numbers)
 }
 
 /// Optuna's split: the `n_below` best complete trials, then pruned trials that got furthest
@@ -629,8 +715,9 @@ mod tests {
         ];
         let make = |i: usize, state: TrialState, names: &[&str]| {
             let mut t = FrozenTrial::new(i, i, state);
+            // Values repeat across trials, so that ties are ordered by number.
             for (j, k) in names.iter().enumerate() {
-                t.params.insert((*k).to_owned(), (i * 10 + j) as f64);
+                t.params.insert((*k).to_owned(), ((i * 37) % 7 + j) as f64);
             }
             Arc::new(t)
         };
@@ -639,13 +726,31 @@ mod tests {
             assert!(cache.update(trials));
             let group: Vec<&FrozenTrial> = trials.iter().map(Arc::as_ref).collect();
             for space in spaces {
-                assert_eq!(
-                    observations(&group, space, Some(cache)),
-                    observations(&group, space, None),
-                    "{} trials, space {:?}",
-                    trials.len(),
-                    space.iter().map(|(k, _)| *k).collect::<Vec<_>>()
-                );
+                let names = space.iter().map(|(k, _)| *k).collect::<Vec<_>>();
+                let (obs, numbers) = observations(&group, space, Some(cache));
+                assert_eq!(obs, observations(&group, space, None).0, "{names:?}");
+                // With only finished trials observed, the cached orders are the sorted ones.
+                let finished: Vec<&FrozenTrial> = group
+                    .iter()
+                    .copied()
+                    .filter(|t| matches!(t.state, TrialState::Complete | TrialState::Pruned))
+                    .collect();
+                let (obs, numbers) = match numbers {
+                    Some(n) => (obs, n),
+                    None => {
+                        let (o, n) = observations(&finished, space, Some(cache));
+                        (o, n.expect("finished trials are cached"))
+                    }
+                };
+                for (p, hint) in cache.order_hints(&numbers, space).into_iter().enumerate() {
+                    let mut want: Vec<usize> = (0..obs[p].len()).collect();
+                    want.sort_by(|&a, &b| obs[p][a].total_cmp(&obs[p][b]));
+                    let hint = hint.unwrap_or_default();
+                    assert!(
+                        obs[p].is_empty() || hint == want,
+                        "{names:?}, parameter {p}"
+                    );
+                }
             }
         };
         let mut trials: Vec<Arc<FrozenTrial>> = Vec::new();
@@ -667,6 +772,18 @@ mod tests {
         trials[6] = make(6, TrialState::Pruned, &["z"]);
         check(&trials, &mut cache);
         trials[11] = make(11, TrialState::Complete, &["n", "x"]);
+        check(&trials, &mut cache);
+        // A parallel worker's older, shorter snapshot after the longer one, then the longer
+        // one again: nothing is lost or left stale.
+        let older: Vec<Arc<FrozenTrial>> = trials[..7]
+            .iter()
+            .enumerate()
+            .map(|(i, t)| match i {
+                6 => make(6, TrialState::Running, &["x"]),
+                _ => t.clone(),
+            })
+            .collect();
+        check(&older, &mut cache);
         check(&trials, &mut cache);
         // Another study's history resets the cache.
         let other: Vec<Arc<FrozenTrial>> = (0..3)
