@@ -12,6 +12,7 @@
 //!   upper bound for the stepped ones (whose exact terms need error functions) rule out most
 //!   kernels; only the rest get exact terms, a grid cell's per kind of kernel once.
 
+use std::collections::HashMap;
 use std::ops::Range;
 
 use super::fastmath::{CUTOFF, ln, log_sum_exp, max};
@@ -154,9 +155,16 @@ impl Cell {
     }
 
     /// The term of a kind at this cell: ln(Φ(b) − Φ(a)) − ln mass, by the series for short
-    /// intervals where it applies (most cells of fine grids, log-scaled ones among them).
-    /// Beside the prior, a cell 40 bandwidths out (mass below e⁻⁸⁰⁰) counts as nothing.
-    fn term(&mut self, kinds: &[(f64, f64, f64)], kind: usize, has_prior: bool) -> f64 {
+    /// intervals where it applies (most cells of fine grids, log-scaled ones among them), else
+    /// from `masses`. Beside the prior, a cell 40 bandwidths out (mass below e⁻⁸⁰⁰) counts as
+    /// nothing.
+    fn term(
+        &mut self,
+        kinds: &[(f64, f64, f64)],
+        kind: usize,
+        has_prior: bool,
+        masses: &mut Masses,
+    ) -> f64 {
         let known = self.by_kind[kind];
         if !known.is_nan() {
             return known;
@@ -166,10 +174,26 @@ impl Cell {
         let t = if has_prior && (a > 40.0 || b < -40.0) {
             f64::NEG_INFINITY
         } else {
-            truncnorm::log_short_mass(a, b).unwrap_or_else(|| truncnorm::log_gauss_mass(a, b)) - lm
+            truncnorm::log_short_mass(a, b).unwrap_or_else(|| masses.get(a, b)) - lm
         };
         self.by_kind[kind] = t;
         t
+    }
+}
+
+/// Masses ln(Φ(b) − Φ(a)) by the exact bits of (a, b), each computed once: on a grid, cells
+/// and kernel centres repeat their offsets, and with them the bits of (a, b) (for a float step
+/// of 0.001 over 100 values, one of two pairs of cells and kernels at a given offset shares
+/// them with the rest; for integers all do).
+#[derive(Default)]
+struct Masses(HashMap<(u64, u64), f64>);
+
+impl Masses {
+    fn get(&mut self, a: f64, b: f64) -> f64 {
+        *self
+            .0
+            .entry((a.to_bits(), b.to_bits()))
+            .or_insert_with(|| truncnorm::log_gauss_mass(a, b))
     }
 }
 
@@ -543,7 +567,8 @@ impl Density {
         let n = self.n_obs();
         let (l, r, ln_width) = (cell.l, cell.r, cell.ln_width);
         let near = mu[..n].partition_point(|&m| m < 0.5 * (l + r));
-        let mut term = |k: usize| lw[k] + cell.term(kinds, kind_of[k], has_prior);
+        let masses = &mut scratch.masses;
+        let mut term = |k: usize| lw[k] + cell.term(kinds, kind_of[k], has_prior, masses);
         let theta = threshold(self.floor(near, n, &mut term));
         let z_cut = (2.0 * (w.top - theta)).sqrt().max(1.0);
         w.ranges(&mu[..n], l, r, z_cut, &mut scratch.ranges);
@@ -615,6 +640,7 @@ impl Density {
         i: usize,
         k: usize,
         cells: &mut [Option<(Vec<Cell>, Vec<usize>)>],
+        masses: &mut Masses,
     ) -> f64 {
         let mut acc = self.log_weights[k];
         for (p, (terms, cell)) in self.params.iter().zip(cells.iter_mut()).enumerate() {
@@ -629,7 +655,7 @@ impl Density {
                 }
                 Terms::Stepped { kinds, kind_of, .. } => {
                     let (cells, index) = cell.as_mut().expect("stepped parameters have cells");
-                    cells[index[i]].term(kinds, kind_of[k], self.has_prior)
+                    cells[index[i]].term(kinds, kind_of[k], self.has_prior, masses)
                 }
             };
         }
@@ -678,7 +704,7 @@ impl Density {
         }
         let top = max(row);
         let best = row.iter().position(|&v| v == top).unwrap_or(0);
-        let theta = threshold(self.exact(x, i, best, cells));
+        let theta = threshold(self.exact(x, i, best, cells, &mut scratch.masses));
         let kept = &mut scratch.kept;
         kept.clear();
         kept.extend((0..row.len()).filter(|&k| row[k] >= theta));
@@ -701,7 +727,8 @@ impl Density {
         kept.retain(|&k| row[k] >= theta);
         let mut terms = std::mem::take(&mut scratch.terms);
         terms.clear();
-        terms.extend(kept.iter().map(|&k| self.exact(x, i, k, cells)));
+        let masses = &mut scratch.masses;
+        terms.extend(kept.iter().map(|&k| self.exact(x, i, k, cells, masses)));
         let d = log_sum_exp(&terms);
         scratch.terms = terms;
         d
@@ -719,4 +746,6 @@ struct Scratch {
     terms: Vec<f64>,
     /// Ranges of sorted kernels near a point.
     ranges: Vec<Range<usize>>,
+    /// Cell masses computed so far.
+    masses: Masses,
 }
