@@ -557,10 +557,7 @@ pub fn split_trials<'a>(
         }
     }
     let loss = |t: &FrozenTrial| direction.as_loss(t.value().unwrap_or(f64::NAN));
-    // Keys computed once per trial, not per comparison; the sort is stable, as before.
-    let mut by_loss: Vec<(f64, &FrozenTrial)> = complete.iter().map(|t| (loss(t), *t)).collect();
-    by_loss.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let complete: Vec<&FrozenTrial> = by_loss.into_iter().map(|(_, t)| t).collect();
+    let losses: Vec<f64> = complete.iter().map(|t| loss(t)).collect();
     let pruned_score = |t: &FrozenTrial| -> (f64, f64) {
         match t.intermediate_values.iter().next_back() {
             Some((&step, &v)) if v.is_nan() => (-(step as f64), f64::INFINITY),
@@ -568,27 +565,45 @@ pub fn split_trials<'a>(
             None => (1.0, 0.0),
         }
     };
-    let mut by_score: Vec<((f64, f64), &FrozenTrial)> =
-        pruned.iter().map(|t| (pruned_score(t), *t)).collect();
-    by_score.sort_by(|(x, _), (y, _)| x.0.total_cmp(&y.0).then(x.1.total_cmp(&y.1)));
-    let pruned: Vec<&FrozenTrial> = by_score.into_iter().map(|(_, t)| t).collect();
+    let scores: Vec<(f64, f64)> = pruned.iter().map(|t| pruned_score(t)).collect();
     let nc = n_below.min(complete.len());
     let np = (n_below - nc).min(pruned.len());
-    let mut below: Vec<&FrozenTrial> = complete[..nc]
-        .iter()
-        .chain(&pruned[..np])
-        .copied()
-        .collect();
-    let mut above: Vec<&FrozenTrial> = complete[nc..]
-        .iter()
-        .chain(&pruned[np..])
-        .chain(&running)
-        .copied()
-        .collect();
+    let best_complete =
+        first_of_stable_sort(complete.len(), nc, |a, b| losses[a].total_cmp(&losses[b]));
+    let best_pruned = first_of_stable_sort(pruned.len(), np, |a, b| {
+        let (x, y) = (scores[a], scores[b]);
+        x.0.total_cmp(&y.0).then(x.1.total_cmp(&y.1))
+    });
+    let mut below: Vec<&FrozenTrial> = Vec::with_capacity(nc + np);
+    let mut above: Vec<&FrozenTrial> = Vec::with_capacity(trials.len() - nc - np);
+    for (group, best) in [(&complete, &best_complete), (&pruned, &best_pruned)] {
+        for (t, &b) in group.iter().zip(best) {
+            if b { below.push(t) } else { above.push(t) }
+        }
+    }
+    above.extend(&running);
     // Trial numbers are distinct: an unstable sort gives the one order.
     below.sort_unstable_by_key(|t| t.number);
     above.sort_unstable_by_key(|t| t.number);
     (below, above)
+}
+
+/// Which of `n` items (by position) the first `k` of a stable sort by `cmp` would be: the k
+/// smallest by (`cmp`, position), found by selection, without sorting the rest.
+fn first_of_stable_sort(
+    n: usize,
+    k: usize,
+    cmp: impl Fn(usize, usize) -> std::cmp::Ordering,
+) -> Vec<bool> {
+    let mut chosen = vec![k >= n; n];
+    if 0 < k && k < n {
+        let mut order: Vec<usize> = (0..n).collect();
+        order.select_nth_unstable_by(k - 1, |&a, &b| cmp(a, b).then(a.cmp(&b)));
+        for &i in &order[..k] {
+            chosen[i] = true;
+        }
+    }
+    chosen
 }
 
 /// The parameters with one and the same distribution in every finished trial (Optuna's
@@ -699,6 +714,21 @@ pub fn relative_params_attrs(
 mod tests {
     use super::*;
     use crate::distributions::{FloatDistribution, IntDistribution};
+
+    /// The selection picks what a stable sort puts first, ties by position, for every k.
+    #[test]
+    fn selection_picks_the_first_of_a_stable_sort() {
+        let keys = [3.0, 1.0, 2.0, 1.0, f64::NAN, 2.0, 0.5, 1.0, -0.0, 0.0];
+        let mut sorted: Vec<usize> = (0..keys.len()).collect();
+        sorted.sort_by(|&a, &b| keys[a].total_cmp(&keys[b]));
+        for k in 0..=keys.len() + 1 {
+            let chosen = first_of_stable_sort(keys.len(), k, |a, b| keys[a].total_cmp(&keys[b]));
+            let want: Vec<bool> = (0..keys.len())
+                .map(|i| sorted[..k.min(keys.len())].contains(&i))
+                .collect();
+            assert_eq!(chosen, want, "k = {k}");
+        }
+    }
 
     /// Observations read through the incremental value cache equal those looked up trial by
     /// trial, at every point of a history where trials finish out of order (one gaining a
