@@ -11,6 +11,10 @@
 //! - with several, the exact terms of the continuous and categorical parameters (cheap) plus an
 //!   upper bound for the stepped ones (whose exact terms need error functions) rule out most
 //!   kernels; only the rest get exact terms, a grid cell's per kind of kernel once.
+//!
+//! A grid cell's probability under a kernel comes from a short series where the cell is narrow
+//! against the bandwidth ([`truncnorm::log_short_mass`]), else from error functions, once per
+//! distinct pair of ends in bandwidths ([`Masses`]).
 
 use std::collections::HashMap;
 use std::ops::Range;
@@ -95,9 +99,9 @@ struct Window {
 }
 
 impl Window {
-    /// Into `ranges`, the ranges of sorted kernels (centres `mu`) that may reach [l, r]: kernels of blocks
-    /// with a centre within `z_cut` times the block's largest bandwidth of it. Any other kernel
-    /// is more than `z_cut` of its bandwidths away.
+    /// Into `ranges`, the ranges of sorted kernels (centres `mu`) that may reach [l, r]: the
+    /// kernels of blocks with a centre within `z_cut` times the block's largest bandwidth of
+    /// it. Any other kernel is more than `z_cut` of its bandwidths away.
     fn ranges(&self, mu: &[f64], l: f64, r: f64, z_cut: f64, ranges: &mut Vec<Range<usize>>) {
         ranges.clear();
         let n = mu.len();

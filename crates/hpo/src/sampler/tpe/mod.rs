@@ -7,6 +7,13 @@
 //! "below" density l and keeps the one maximising ln l(x) − ln g(x). With `multivariate`, all
 //! parameters every finished trial has are drawn jointly from product kernels; with
 //! `constant_liar`, running trials count as "above", so parallel workers avoid each other.
+//!
+//! The parts: `parzen` builds an estimator's kernels, `density` evaluates its log-density
+//! (visiting only kernels that can matter), `fastmath` holds the vectorisable exp and ln it
+//! uses, [`truncnorm`] the normal distribution's functions. Across suggestions the sampler
+//! keeps what only grows with the history: the search space, and the finished trials' values
+//! by parameter, also sorted by value (so estimators need not sort); per trial it keeps the
+//! below/above split for that trial's parameters.
 
 mod density;
 mod fastmath;
