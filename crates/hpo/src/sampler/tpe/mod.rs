@@ -109,9 +109,29 @@ pub struct TpeSampler {
     split_cache: Mutex<Option<CachedSplit>>,
 }
 
-/// A split kept by [`TpeSampler::split`]: its key, and the numbers of the "below" and "above"
-/// trials.
-type CachedSplit = (SplitKey, Vec<usize>, Vec<usize>);
+/// A split kept by [`TpeSampler::split`]: its key, and the "below" and "above" trials as
+/// (number, finished).
+type CachedSplit = (SplitKey, Vec<(usize, bool)>, Vec<(usize, bool)>);
+
+/// A trial of a "below" or "above" group: its number and whether it was finished (complete or
+/// pruned) in the history split, so that gathering observations from the value cache need not
+/// read the trial itself (a scattered record per trial, read for every parameter).
+#[derive(Debug, Clone, Copy)]
+struct Member<'a> {
+    number: usize,
+    finished: bool,
+    trial: &'a FrozenTrial,
+}
+
+impl<'a> Member<'a> {
+    fn of(trial: &'a FrozenTrial) -> Self {
+        Self {
+            number: trial.number,
+            finished: matches!(trial.state, TrialState::Complete | TrialState::Pruned),
+            trial,
+        }
+    }
+}
 
 /// What identifies a history for [`TpeSampler::split`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -343,7 +363,7 @@ impl TpeSampler {
         &self,
         ctx: &Context<'a>,
         trial: &FrozenTrial,
-    ) -> (Vec<&'a FrozenTrial>, Vec<&'a FrozenTrial>) {
+    ) -> (Vec<Member<'a>>, Vec<Member<'a>>) {
         let (mut finished, mut running) = (0, 0);
         // The cache refers to trials by number, which is their index in a study's history.
         let mut by_index = true;
@@ -362,10 +382,18 @@ impl TpeSampler {
             running,
             number: trial.number,
         };
-        let by_number = |numbers: &[usize]| {
-            numbers
+        // The same key means the same states: trials only get added and finish.
+        let by_number = |members: &[(usize, bool)]| {
+            members
                 .iter()
-                .filter_map(|&i| ctx.trials.get(i).map(Arc::as_ref))
+                .filter_map(|&(number, finished)| {
+                    let trial = ctx.trials.get(number).map(Arc::as_ref)?;
+                    Some(Member {
+                        number,
+                        finished,
+                        trial,
+                    })
+                })
                 .collect()
         };
         let mut cache = self.split_cache.lock().unwrap_or_else(|e| e.into_inner());
@@ -386,8 +414,10 @@ impl TpeSampler {
             })
             .collect();
         let (below, above) = split_trials(&trials, (self.opts.gamma)(finished), ctx.direction);
-        let numbers = |v: &[&FrozenTrial]| v.iter().map(|t| t.number).collect();
-        *cache = by_index.then(|| (key, numbers(&below), numbers(&above)));
+        let members = |v: &[&'a FrozenTrial]| v.iter().map(|t| Member::of(t)).collect::<Vec<_>>();
+        let (below, above) = (members(&below), members(&above));
+        let kept = |v: &[Member]| v.iter().map(|m| (m.number, m.finished)).collect();
+        *cache = by_index.then(|| (key, kept(&below), kept(&above)));
         (below, above)
     }
 
@@ -404,7 +434,7 @@ impl TpeSampler {
         let (below, above) = {
             let mut values = self.value_cache.lock().unwrap_or_else(|e| e.into_inner());
             let values = values.update(ctx.trials).then_some(&*values);
-            let gather = |group: &[&FrozenTrial]| {
+            let gather = |group: &[Member]| {
                 let (obs, numbers) = observations(group, space, values);
                 // Orders from the cache, when every observation came from it.
                 let hints = match (values, numbers) {
@@ -495,7 +525,7 @@ fn internal_from_json(d: &Distribution, v: &Value) -> Option<f64> {
 /// given (up to date for these trials). Also the numbers of the trials observed, if all were
 /// read from `values`.
 fn observations(
-    trials: &[&FrozenTrial],
+    trials: &[Member],
     space: &[(&str, &Distribution)],
     values: Option<&ValueCache>,
 ) -> (Vec<Vec<f64>>, Option<Vec<usize>>) {
@@ -504,12 +534,12 @@ fn observations(
     let columns: Option<Vec<Option<&[Option<f64>]>>> =
         values.map(|c| space.iter().map(|(name, _)| c.column(name)).collect());
     let mut row = Vec::with_capacity(space.len());
-    for t in trials {
+    for m in trials {
         row.clear();
-        let cached = match (&columns, t.state) {
-            (Some(columns), TrialState::Complete | TrialState::Pruned) => {
+        let cached = match (&columns, m.finished) {
+            (Some(columns), true) => {
                 for column in columns {
-                    match column.and_then(|c| c.get(t.number).copied().flatten()) {
+                    match column.and_then(|c| c.get(m.number).copied().flatten()) {
                         Some(v) => row.push(v),
                         None => break,
                     }
@@ -517,6 +547,7 @@ fn observations(
                 true
             }
             _ => {
+                let t = m.trial;
                 // Only running trials can have a recorded relative sample; don't build one
                 // otherwise.
                 let recorded =
@@ -536,7 +567,7 @@ fn observations(
                 o.push(v);
             }
             numbers = numbers.filter(|_| cached).map(|mut n| {
-                n.push(t.number);
+                n.push(m.number);
                 n
             });
         }
@@ -761,17 +792,13 @@ mod tests {
         let mut cache = ValueCache::default();
         let check = |trials: &[Arc<FrozenTrial>], cache: &mut ValueCache| {
             assert!(cache.update(trials));
-            let group: Vec<&FrozenTrial> = trials.iter().map(Arc::as_ref).collect();
+            let group: Vec<Member> = trials.iter().map(|t| Member::of(t)).collect();
             for space in spaces {
                 let names = space.iter().map(|(k, _)| *k).collect::<Vec<_>>();
                 let (obs, numbers) = observations(&group, space, Some(cache));
                 assert_eq!(obs, observations(&group, space, None).0, "{names:?}");
                 // With only finished trials observed, the cached orders are the sorted ones.
-                let finished: Vec<&FrozenTrial> = group
-                    .iter()
-                    .copied()
-                    .filter(|t| matches!(t.state, TrialState::Complete | TrialState::Pruned))
-                    .collect();
+                let finished: Vec<Member> = group.iter().copied().filter(|m| m.finished).collect();
                 let (obs, numbers) = match numbers {
                     Some(n) => (obs, n),
                     None => {
