@@ -109,9 +109,14 @@ pub struct TpeSampler {
     split_cache: Mutex<Option<CachedSplit>>,
 }
 
-/// A split kept by [`TpeSampler::split`]: its key, and the "below" and "above" trials as
-/// (number, finished).
-type CachedSplit = (SplitKey, Vec<(usize, bool)>, Vec<(usize, bool)>);
+/// A split kept by [`TpeSampler::split`].
+#[derive(Debug)]
+struct CachedSplit {
+    key: SplitKey,
+    /// The "below" and "above" trials as (number, finished).
+    below: Vec<(usize, bool)>,
+    above: Vec<(usize, bool)>,
+}
 
 /// A trial of a "below" or "above" group: its number and whether it was finished (complete or
 /// pruned) in the history split, so that gathering observations from the value cache need not
@@ -382,26 +387,13 @@ impl TpeSampler {
             running,
             number: trial.number,
         };
-        // The same key means the same states: trials only get added and finish.
-        let by_number = |members: &[(usize, bool)]| {
-            members
-                .iter()
-                .filter_map(|&(number, finished)| {
-                    let trial = ctx.trials.get(number).map(Arc::as_ref)?;
-                    Some(Member {
-                        number,
-                        finished,
-                        trial,
-                    })
-                })
-                .collect()
-        };
         let mut cache = self.split_cache.lock().unwrap_or_else(|e| e.into_inner());
-        if let Some((k, below, above)) = cache.as_ref()
-            && *k == key
+        if let Some(c) = cache.as_ref()
+            && c.key == key
             && by_index
         {
-            return (by_number(below), by_number(above));
+            // The same key means the same states: trials only get added and finish.
+            return (self.members(ctx, &c.below), self.members(ctx, &c.above));
         }
         let trials: Vec<&FrozenTrial> = ctx
             .trials
@@ -417,8 +409,26 @@ impl TpeSampler {
         let members = |v: &[&'a FrozenTrial]| v.iter().map(|t| Member::of(t)).collect::<Vec<_>>();
         let (below, above) = (members(&below), members(&above));
         let kept = |v: &[Member]| v.iter().map(|m| (m.number, m.finished)).collect();
-        *cache = by_index.then(|| (key, kept(&below), kept(&above)));
+        *cache = by_index.then(|| CachedSplit {
+            key,
+            below: kept(&below),
+            above: kept(&above),
+        });
         (below, above)
+    }
+
+    /// The members of a cached group, in the history `ctx`.
+    fn members<'a>(&self, ctx: &Context<'a>, kept: &[(usize, bool)]) -> Vec<Member<'a>> {
+        kept.iter()
+            .filter_map(|&(number, finished)| {
+                let trial = ctx.trials.get(number).map(Arc::as_ref)?;
+                Some(Member {
+                    number,
+                    finished,
+                    trial,
+                })
+            })
+            .collect()
     }
 
     /// One TPE suggestion for `space`, jointly.
@@ -752,6 +762,71 @@ pub fn relative_params_attrs(
 mod tests {
     use super::*;
     use crate::distributions::{FloatDistribution, IntDistribution};
+
+    /// The split kept for a trial follows the history: the same when only the sampled trial's
+    /// record changes (it gets parameters), renewed when another trial finishes; always what
+    /// splitting afresh gives.
+    #[test]
+    fn cached_split_follows_the_history() {
+        let sampler = TpeSampler::new(TpeOptions {
+            seed: Some(1),
+            constant_liar: true,
+            ..TpeOptions::default()
+        });
+        let make = |i: usize, state: TrialState, value: f64, param: bool| {
+            let mut t = FrozenTrial::new(i, i, state);
+            if state == TrialState::Complete {
+                t.values = Some(vec![value]);
+            }
+            if param {
+                t.params.insert("x".to_owned(), value);
+            }
+            Arc::new(t)
+        };
+        let mut trials: Vec<Arc<FrozenTrial>> = (0..40)
+            .map(|i| {
+                let state = if i % 9 == 4 {
+                    TrialState::Running
+                } else {
+                    TrialState::Complete
+                };
+                make(i, state, ((i * 17) % 13) as f64, true)
+            })
+            .collect();
+        let me = 39;
+        let check = |trials: &[Arc<FrozenTrial>]| {
+            let ctx = Context {
+                direction: Direction::Minimize,
+                trials,
+            };
+            let numbers = |v: &[Member]| v.iter().map(|m| m.number).collect::<Vec<_>>();
+            let (below, above) = sampler.split(&ctx, &trials[me]);
+            let pool: Vec<&FrozenTrial> = trials
+                .iter()
+                .map(Arc::as_ref)
+                .filter(|t| t.state != TrialState::Running || t.number != me)
+                .collect();
+            let finished = pool
+                .iter()
+                .filter(|t| t.state != TrialState::Running)
+                .count();
+            let (b, a) = split_trials(&pool, default_gamma(finished), Direction::Minimize);
+            let fresh = |v: &[&FrozenTrial]| v.iter().map(|t| t.number).collect::<Vec<_>>();
+            assert_eq!((numbers(&below), numbers(&above)), (fresh(&b), fresh(&a)));
+            for m in below.iter().chain(&above) {
+                assert_eq!(m.finished, m.trial.state != TrialState::Running);
+            }
+        };
+        check(&trials);
+        check(&trials);
+        trials[me] = make(me, TrialState::Running, 0.0, false);
+        check(&trials);
+        trials[13] = make(13, TrialState::Complete, -1.0, true);
+        check(&trials);
+        trials[22] = make(22, TrialState::Complete, -2.0, true);
+        trials.push(make(40, TrialState::Complete, 0.5, true));
+        check(&trials);
+    }
 
     /// The selection picks what a stable sort puts first, ties by position, for every k.
     #[test]
