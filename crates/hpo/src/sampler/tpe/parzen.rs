@@ -5,6 +5,7 @@
 use rand::RngExt;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
+use super::density::Density;
 use super::truncnorm;
 use crate::distributions::{Distribution, NumericSpace};
 
@@ -61,21 +62,8 @@ pub struct ParzenEstimator {
     pub weights: Vec<f64>,
     /// Per parameter, in the search space's order, its kernels.
     pub kernels: Vec<Kernels>,
-    /// Whether the last kernel is the prior (wide enough that no point is far from it).
-    has_prior: bool,
-    /// Per parameter, for stepped numeric ones, its distinct kernels (see [`KernelKinds`]).
-    kinds: Vec<Option<KernelKinds>>,
-}
-
-/// The distinct (centre, bandwidth) pairs among a stepped parameter's kernels: many
-/// observations share a grid value and a bandwidth, and a grid cell's probability under each
-/// distinct pair is computed once (as Optuna does).
-#[derive(Debug, Clone, PartialEq)]
-struct KernelKinds {
-    /// (centre, bandwidth, ln mass) of each distinct kernel.
-    kinds: Vec<(f64, f64, f64)>,
-    /// Per kernel, the index of its kind.
-    kind_of: Vec<usize>,
+    /// The kernels laid out for [`ParzenEstimator::log_pdf`].
+    density: Density,
 }
 
 impl ParzenEstimator {
@@ -87,6 +75,21 @@ impl ParzenEstimator {
         obs_weights: &[f64],
         opts: &ParzenOptions,
     ) -> Self {
+        Self::with_order_hints(observations, space, obs_weights, opts, Vec::new())
+    }
+
+    /// As [`ParzenEstimator::new`], given for some parameters a candidate for the order of
+    /// their observations' centres (`hints[p]`, as a sampler may keep across suggestions).
+    /// A hint is checked, and if it is not that order the centres are sorted, so the result is
+    /// the same either way.
+    pub(crate) fn with_order_hints(
+        observations: &[Vec<f64>],
+        space: &[&Distribution],
+        obs_weights: &[f64],
+        opts: &ParzenOptions,
+        mut hints: Vec<Option<Vec<usize>>>,
+    ) -> Self {
+        hints.resize(space.len(), None);
         let n = obs_weights.len();
         // Without observations only the prior is left, whatever the options say.
         let prior = opts.consider_prior || n == 0;
@@ -100,25 +103,14 @@ impl ParzenEstimator {
         for w in &mut weights {
             *w /= total;
         }
-        let (kernels, kinds) = space
+        let (kernels, by_centre): (Vec<Kernels>, Vec<Option<ByCentre>>) = space
             .iter()
             .zip(observations)
-            .map(|(d, obs)| match d.numeric_space() {
+            .zip(hints)
+            .map(|((d, obs), hint)| match d.numeric_space() {
                 Some(s) => {
-                    let (kernels, order) = numeric_kernels(s, obs, prior, opts);
-                    let kinds = match (&kernels, s.step) {
-                        (
-                            Kernels::Numeric {
-                                mu,
-                                sigma,
-                                log_mass,
-                                ..
-                            },
-                            Some(_),
-                        ) => Some(kernel_kinds(mu, sigma, log_mass, &order)),
-                        _ => None,
-                    };
-                    (kernels, kinds)
+                    let (kernels, by_centre) = numeric_kernels(s, obs, hint, prior, opts);
+                    (kernels, Some(by_centre))
                 }
                 None => {
                     let Distribution::Categorical(c) = d else {
@@ -128,11 +120,11 @@ impl ParzenEstimator {
                 }
             })
             .unzip();
+        let density = Density::new(&weights, &kernels, by_centre, prior);
         Self {
             weights,
             kernels,
-            has_prior: prior,
-            kinds,
+            density,
         }
     }
 
@@ -191,199 +183,8 @@ impl ParzenEstimator {
     /// log-scaled parameter's density is taken in the log space (no Jacobian), and a stepped
     /// one's is the probability of its grid cell.
     pub fn log_pdf(&self, points: &[Vec<f64>]) -> Vec<f64> {
-        let nk = self.weights.len();
-        // acc[i * nk + k]: ln(weight_k · kernel_k(point_i)).
-        let log_weights: Vec<f64> = self.weights.iter().map(|w| w.ln()).collect();
-        let mut acc: Vec<f64> = Vec::with_capacity(points.len() * nk);
-        for _ in points {
-            acc.extend_from_slice(&log_weights);
-        }
-        for (p, kern) in self.kernels.iter().enumerate() {
-            match kern {
-                Kernels::Categorical { weights } => {
-                    // ln weights[k][c], per choice c, computed once.
-                    let n_choices = weights.first().map_or(0, Vec::len);
-                    let by_choice: Vec<Vec<f64>> = (0..n_choices)
-                        .map(|c| weights.iter().map(|row| row[c].ln()).collect())
-                        .collect();
-                    for (i, x) in points.iter().enumerate() {
-                        let column = &by_choice[(x[p] as usize).min(n_choices - 1)];
-                        for (a, b) in acc[i * nk..(i + 1) * nk].iter_mut().zip(column) {
-                            *a += b;
-                        }
-                    }
-                }
-                Kernels::Numeric {
-                    space,
-                    mu,
-                    sigma,
-                    log_mass,
-                } => match space.step {
-                    None => {
-                        // Per kernel: −ln σ − ln mass − ln √(2π), then −z²/2 per point.
-                        // Most bandwidths are the magic-clip minimum: ln σ of a repeated σ
-                        // is the previous one.
-                        let mut last = (f64::NAN, f64::NAN);
-                        let c: Vec<f64> = (0..nk)
-                            .map(|k| {
-                                if sigma[k] != last.0 {
-                                    last = (sigma[k], sigma[k].ln());
-                                }
-                                truncnorm::ln_pdf(0.0) - last.1 - log_mass[k]
-                            })
-                            .collect();
-                        let inv: Vec<f64> = sigma.iter().map(|s| 1.0 / s).collect();
-                        for (i, x) in points.iter().enumerate() {
-                            let t = space.transform(x[p]);
-                            let row = &mut acc[i * nk..(i + 1) * nk];
-                            for k in 0..nk {
-                                let z = (t - mu[k]) * inv[k];
-                                row[k] += c[k] - 0.5 * z * z;
-                            }
-                        }
-                    }
-                    Some(step) => {
-                        // The probability of the cell [x − step/2, x + step/2]. Candidates
-                        // repeat grid values and kernels repeat (centre, bandwidth) pairs, so
-                        // each distinct pair of them is computed once (as Optuna does).
-                        let Some(KernelKinds { kinds, kind_of }) = &self.kinds[p] else {
-                            unreachable!("stepped parameters have their kinds")
-                        };
-                        // Alone (one parameter) and beside the prior, a kind's term can be
-                        // shown negligible without its error functions (see `negligible`).
-                        let bound = (self.has_prior && self.kernels.len() == 1)
-                            .then(|| ln_weight_per_kind(&log_weights, kinds.len(), kind_of));
-                        let prior_kind = kind_of[nk - 1];
-                        let mut cache: Vec<(f64, Vec<f64>)> = Vec::new();
-                        for (i, x) in points.iter().enumerate() {
-                            let v = x[p];
-                            let idx = match cache.iter().position(|(u, _)| *u == v) {
-                                Some(j) => j,
-                                None => {
-                                    let (l, r) = if space.log {
-                                        ((v - step / 2.0).ln(), (v + step / 2.0).ln())
-                                    } else {
-                                        (v - step / 2.0, v + step / 2.0)
-                                    };
-                                    let term = |&(m, s, lm): &(f64, f64, f64)| {
-                                        let (a, b) = ((l - m) / s, (r - m) / s);
-                                        // A cell 40 bandwidths out has mass below e⁻⁸⁰⁰:
-                                        // beside the prior kernel's share it is nothing.
-                                        if self.has_prior && (a > 40.0 || b < -40.0) {
-                                            f64::NEG_INFINITY
-                                        } else {
-                                            truncnorm::log_gauss_mass(a, b) - lm
-                                        }
-                                    };
-                                    let row = match &bound {
-                                        None => kinds.iter().map(term).collect(),
-                                        Some(ln_w) => {
-                                            // The prior kernel's term, exactly as the sum below
-                                            // computes it: the largest term is at least this.
-                                            let prior = term(&kinds[prior_kind]);
-                                            let floor = log_weights[nk - 1] + prior;
-                                            kinds
-                                                .iter()
-                                                .zip(ln_w)
-                                                .enumerate()
-                                                .map(|(j, (kind, &w))| {
-                                                    if j == prior_kind {
-                                                        prior
-                                                    } else if negligible(kind, w, l, r, floor) {
-                                                        f64::NEG_INFINITY
-                                                    } else {
-                                                        term(kind)
-                                                    }
-                                                })
-                                                .collect()
-                                        }
-                                    };
-                                    cache.push((v, row));
-                                    cache.len() - 1
-                                }
-                            };
-                            let per_kind = &cache[idx].1;
-                            for (a, &kind) in acc[i * nk..(i + 1) * nk].iter_mut().zip(kind_of) {
-                                *a += per_kind[kind];
-                            }
-                        }
-                    }
-                },
-            }
-        }
-        acc.chunks(nk.max(1))
-            .map(|row| {
-                let m = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-                if m == f64::NEG_INFINITY {
-                    return m;
-                }
-                // A term below e⁻³⁷ (1e-16) of the largest is under its rounding error.
-                let sum: f64 = row
-                    .iter()
-                    .map(|v| v - m)
-                    .filter(|d| *d > -37.0)
-                    .map(f64::exp)
-                    .sum();
-                m + sum.ln()
-            })
-            .collect()
+        self.density.log_pdf(points)
     }
-}
-
-/// The largest ln weight among the kernels of each kind.
-fn ln_weight_per_kind(log_weights: &[f64], n_kinds: usize, kind_of: &[usize]) -> Vec<f64> {
-    let mut best = vec![f64::NEG_INFINITY; n_kinds];
-    for (&w, &kind) in log_weights.iter().zip(kind_of) {
-        best[kind] = best[kind].max(w);
-    }
-    best
-}
-
-/// Whether the term of a kind (centre m, bandwidth s, ln mass lm, largest ln weight `ln_w`) at
-/// the cell [l, r] is surely dropped by the log-sum-exp of [`ParzenEstimator::log_pdf`], which
-/// keeps only terms within 37 of the largest, given a term `floor` that the largest is at
-/// least. For a cell at least one bandwidth from the centre, Φ's tail beyond z ≥ 1 is below
-/// φ(z)/z ≤ φ(z) (Mills' ratio), so the cell's ln mass is below −z²/2 − ln √(2π). Dropping such
-/// a term (as −∞) changes no bit of the result: it was neither kept nor the largest.
-fn negligible(&(m, s, lm): &(f64, f64, f64), ln_w: f64, l: f64, r: f64, floor: f64) -> bool {
-    let (a, b) = ((l - m) / s, (r - m) / s);
-    let z = if a >= 1.0 {
-        a
-    } else if b <= -1.0 {
-        -b
-    } else {
-        return false;
-    };
-    // A margin far above the rounding errors of the terms and of their difference.
-    ln_w - 0.5 * z * z - truncnorm::LN_SQRT_2PI - lm < floor - 37.0 - 1e-3
-}
-
-/// Groups kernels with equal centre and bandwidth, given the observations' kernels in the order
-/// of their centres (`order`, from [`sorted_order`]); the prior kernel, if any, is the last one
-/// and not in `order`. Equal pairs have equal masses, so which member's is kept does not matter.
-fn kernel_kinds(mu: &[f64], sigma: &[f64], log_mass: &[f64], order: &[usize]) -> KernelKinds {
-    let mut kinds: Vec<(f64, f64, f64)> = Vec::new();
-    let mut kind_of = vec![0; mu.len()];
-    // The kinds of the current run of equal centres start here.
-    let mut run = 0;
-    for &k in order {
-        if kinds.get(run).is_some_and(|&(m, _, _)| m != mu[k]) {
-            run = kinds.len();
-        }
-        kind_of[k] = match kinds[run..].iter().position(|&(_, s, _)| s == sigma[k]) {
-            Some(j) => run + j,
-            None => {
-                kinds.push((mu[k], sigma[k], log_mass[k]));
-                kinds.len() - 1
-            }
-        };
-    }
-    if mu.len() > order.len() {
-        let prior = mu.len() - 1;
-        kinds.push((mu[prior], sigma[prior], log_mass[prior]));
-        kind_of[prior] = kinds.len() - 1;
-    }
-    KernelKinds { kinds, kind_of }
 }
 
 /// The indices of `values` in ascending order (`total_cmp`), equal values by index: what a
@@ -404,31 +205,68 @@ fn sorted_order(values: &[f64]) -> Vec<usize> {
     keyed.into_iter().map(|(_, i)| i).collect()
 }
 
-/// The kernels of a numeric parameter, and the order of the observations' centres.
+/// Whether `order` is what [`sorted_order`] gives for `values`: as long, and strictly
+/// ascending in (value, index), which also makes it a permutation (an index repeated would
+/// repeat its pair).
+fn is_sorted_order(values: &[f64], order: &[usize]) -> bool {
+    order.len() == values.len()
+        && order.iter().all(|&i| i < values.len())
+        && order
+            .windows(2)
+            .all(|w| match values[w[0]].total_cmp(&values[w[1]]) {
+                std::cmp::Ordering::Less => true,
+                std::cmp::Ordering::Equal => w[0] < w[1],
+                std::cmp::Ordering::Greater => false,
+            })
+}
+
+/// A numeric parameter's kernels of observations in the order of their centres (the prior, if
+/// any, not among them), as the one-parameter evaluation walks them.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct ByCentre {
+    /// The kernels' indices: `order[j]` has the j-th smallest centre (equal ones by index).
+    pub(super) order: Vec<usize>,
+    /// Their centres, ascending.
+    pub(super) mu: Vec<f64>,
+    /// Their bandwidths.
+    pub(super) sigma: Vec<f64>,
+    /// Their ln masses on the sampling interval.
+    pub(super) log_mass: Vec<f64>,
+}
+
+/// The kernels of a numeric parameter, and the same kernels (but the prior) by centre; `hint`:
+/// perhaps the order of the centres.
 fn numeric_kernels(
     space: NumericSpace,
     obs: &[f64],
+    hint: Option<Vec<usize>>,
     prior: bool,
     opts: &ParzenOptions,
-) -> (Kernels, Vec<usize>) {
+) -> (Kernels, ByCentre) {
     let (lo, hi) = (space.adapted_low(), space.adapted_high());
+    let log_mass_of = |m: f64, s: f64| truncnorm::log_gauss_mass((lo - m) / s, (hi - m) / s);
     let mut mu: Vec<f64> = obs.iter().map(|&v| space.transform(v)).collect();
     let n = mu.len();
+    let order = match hint {
+        Some(order) if is_sorted_order(&mu, &order) => order,
+        _ => sorted_order(&mu),
+    };
     let mut sigma = vec![0.0; n];
-    let order = sorted_order(&mu);
+    let mut log_mass = vec![0.0; n];
+    // Room for the prior, which the one-parameter evaluation appends.
+    let mut by_centre = ByCentre {
+        mu: Vec::with_capacity(n + 1),
+        sigma: Vec::with_capacity(n + 1),
+        log_mass: Vec::with_capacity(n + 1),
+        order,
+    };
     if n > 0 {
         // Bandwidth: the larger gap to the neighbouring centres (or interval ends), sorted.
         let mut ext = Vec::with_capacity(n + 2);
         ext.push(lo);
-        ext.extend(order.iter().map(|&i| mu[i]));
+        ext.extend(by_centre.order.iter().map(|&i| mu[i]));
         ext.push(hi);
-        let mut sorted: Vec<f64> = (1..=n)
-            .map(|j| (ext[j] - ext[j - 1]).max(ext[j + 1] - ext[j]))
-            .collect();
-        if !opts.consider_endpoints && ext.len() >= 4 {
-            sorted[0] = ext[2] - ext[1];
-            sorted[n - 1] = ext[n] - ext[n - 1];
-        }
+        let gap = |j: usize| (ext[j] - ext[j - 1]).max(ext[j + 1] - ext[j]);
         let max_sigma = hi - lo;
         let min_sigma = if opts.consider_magic_clip {
             let kernels = n + usize::from(prior);
@@ -436,26 +274,34 @@ fn numeric_kernels(
         } else {
             1e-12
         };
-        for (j, &i) in order.iter().enumerate() {
-            sigma[i] = sorted[j].clamp(min_sigma, max_sigma);
+        let ends = !opts.consider_endpoints && n >= 2;
+        for (j, &k) in by_centre.order.iter().enumerate() {
+            let raw = match j {
+                0 if ends => ext[2] - ext[1],
+                _ if ends && j == n - 1 => ext[n] - ext[n - 1],
+                _ => gap(j + 1),
+            };
+            let (m, s) = (ext[j + 1], raw.clamp(min_sigma, max_sigma));
+            let lm = log_mass_of(m, s);
+            (sigma[k], log_mass[k]) = (s, lm);
+            by_centre.mu.push(m);
+            by_centre.sigma.push(s);
+            by_centre.log_mass.push(lm);
         }
     }
     if prior {
-        mu.push(0.5 * (lo + hi));
-        sigma.push(hi - lo);
+        let (m, s) = (0.5 * (lo + hi), hi - lo);
+        mu.push(m);
+        sigma.push(s);
+        log_mass.push(log_mass_of(m, s));
     }
-    let log_mass = mu
-        .iter()
-        .zip(&sigma)
-        .map(|(m, s)| truncnorm::log_gauss_mass((lo - m) / s, (hi - m) / s))
-        .collect();
     let kernels = Kernels::Numeric {
         space,
         mu,
         sigma,
         log_mass,
     };
-    (kernels, order)
+    (kernels, by_centre)
 }
 
 fn categorical_kernels(
@@ -506,9 +352,10 @@ mod tests {
         CategoricalDistribution, Choice, FloatDistribution, IntDistribution,
     };
 
-    /// The straightforward evaluation that [`ParzenEstimator::log_pdf`] speeds up (kinds found
-    /// per call, every cell's mass computed): the oracle its results must equal bit for bit.
-    fn plain_log_pdf(pe: &ParzenEstimator, points: &[Vec<f64>]) -> Vec<f64> {
+    /// The straightforward evaluation that [`ParzenEstimator::log_pdf`] speeds up (every
+    /// kernel's term computed, kinds found per call, libm's exp, a sequential sum): the oracle
+    /// its results must agree with. `has_prior`: whether the last kernel is the prior.
+    fn plain_log_pdf(pe: &ParzenEstimator, points: &[Vec<f64>], has_prior: bool) -> Vec<f64> {
         let nk = pe.weights.len();
         // acc[i * nk + k]: ln(weight_k · kernel_k(point_i)).
         let log_weights: Vec<f64> = pe.weights.iter().map(|w| w.ln()).collect();
@@ -574,7 +421,7 @@ mod tests {
                                             let (a, b) = ((l - m) / s, (r - m) / s);
                                             // A cell 40 bandwidths out has mass below e⁻⁸⁰⁰:
                                             // beside the prior kernel's share it is nothing.
-                                            if pe.has_prior && (a > 40.0 || b < -40.0) {
+                                            if has_prior && (a > 40.0 || b < -40.0) {
                                                 f64::NEG_INFINITY
                                             } else {
                                                 truncnorm::log_gauss_mass(a, b) - lm
@@ -662,17 +509,58 @@ mod tests {
             .collect()
     }
 
-    /// The fast paths (kinds kept from construction, cells shown negligible beside the prior
-    /// left out) give exactly the plain evaluation's bits, alone and jointly, for small and
-    /// large histories, clustered observations, and without the prior.
+    /// A hint is taken only if it is exactly the sorted order; a wrong one, a repeated index,
+    /// ties out of index order or a short one are refused, and the estimator comes out the
+    /// same with a good hint, a bad one or none.
     #[test]
-    fn log_pdf_equals_the_plain_evaluation_bit_for_bit() {
+    fn order_hints_are_checked() {
+        let v = [0.5, 0.1, 0.5, -0.0, 0.0];
+        let good = sorted_order(&v);
+        assert_eq!(good, vec![3, 4, 1, 0, 2]);
+        assert!(is_sorted_order(&v, &good));
+        for bad in [
+            vec![3, 4, 1, 2, 0],
+            vec![4, 3, 1, 0, 2],
+            vec![3, 4, 1, 0, 0],
+            vec![3, 4, 1, 0],
+            vec![3, 4, 1, 0, 7],
+        ] {
+            assert!(!is_sorted_order(&v, &bad), "{bad:?}");
+        }
+        let d = Distribution::Float(FloatDistribution::new("x", -1.0, 1.0, false, None).unwrap());
+        let obs = vec![v.to_vec()];
+        let w = vec![1.0; v.len()];
+        let opts = ParzenOptions::default();
+        let plain = ParzenEstimator::new(&obs, &[&d], &w, &opts);
+        for hint in [good, vec![0, 1, 2, 3, 4]] {
+            let hinted =
+                ParzenEstimator::with_order_hints(&obs, &[&d], &w, &opts, vec![Some(hint)]);
+            assert_eq!(hinted, plain);
+        }
+    }
+
+    /// The fast evaluation (kernels laid out per parameter, far ones left out unseen, its own
+    /// exp and summation order) agrees with the plain one to 1e-12 (relative, absolute below
+    /// 1), alone and jointly (all parameters, only stepped ones, none stepped), for small and
+    /// large histories, clustered observations, without the prior and without the magic clip
+    /// (bandwidths down to 1e-12 of the range), at points drawn from the estimator and across
+    /// the whole space.
+    #[test]
+    fn log_pdf_is_the_plain_evaluation_to_1e_12() {
         let spaces = spaces();
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
+        let variants = [
+            (false, true, true),
+            (true, true, true),
+            (false, false, true),
+            (true, true, false),
+            (false, false, false),
+        ];
         for n in [0, 1, 3, 30, 1000] {
-            for (clustered, consider_prior) in [(false, true), (true, true), (false, false)] {
+            for (clustered, consider_prior, consider_magic_clip) in variants {
                 let opts = ParzenOptions {
                     consider_prior,
+                    consider_magic_clip,
                     ..ParzenOptions::default()
                 };
                 let obs: Vec<Vec<f64>> = spaces
@@ -689,24 +577,32 @@ mod tests {
                     })
                     .collect();
                 let weights = crate::sampler::tpe::default_weights(n);
+                let has_prior = consider_prior || n == 0;
                 let mut check = |pe: &ParzenEstimator, dims: &[&Distribution]| {
                     let mut points = pe.sample(&mut rng, 24);
-                    points.push(dims.iter().map(|d| draws(d, &mut rng, 1)[0]).collect());
-                    let (fast, plain) = (pe.log_pdf(&points), plain_log_pdf(pe, &points));
-                    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                    assert_eq!(
-                        bits(&fast),
-                        bits(&plain),
-                        "n {n}, {} parameters",
-                        dims.len()
-                    );
+                    for _ in 0..8 {
+                        points.push(dims.iter().map(|d| draws(d, &mut rng, 1)[0]).collect());
+                    }
+                    let fast = pe.log_pdf(&points);
+                    let plain = plain_log_pdf(pe, &points, has_prior);
+                    for (a, b) in fast.iter().zip(&plain) {
+                        assert!(
+                            a == b || (a - b).abs() <= 1e-12 * b.abs().max(1.0),
+                            "n {n}, {} parameters, prior {consider_prior}, clip \
+                             {consider_magic_clip}: {a} vs {b}",
+                            dims.len()
+                        );
+                    }
                 };
                 for (d, o) in spaces.iter().zip(&obs) {
                     let pe = ParzenEstimator::new(std::slice::from_ref(o), &[d], &weights, &opts);
                     check(&pe, &[d]);
                 }
-                let all: Vec<&Distribution> = spaces.iter().collect();
-                check(&ParzenEstimator::new(&obs, &all, &weights, &opts), &all);
+                for subset in [&[0, 1, 2, 3, 4, 5, 6][..], &[2, 3, 4, 5], &[0, 1, 6]] {
+                    let dims: Vec<&Distribution> = subset.iter().map(|&j| &spaces[j]).collect();
+                    let o: Vec<Vec<f64>> = subset.iter().map(|&j| obs[j].clone()).collect();
+                    check(&ParzenEstimator::new(&o, &dims, &weights, &opts), &dims);
+                }
             }
         }
     }
