@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{p, png_size, run_cli};
+use common::{p, png_size, run_cli, train_tiny};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -78,28 +78,8 @@ fn report_tables_match_eval_and_reruns_are_identical() {
         p(&obstacles),
     ])
     .unwrap();
-    let config = d.join("tiny.toml");
-    std::fs::write(
-        &config,
-        "n_envs = 4\nn_steps = 64\nbatch_size = 128\nn_epochs = 2\n",
-    )
-    .unwrap();
     let run = d.join("run");
-    run_cli(&[
-        "train",
-        "--steps",
-        "512",
-        "--config",
-        p(&config),
-        "--out",
-        p(&run),
-        "--eval-freq",
-        "256",
-        "--eval-episodes",
-        "4",
-        "--quiet",
-    ])
-    .unwrap();
+    train_tiny(d, &run);
 
     let sets = format!("{},{}", p(&plain), p(&obstacles));
     let report = |out: &Path| {

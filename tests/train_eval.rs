@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{assert_png, p, run_cli};
+use common::{assert_png, p, run_cli, train_tiny};
 
 #[test]
 fn train_writes_a_run_that_eval_and_resume_accept() {
@@ -11,27 +11,7 @@ fn train_writes_a_run_that_eval_and_resume_accept() {
     let run = dir.path().join("run");
     let set = dir.path().join("set.json");
     let episodes = dir.path().join("episodes.csv");
-    let small = dir.path().join("small.toml");
-    std::fs::write(
-        &small,
-        "n_envs = 4\nn_steps = 64\nbatch_size = 128\nn_epochs = 2\n",
-    )
-    .unwrap();
-    let out = run_cli(&[
-        "train",
-        "--steps",
-        "512",
-        "--config",
-        p(&small),
-        "--out",
-        p(&run),
-        "--eval-freq",
-        "256",
-        "--eval-episodes",
-        "4",
-        "--quiet",
-    ])
-    .unwrap();
+    let out = train_tiny(dir.path(), &run);
     assert!(out.contains("trained 512 steps"), "{out}");
     for f in [
         "config.toml",

@@ -14,6 +14,32 @@ pub fn run_cli(args: &[&str]) -> anyhow::Result<String> {
     Ok(String::from_utf8(out)?)
 }
 
+/// Trains a tiny footstep2d policy (512 steps, 4 environments, evaluations every 256 steps)
+/// into `run`, its configuration file beside it in `dir`; returns what `train` printed.
+pub fn train_tiny(dir: &Path, run: &Path) -> String {
+    let small = dir.join("small.toml");
+    std::fs::write(
+        &small,
+        "n_envs = 4\nn_steps = 64\nbatch_size = 128\nn_epochs = 2\n",
+    )
+    .unwrap();
+    run_cli(&[
+        "train",
+        "--steps",
+        "512",
+        "--config",
+        p(&small),
+        "--out",
+        p(run),
+        "--eval-freq",
+        "256",
+        "--eval-episodes",
+        "4",
+        "--quiet",
+    ])
+    .unwrap()
+}
+
 /// The path as a command-line argument.
 pub fn p(path: &Path) -> &str {
     path.to_str().unwrap()

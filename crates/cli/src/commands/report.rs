@@ -271,12 +271,12 @@ fn load_approaches(args: &Args) -> anyhow::Result<Vec<Approach>> {
     for path in &args.policies {
         let dir = policy_dir(path)?;
         let (policy, meta, obstacles) = load_footstep_policy(&dir)?;
-        let trained_in = EnvName::Footstep3d.name();
-        let trained_in = if meta.env.name == trained_in {
-            trained_in
-        } else {
-            EnvName::Footstep2d.name()
-        };
+        // `load_footstep_policy` accepted only footstep policies: one of the two.
+        let trained_in = [EnvName::Footstep3d, EnvName::Footstep2d]
+            .map(EnvName::name)
+            .into_iter()
+            .find(|name| *name == meta.env.name)
+            .unwrap_or(EnvName::Footstep2d.name());
         approaches.push(Approach {
             label: dir.display().to_string(),
             description: format!(
