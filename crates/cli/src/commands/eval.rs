@@ -136,11 +136,17 @@ impl RunArgs {
         Ok((policy, obstacles, dir.display().to_string(), meta.env.name))
     }
 
-    /// The environment to run in: `--env`, else `default`.
-    pub fn env_name<'a>(&self, default: &'a str) -> &'a str {
-        match self.env {
-            Some(env) => env.name(),
-            None => default,
+    /// How to run: in `--env`, else in `default_env`, with these task options and limits.
+    pub fn setting<'a>(&self, default_env: &'a str, obstacles: bool) -> Setting<'a> {
+        Setting {
+            env: match self.env {
+                Some(env) => env.name(),
+                None => default_env,
+            },
+            obstacles,
+            noise: self.noise,
+            seed: self.seed,
+            max_steps: self.max_steps,
         }
     }
 }
@@ -172,14 +178,8 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
                 (Box::new(controller), obstacles, label, "footstep2d".into())
             }
         };
-    let env_name = run.env_name(&trained_in);
-    let setting = Setting {
-        env: env_name,
-        obstacles,
-        noise: run.noise,
-        seed: run.seed,
-        max_steps: run.max_steps,
-    };
+    let setting = run.setting(&trained_in, obstacles);
+    let env_name = setting.env;
     let results = evaluate(&set, &setting, controller.as_mut())?;
     let summary = Summary::new(&results);
     let label = format!(

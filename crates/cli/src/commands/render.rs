@@ -194,14 +194,8 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
         (_, Some(b)) => b,
         (None, None) => unreachable!("one controller was built above"),
     };
-    let env_name = run.env_name(&trained_in);
-    let setting = Setting {
-        env: env_name,
-        obstacles,
-        noise: run.noise,
-        seed: run.seed,
-        max_steps: run.max_steps,
-    };
+    let setting = run.setting(&trained_in, obstacles);
+    let env_name = setting.env;
     let (feet, poses, outcome) = trace_in(&setting, &set, args.index, controller)?;
     let steps = poses.len() - 1;
     let trace = EpisodeTrace {
