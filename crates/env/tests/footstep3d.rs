@@ -88,7 +88,7 @@ fn same_seed_gives_bitwise_equal_episodes() {
 fn a_robot_too_weak_to_stand_falls_and_the_episode_ends() {
     let mut config = Footstep3dConfig::new(false, false);
     config.randomisation = DomainRandomisation {
-        servo_gain_scale: Some([0.02, 0.02]),
+        servo_gain_scale: Some([0.05, 0.05]),
         ..Default::default()
     };
     let (mut env, mut obs) = env(config);
@@ -147,7 +147,6 @@ fn touching_the_ball_ends_the_episode_only_when_asked() {
 }
 
 #[test]
-#[ignore = "known failure: the open-loop walk drifts in yaw and falls within a few steps (issue 7)"]
 fn a_scripted_walker_reaches_a_near_goal() {
     let (mut env, mut obs) = env(Footstep3dConfig::new(false, false));
     let goal = Pose2::new(0.3, 0.1, 0.2);
@@ -155,10 +154,10 @@ fn a_scripted_walker_reaches_a_near_goal() {
     let mut outcome = None;
     for _ in 0..40 {
         // Half the goal's offset in the robot frame per single step, as a fraction of the
-        // step limits.
+        // step limits, and at most half the limits (full forward steps fall, see walking3d.rs).
         let rel = env.pose().to_local(&goal);
         let a = [rel.x / 0.156, rel.y / 0.103, rel.theta / 0.764]
-            .map(|v| (0.5 * v).clamp(-1.0, 1.0) as f32);
+            .map(|v| (0.5 * v).clamp(-0.5, 0.5) as f32);
         let t = env
             .step(&[a[0], a[1], a[2], a[0], a[1], a[2]], &mut obs)
             .unwrap();

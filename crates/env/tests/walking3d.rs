@@ -1,20 +1,35 @@
-//! The open-loop walking engine walks the simulated robot (issue 7's must-show): 20 cycles
-//! each forward at half the maximum step, turning and sideways, without falling.
+//! The open-loop walking engine walks the simulated robot (issue 7's must-show): 20 cycles on
+//! the spot, forward at half the maximum step, turning and sideways, without falling.
 //!
-//! The robot stays up forward, turning and sideways to the right, but it does not follow the
-//! commanded path well (it yaws by up to ~1 rad in the first cycles); sideways to the left it
-//! falls in cycle 11. See the crate's gap measurement (`cli bench gap`).
+//! With the reference simulation's servos (Webots position control, `physics::ServoConfig`) the
+//! robot walks upright: fused roll stays within about 0.15 rad and pitch within 0.2 rad of
+//! the trunk's planned 0.106 rad. It covers roughly half to two thirds of what the 2D model
+//! promises (the feet land short of their targets, since the servos lag), and forward walking
+//! veers by up to about a radian in 20 cycles: the open-loop walk has no heading feedback, so
+//! the policy must close that loop. Forward steps above about 0.11 m (70 % of the limit) and
+//! turns near the 0.764 rad limit fall within a few cycles.
 
 use env::footstep3d::robot::{FALL_THRESHOLD, SimRobot};
 use physics::{Scene, WorldConfig};
-use walk::{Footstep, Pose2, StepLimits, WalkParams};
+use walk::{Footstep, Pose2, StepLimits, WalkParams, wrap_angle};
 
-/// Walks `cycles` double steps of `step` for each foot from standing at the origin; returns
-/// the final navigation pose and the largest fused |roll| and |pitch| seen.
-fn walk(step: Footstep, cycles: usize) -> (Pose2, [f64; 2]) {
+/// What 20 cycles of one double step did.
+struct Walked {
+    /// The final navigation pose (from the origin facing +x).
+    pose: Pose2,
+    /// The heading change summed over the cycles (not wrapped) [rad].
+    turned: f64,
+    /// The largest fused |roll| and |pitch| seen [rad].
+    tilt: [f64; 2],
+}
+
+/// Walks `cycles` double steps of `step` for each foot from standing at the origin.
+fn walk(step: Footstep, cycles: usize) -> Walked {
     let mut robot = SimRobot::new(WorldConfig::default(), WalkParams::default()).unwrap();
     robot.reset(&Pose2::IDENTITY, &Scene::default()).unwrap();
     let mut tilt = [0.0f64; 2];
+    let mut turned = 0.0;
+    let mut heading = robot.pose().theta;
     for c in 0..cycles {
         let r = robot.double_step(step, step).unwrap();
         tilt = [tilt[0].max(r.max_tilt[0]), tilt[1].max(r.max_tilt[1])];
@@ -23,64 +38,63 @@ fn walk(step: Footstep, cycles: usize) -> (Pose2, [f64; 2]) {
             r.ticks >= 63,
             "a double step is 0.509 s = 63–64 ticks of 8 ms: {r:?}"
         );
+        let now = robot.pose().theta;
+        turned += wrap_angle(now - heading);
+        heading = now;
     }
     assert!(tilt[0] < FALL_THRESHOLD && tilt[1] < FALL_THRESHOLD);
-    (robot.pose(), tilt)
+    // Upright: the trunk walks pitched forward by 0.106 rad; the open-loop walk adds little.
+    assert!(tilt[0] < 0.25 && tilt[1] < 0.3, "tilt {tilt:?}");
+    Walked {
+        pose: robot.pose(),
+        turned,
+        tilt,
+    }
+}
+
+fn half_max(x: f64, y: f64, theta: f64) -> Footstep {
+    let l = StepLimits::default();
+    Footstep {
+        x: 0.5 * x * l.x,
+        y: 0.5 * y * l.y,
+        theta: 0.5 * theta * l.theta,
+    }
+}
+
+#[test]
+fn walks_on_the_spot_twenty_cycles_without_drifting() {
+    let w = walk(half_max(0.0, 0.0, 0.0), 20);
+    let p = w.pose;
+    assert!(p.x.hypot(p.y) < 0.1 && w.turned.abs() < 0.2, "{p:?}");
+    assert!(w.tilt[0] < 0.1, "roll {:?}", w.tilt);
 }
 
 #[test]
 fn walks_forward_twenty_cycles_at_half_the_maximum_step() {
-    let x = 0.5 * StepLimits::default().x;
-    let (pose, _) = walk(
-        Footstep {
-            x,
-            y: 0.0,
-            theta: 0.0,
-        },
-        20,
-    );
-    // The 2D model advances 3.0 m; the simulated robot gets about half as far, veering left.
-    assert!(pose.x.hypot(pose.y) > 1.0, "{pose:?}");
+    let w = walk(half_max(1.0, 0.0, 0.0), 20);
+    // The 2D model advances 3.12 m; the simulated robot gets about half as far.
+    let p = w.pose;
+    assert!(p.x > 1.2 && p.x.hypot(p.y) > 1.4, "{p:?}");
 }
 
 #[test]
 fn turns_twenty_cycles_at_half_the_maximum_step() {
-    let theta = 0.5 * StepLimits::default().theta;
-    let (pose, _) = walk(
-        Footstep {
-            x: 0.0,
-            y: 0.0,
-            theta,
-        },
-        20,
-    );
-    // Turning on the spot: the robot stays within half a metre of where it started.
-    assert!(pose.x.hypot(pose.y) < 0.5, "{pose:?}");
+    for dir in [1.0, -1.0] {
+        let w = walk(half_max(0.0, 0.0, dir), 20);
+        // On the spot, turning the commanded way: the 2D model turns 15.3 rad in 20 cycles.
+        let p = w.pose;
+        assert!(p.x.hypot(p.y) < 0.3, "{p:?}");
+        assert!(dir * w.turned > 4.0, "turned {} rad", w.turned);
+    }
 }
 
 #[test]
-fn walks_sideways_right_twenty_cycles_at_half_the_maximum_step() {
-    let y = -0.5 * StepLimits::default().y;
-    walk(
-        Footstep {
-            x: 0.0,
-            y,
-            theta: 0.0,
-        },
-        20,
-    );
-}
-
-#[test]
-#[ignore = "known failure: falls in cycle 11 (fused pitch 0.81 rad)"]
-fn walks_sideways_left_twenty_cycles_at_half_the_maximum_step() {
-    let y = 0.5 * StepLimits::default().y;
-    walk(
-        Footstep {
-            x: 0.0,
-            y,
-            theta: 0.0,
-        },
-        20,
-    );
+fn walks_sideways_twenty_cycles_at_half_the_maximum_step() {
+    for dir in [1.0, -1.0] {
+        let w = walk(half_max(0.0, dir, 0.0), 20);
+        // The 2D model moves 2.06 m sideways.
+        let p = w.pose;
+        assert!(dir * p.y > 1.0 && p.x.abs() < 0.4, "{p:?}");
+        assert!(w.turned.abs() < 0.5, "turned {} rad", w.turned);
+    }
 }

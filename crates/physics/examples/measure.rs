@@ -1,6 +1,8 @@
 //! Measures stability and cost of the simulation settings (the numbers in the crate README).
 //!
-//! `cargo run --release -p physics --example measure -- [stand|squat|stomp|step|rtf] [mb|imp] [12|20] DT_MS ITERS PGS [KP [EXTRA_KG]]`
+//! `cargo run --release -p physics --example measure -- [stand|squat|stomp|step|rtf] [mb|imp] [12|20] DT_MS ITERS PGS [webots|KP [EXTRA_KG]]`
+//!
+//! `webots` (default) is Webots' position control (`webots:G` with velocity gain G); a number is the stiff PD servo's kp (kd = kp/50).
 //!
 //! Prints one line: scenario, settings, whether the robot stayed up (fused tilt < 0.5 rad), torso
 //! drift and height change from 1 s to the end, sole slip, maximum tilt and the wall-clock time
@@ -10,7 +12,8 @@ use std::time::Instant;
 
 use nalgebra::Vector2;
 use physics::{
-    JointSolver, ModelConfig, ModelVariant, STAND_POSE, Scene, StepOutcome, World, WorldConfig,
+    JointSolver, ModelConfig, ModelVariant, STAND_POSE, Scene, ServoConfig, StepOutcome, World,
+    WorldConfig,
 };
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -28,9 +31,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let dt: f64 = arg(3, "8").parse::<f64>()? / 1000.0;
     let iters: usize = arg(4, "2").parse()?;
     let pgs: usize = arg(5, "4").parse()?;
-    let kp: f64 = arg(6, "300").parse()?;
+    let servo = match arg(6, "webots").as_str() {
+        "webots" => ServoConfig::webots(),
+        g if g.starts_with("webots:") => ServoConfig::Webots {
+            p_gain: 10.0,
+            velocity_gain: g["webots:".len()..].parse()?,
+        },
+        kp => {
+            let kp: f64 = kp.parse()?;
+            ServoConfig::Pd {
+                kp,
+                kd: kp / 50.0,
+                limit_velocity: true,
+            }
+        }
+    };
     let extra_mass_kg: f64 = arg(7, "0").parse()?;
-    let mut config = WorldConfig {
+    let config = WorldConfig {
         model: ModelConfig {
             variant,
             extra_mass_kg,
@@ -39,10 +56,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         dt,
         solver_iterations: iters,
         pgs_iterations: pgs,
+        servo,
         ..WorldConfig::default()
     };
-    config.servo.kp = kp;
-    config.servo.kd = kp / 50.0;
     if scenario == "step" {
         return servo_step(config);
     }
@@ -116,8 +132,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         })
         .fold(0.0, f64::max);
     println!(
-        "{scenario} {solver:?} {variant:?} dt {:.0}ms it {iters} pgs {pgs} kp {kp}: up {} outcome {:?} t {:.2} drift {:.2}mm dz {:.2}mm slip {:.2}mm tilt_max {:.3} z0 {:.4} feet {:.1}N/{:.1}N {:.0}us/step",
+        "{scenario} {solver:?} {variant:?} dt {:.0}ms it {iters} pgs {pgs} {:?}: up {} outcome {:?} t {:.2} drift {:.2}mm dz {:.2}mm slip {:.2}mm tilt_max {:.3} z0 {:.4} feet {:.1}N/{:.1}N {:.0}us/step",
         dt * 1000.0,
+        world.config().servo,
         max_tilt < 0.5,
         matches!(outcome, StepOutcome::Ok),
         world.time(),
@@ -167,9 +184,8 @@ fn servo_step(mut config: WorldConfig) -> Result<(), Box<dyn std::error::Error>>
         }
         let err = world.sensors().joint_positions[i] - target;
         println!(
-            "step {joint} kp {} kd {} dt {:.0}ms it {}: settled(0.01) at {:?} s, overshoot {overshoot:.4}, error at 1 s {err:.5}",
-            config.servo.kp,
-            config.servo.kd,
+            "step {joint} {:?} dt {:.0}ms it {}: settled(0.01) at {:?} s, overshoot {overshoot:.4}, error at 1 s {err:.5}",
+            config.servo,
             dt * 1000.0,
             config.solver_iterations,
             settled_at

@@ -4,7 +4,8 @@
 //! - [`model`]: the robot from the shipped URDF (`data/wolfgang.urdf`, Hamburg Bit-Bots, MIT):
 //!   bodies, masses, simplified collision shapes, the 20 joints in [`JOINT_NAMES`] order, the
 //!   [`STAND_POSE`]; [`ModelVariant`] chooses 12 moving leg joints (arms and head welded) or 20.
-//! - [`servo`]: servo targets tracked by torque- and speed-limited PD motors.
+//! - [`servo`]: servo targets tracked by torque- and speed-limited motors: Webots' position
+//!   control (the reference simulation's, default) or a stiff PD servo.
 //! - [`sensors`]: base pose and twist, IMU, fused angles ([`FusedAngles`]), foot contact, joint
 //!   encoders, read as one [`Sensors`] value.
 //! - [`world`]: [`World`] = robot + turf ground + cylinder obstacles + ball; [`World::reset`] puts

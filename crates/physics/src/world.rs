@@ -66,7 +66,7 @@ pub struct WorldConfig {
     /// rapier internal PGS iterations per substep. Default 4: with 1 the feet creep over the
     /// ground by several centimetres in 10 s of standing (NOTES-rapier.md).
     pub pgs_iterations: usize,
-    /// Servo gains and limits.
+    /// The servo model and its gains (default: Webots position control, P = 10).
     pub servo: ServoConfig,
     /// Friction coefficient between the ground and anything on it (turf: 0.5, the reference
     /// simulation's grass contact).
@@ -560,29 +560,36 @@ impl World {
     }
 
     fn write_motors(&mut self) {
-        let (kp, kd) = (self.config.servo.kp as Real, self.config.servo.kd as Real);
+        let (q, _) = self.joint_state();
         match &self.joints {
             JointHandles::Multibody(handles) => {
                 for (j, &h) in self.model.joints.iter().zip(handles) {
-                    let (q, v) = self.servos.setpoint(j.index);
+                    // Multibody joints carry the URDF damping as dof damping.
+                    let c = self.servos.command(j.index, q[j.index], j.damping);
                     if let Some((mb, id)) = self.physics.multibody_joints.get_mut(h)
                         && let Some(link) = mb.link_mut(id)
                     {
-                        link.joint
-                            .data
-                            .set_motor(JointAxis::AngX, q as Real, v as Real, kp, kd);
+                        link.joint.data.set_motor(
+                            JointAxis::AngX,
+                            c.position as Real,
+                            c.velocity as Real,
+                            c.stiffness as Real,
+                            c.damping as Real,
+                        );
                     }
                 }
             }
             JointHandles::Impulse(handles) => {
                 for (j, &h) in self.model.joints.iter().zip(handles) {
-                    let (q, v) = self.servos.setpoint(j.index);
-                    // No per-joint damping for impulse joints: fold the URDF damping into kd.
-                    let kd = kd + j.damping as Real;
+                    let c = self.servos.command(j.index, q[j.index], 0.0);
                     if let Some(joint) = self.physics.impulse_joints.get_mut(h, false) {
-                        joint
-                            .data
-                            .set_motor(JointAxis::AngX, q as Real, v as Real, kp, kd);
+                        joint.data.set_motor(
+                            JointAxis::AngX,
+                            c.position as Real,
+                            c.velocity as Real,
+                            c.stiffness as Real,
+                            c.damping as Real,
+                        );
                     }
                 }
             }

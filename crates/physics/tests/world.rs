@@ -7,7 +7,7 @@ use nalgebra::Vector2;
 use physics::model::urdf_summary;
 use physics::{
     JOINT_NAMES, ModelConfig, ModelVariant, NUM_JOINTS, Obstacle, PhysicsError, STAND_POSE, Scene,
-    Sensors, StepOutcome, World, WorldConfig, joint_index,
+    Sensors, ServoConfig, StepOutcome, World, WorldConfig, joint_index,
 };
 use rayon::prelude::*;
 
@@ -184,13 +184,71 @@ fn stands_ten_seconds_without_falling_or_drifting() {
     assert!(end.joint_velocities.iter().all(|v| v.abs() < 0.01));
 }
 
-/// Servo step response, documented in `ServoConfig`: on a hanging robot a 0.3 rad knee step
+/// Webots position control (the default servo): on a hanging robot, the joint follows a
+/// target step like Webots' motor, `q̇ = clamp(P·(target − q), ±maxVelocity)` — at the speed
+/// limit while the error is large, then a first-order lag of 1/P = 0.1 s. Checked against that
+/// law integrated per step, for a knee step that starts at the speed limit and a hip step that
+/// does not. The law changes speed instantly; the joint needs two or three steps to get there
+/// under its torque limit, which puts it up to 0.02 rad behind.
+#[test]
+fn webots_servo_follows_the_velocity_law_of_webots_position_control() {
+    let mut world = World::new(WorldConfig {
+        fixed_base: true,
+        ..WorldConfig::default()
+    })
+    .unwrap();
+    let ServoConfig::Webots { p_gain, .. } = world.config().servo else {
+        panic!("the default servo is Webots' position control");
+    };
+    let dt = world.config().dt;
+    for (joint, step, speed_limit) in [("LKnee", 0.6, 3.87), ("RHipRoll", -0.3, 5.76)] {
+        world
+            .reset(Vector2::zeros(), 0.0, &Scene::default())
+            .unwrap();
+        let i = joint_index(joint).unwrap();
+        let target = STAND_POSE[i] + step;
+        world.set_target(i, target).unwrap();
+        let mut model = world.sensors().joint_positions[i];
+        let (mut worst, mut top_speed) = (0.0f64, 0.0f64);
+        let mut errors = Vec::new();
+        for _ in 0..((0.5 / dt).round() as usize) {
+            assert_eq!(world.step(), StepOutcome::Ok);
+            model += dt * (p_gain * (target - model)).clamp(-speed_limit, speed_limit);
+            let s = world.sensors();
+            worst = worst.max((s.joint_positions[i] - model).abs());
+            top_speed = top_speed.max(s.joint_velocities[i].abs());
+            errors.push(target - s.joint_positions[i]);
+        }
+        assert!(worst < 0.03, "{joint}: {worst} rad off the Webots law");
+        // The knee's 0.6 rad needs the speed limit (P·0.6 = 6 > 3.87 rad/s) and reaches it;
+        // the hip's 0.3 rad starts at 3 rad/s, below its 5.76.
+        assert!(
+            top_speed <= speed_limit * 1.001,
+            "{joint}: {top_speed} rad/s"
+        );
+        if joint == "LKnee" {
+            assert!(top_speed > 0.98 * speed_limit, "{joint}: {top_speed} rad/s");
+        } else {
+            assert!(top_speed < 0.6 * speed_limit, "{joint}: {top_speed} rad/s");
+        }
+        // Off the limit, the error decays by e^-1 per 1/P = 0.1 s (from 0.2 s to 0.3 s).
+        let (e1, e2) = (errors[24], errors[36]);
+        let decay = e2 / e1;
+        assert!((decay - (-1.0f64).exp()).abs() < 0.04, "{joint}: {decay}");
+        // By the law the knee is 0.387·e^-4.5 = 0.004 rad short after 0.5 s.
+        let err = errors[errors.len() - 1];
+        assert!(err.abs() < 0.01, "{joint} error after 0.5 s: {err}");
+    }
+}
+
+/// The stiff PD servo, documented in `ServoConfig::Pd`: on a hanging robot a 0.3 rad knee step
 /// (XH540: 12.9 N m, 3.87 rad/s) settles to within 0.01 rad in ≤ 0.15 s and to within
 /// 0.005 rad after 0.5 s, never faster than the speed limit and without overshoot > 0.01 rad.
 #[test]
-fn servo_reaches_a_step_target_within_the_documented_time() {
+fn pd_servo_reaches_a_step_target_within_the_documented_time() {
     let mut world = World::new(WorldConfig {
         fixed_base: true,
+        servo: ServoConfig::stiff_pd(),
         ..WorldConfig::default()
     })
     .unwrap();

@@ -18,7 +18,8 @@ pub struct DomainRandomisation {
     /// Mass added to the robot, spread over its links in proportion to their mass [kg]
     /// (default 0; the real robot carries about 1.4 kg more than the URDF, thesis §3.2.1).
     pub extra_mass_kg: Option<Range>,
-    /// Factor on both servo gains kp and kd (default 1).
+    /// Factor on the servo gains (default 1): Webots' P and velocity gain, or a PD servo's kp
+    /// and kd.
     pub servo_gain_scale: Option<Range>,
 }
 
@@ -77,9 +78,7 @@ impl DomainRandomisation {
             config.model.extra_mass_kg = draw(r);
         }
         if let Some(r) = self.servo_gain_scale {
-            let scale = draw(r);
-            config.servo.kp *= scale;
-            config.servo.kd *= scale;
+            config.servo = config.servo.with_gains_scaled(draw(r));
         }
         config
     }
@@ -88,6 +87,7 @@ impl DomainRandomisation {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use physics::ServoConfig;
 
     #[test]
     fn off_by_default_and_ranges_are_respected() {
@@ -106,8 +106,24 @@ mod tests {
             let c = some.sample(&mut rng);
             assert!((0.3..0.7).contains(&c.ground_friction));
             assert_eq!(c.model.extra_mass_kg, 1.0);
-            let s = c.servo.kp / base.servo.kp;
-            assert!((0.5..2.0).contains(&s) && (c.servo.kd / base.servo.kd - s).abs() < 1e-12);
+            let (
+                ServoConfig::Webots {
+                    p_gain,
+                    velocity_gain,
+                },
+                ServoConfig::Webots {
+                    p_gain: p0,
+                    velocity_gain: g0,
+                },
+            ) = (c.servo, base.servo)
+            else {
+                panic!(
+                    "the default servo is Webots' position control: {:?}",
+                    c.servo
+                );
+            };
+            let s = p_gain / p0;
+            assert!((0.5..2.0).contains(&s) && (velocity_gain / g0 - s).abs() < 1e-12);
             frictions.push(c.ground_friction);
         }
         assert!(frictions.iter().any(|&f| f < 0.4) && frictions.iter().any(|&f| f > 0.6));
