@@ -22,7 +22,7 @@ use crate::seeding::EnvRng;
 use nalgebra::Vector2;
 use physics::{Obstacle, Scene, WorldConfig};
 use rand::SeedableRng;
-pub use randomisation::DomainRandomisation;
+pub use randomisation::{DomainRandomisation, Pushes};
 use robot::SimRobot;
 use serde::{Deserialize, Serialize};
 use walk::{Feet, FootstepGeometry, Pose2, WalkParams};
@@ -206,6 +206,9 @@ impl Env for Footstep3d {
         let a: [f64; ACTION_DIM] = std::array::from_fn(|i| f64::from(action[i]).clamp(-1.0, 1.0));
         let left = self.geometry.scale([a[0], a[1], a[2]]);
         let right = self.geometry.scale([a[3], a[4], a[5]]);
+        if let Some(impulse) = self.config.randomisation.push(&mut self.rng) {
+            self.robot.world_mut().push(impulse).map_err(simulation)?;
+        }
         let report = self.robot.double_step(left, right).map_err(simulation)?;
         let events = StepEvents {
             fell: report.fell,

@@ -28,6 +28,6 @@ pub use api::{BoxSpace, Env, EnvError, EnvSpec, Outcome, Transition};
 pub use evaluation::{Controller, EpisodeResult, Percept, ScenarioEnv, Summary, TaskState};
 pub use footstep::{Scenario, ScenarioSet, ScenarioSetError};
 pub use footstep2d::{Footstep2d, Footstep2dConfig};
-pub use footstep3d::{DomainRandomisation, Footstep3d, Footstep3dConfig};
+pub use footstep3d::{DomainRandomisation, Footstep3d, Footstep3dConfig, Pushes};
 pub use pendulum::Pendulum;
 pub use vec_env::{EpisodeInfo, VecEnv, VecEnvState};

@@ -3,7 +3,9 @@
 
 use env::footstep::task::{FootstepTask, StepEvents};
 use env::footstep::{Circle, Scenario};
-use env::{DomainRandomisation, Env, Footstep2d, Footstep2dConfig, Footstep3d, Footstep3dConfig};
+use env::{
+    DomainRandomisation, Env, Footstep2d, Footstep2dConfig, Footstep3d, Footstep3dConfig, Pushes,
+};
 use env::{Outcome, ScenarioEnv};
 use walk::Pose2;
 
@@ -177,4 +179,49 @@ fn the_gap_measurement_counts_every_single_step_that_did_not_fall() {
     let p = r.footstep2d.position;
     // The simulated feet never land exactly where the 2D model puts them.
     assert!(p.mean > 0.0 && p.max_abs >= p.mean && p.std > 0.0, "{p:?}");
+}
+
+/// Random pushes: off, the walk on the spot is unchanged; certain and strong, the robot falls;
+/// the same seed gives the same pushes.
+#[test]
+fn random_pushes_are_seeded_and_strong_ones_make_the_robot_fall() {
+    let run = |pushes: Option<Pushes>| {
+        let mut config = Footstep3dConfig::new(false, false);
+        config.randomisation.pushes = pushes;
+        let (mut env, mut obs) = env(config);
+        env.reset_to(Scenario::open(Pose2::new(1.0, 0.0, 0.0)), 4, &mut obs)
+            .unwrap();
+        let mut outcome = None;
+        for _ in 0..4 {
+            let t = env.step(&[0.0; 6], &mut obs).unwrap();
+            outcome = t.outcome;
+            if t.done() {
+                break;
+            }
+        }
+        (outcome, env.pose())
+    };
+    let calm = run(None);
+    assert_eq!(calm.0, None);
+    let never = run(Some(Pushes {
+        probability: 0.0,
+        impulse_ns: [5.0, 5.0],
+    }));
+    assert_eq!(never, calm);
+    let hard = Some(Pushes {
+        probability: 1.0,
+        impulse_ns: [8.0, 10.0],
+    });
+    let shoved = run(hard);
+    assert_eq!(shoved.0, Some(Outcome::Fall));
+    assert_eq!(run(hard), shoved);
+    let bad = DomainRandomisation {
+        pushes: Some(Pushes {
+            probability: 1.5,
+            impulse_ns: [1.0, 2.0],
+        }),
+        ..Default::default()
+    };
+    let e = bad.validate().unwrap_err().to_string();
+    assert!(e.contains("pushes.probability") && e.contains("1.5"), "{e}");
 }

@@ -511,6 +511,24 @@ impl World {
         self.servos.targets()
     }
 
+    /// Pushes the torso: a horizontal or any other `impulse` [N s] at its centre of mass,
+    /// delivered as a constant force over the next [`World::step`] (a shove of one dt). Several
+    /// pushes before a step add up. Fails on a non-finite impulse.
+    pub fn push(&mut self, impulse: Vector3<f64>) -> Result<(), PhysicsError> {
+        if !impulse.iter().all(|v| v.is_finite()) {
+            return Err(PhysicsError::InvalidConfig(format!(
+                "push impulse {impulse:?}: must be finite"
+            )));
+        }
+        let force = impulse / self.config.dt;
+        let torso = &mut self.physics.bodies[self.bodies[0]];
+        torso.add_force(
+            Vector::new(force.x as Real, force.y as Real, force.z as Real),
+            true,
+        );
+        Ok(())
+    }
+
     /// Advances the simulation by one [`WorldConfig::dt`].
     pub fn step(&mut self) -> StepOutcome {
         if let Some(b) = &self.blown_up {
@@ -523,6 +541,8 @@ impl World {
         // rebuilt on reset, so turn that panic into the blow-up outcome.
         let physics = &mut self.physics;
         let stepped = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| physics.step()));
+        // A push lasts one step.
+        self.physics.bodies[self.bodies[0]].reset_forces(false);
         self.time += self.config.dt;
         let verdict = match stepped {
             Ok(()) => self.check_sanity(),

@@ -429,3 +429,38 @@ fn robot_collides_with_obstacles_and_the_ball() {
         "the obstacle pushed the torso only {dx} m along x"
     );
 }
+
+/// A push is a one-step shove of the torso: right after it the torso moves the pushed way; a
+/// small one is absorbed, a large one topples the standing robot; a non-finite one is refused.
+#[test]
+fn pushes_shove_the_torso_and_large_ones_topple_the_robot() {
+    let mut world = World::new(WorldConfig::default()).unwrap();
+    let dt = world.config().dt;
+    let mut run = |impulse: nalgebra::Vector3<f64>| {
+        world
+            .reset(Vector2::zeros(), 0.0, &Scene::default())
+            .unwrap();
+        world.step_for(0.5);
+        world.push(impulse).unwrap();
+        assert_eq!(world.step(), StepOutcome::Ok);
+        let v = world.sensors().base_linear_velocity;
+        let mut max_tilt: f64 = 0.0;
+        for _ in 0..((2.0 / dt).round() as usize) {
+            world.step();
+            max_tilt = max_tilt.max(world.sensors().fused.tilt());
+        }
+        (v, max_tilt)
+    };
+    let (still, tilt) = run(nalgebra::Vector3::zeros());
+    assert!(still.norm() < 0.01 && tilt < 0.2, "{still:?} {tilt}");
+    // 0.5 N s sideways would give the free 6.1 kg robot 0.08 m/s; the feet's friction takes
+    // some of it within the step.
+    let (v, tilt) = run(nalgebra::Vector3::new(0.0, 0.5, 0.0));
+    assert!(v.y > 0.02 && v.y > 5.0 * v.x.abs(), "{v:?}");
+    assert!(tilt < 0.5, "a small push toppled the robot: {tilt}");
+    let (v, tilt) = run(nalgebra::Vector3::new(-8.0, 0.0, 0.0));
+    assert!(v.x < -0.5, "{v:?}");
+    assert!(tilt > 0.8, "an 8 N s push left the robot standing: {tilt}");
+    let bad = world.push(nalgebra::Vector3::new(f64::NAN, 0.0, 0.0));
+    assert!(bad.unwrap_err().to_string().contains("finite"));
+}

@@ -1,8 +1,10 @@
 //! Domain randomisation of the simulated robot (thesis §9): per episode, the ground friction,
-//! the robot's mass and the servo gains are drawn from ranges. All off by default.
+//! the robot's mass and the servo gains are drawn from ranges; per double step, the torso may
+//! be pushed. All off by default.
 
 use crate::api::EnvError;
 use crate::seeding::{EnvRng, derive_seed};
+use nalgebra::Vector3;
 use physics::WorldConfig;
 use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
@@ -21,6 +23,21 @@ pub struct DomainRandomisation {
     /// Factor on the servo gains (default 1): Webots' P and velocity gain, or a PD servo's kp
     /// and kd.
     pub servo_gain_scale: Option<Range>,
+    /// Random pushes of the torso (default none).
+    pub pushes: Option<Pushes>,
+}
+
+/// Random shoves of the walking robot: at the start of each double step, with probability
+/// `probability`, a horizontal impulse in a uniformly random direction with a magnitude drawn
+/// from `impulse_ns` [N s], applied to the torso over one physics step. For scale: 1 N s
+/// changes the 6.1 kg robot's velocity by 0.16 m/s.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Pushes {
+    /// Chance of a push per double step, in [0, 1].
+    pub probability: f64,
+    /// Magnitude range of the impulse [N s].
+    pub impulse_ns: Range,
 }
 
 /// The generator of the randomisation for an episode stream seeded with `seed`, independent of
@@ -32,6 +49,14 @@ pub fn rng_for_seed(seed: u64) -> EnvRng {
 impl DomainRandomisation {
     /// Checks every range: finite, low ≤ high, and within what the simulation accepts.
     pub fn validate(&self) -> Result<(), EnvError> {
+        if let Some(p) = self.pushes
+            && !(0.0..=1.0).contains(&p.probability)
+        {
+            return Err(EnvError::Config(format!(
+                "randomisation.pushes.probability = {}: must be in [0, 1]",
+                p.probability
+            )));
+        }
         let fields = [
             ("randomisation.friction", self.friction, 0.0, 10.0),
             ("randomisation.extra_mass_kg", self.extra_mass_kg, 0.0, 10.0),
@@ -40,6 +65,12 @@ impl DomainRandomisation {
                 self.servo_gain_scale,
                 0.01,
                 10.0,
+            ),
+            (
+                "randomisation.pushes.impulse_ns",
+                self.pushes.map(|p| p.impulse_ns),
+                0.0,
+                100.0,
             ),
         ];
         for (field, range, min, max) in fields {
@@ -57,7 +88,10 @@ impl DomainRandomisation {
 
     /// Whether anything varies.
     pub fn enabled(&self) -> bool {
-        self.friction.is_some() || self.extra_mass_kg.is_some() || self.servo_gain_scale.is_some()
+        self.friction.is_some()
+            || self.extra_mass_kg.is_some()
+            || self.servo_gain_scale.is_some()
+            || self.pushes.is_some()
     }
 
     /// The simulation settings of one episode: the defaults with the randomised fields drawn.
@@ -82,6 +116,27 @@ impl DomainRandomisation {
         }
         config
     }
+
+    /// The push before a double step, if any: a horizontal impulse [N s] in the world frame.
+    /// Draws nothing when pushes are off.
+    pub fn push(&self, rng: &mut EnvRng) -> Option<Vector3<f64>> {
+        let p = self.pushes?;
+        if rng.random::<f64>() >= p.probability {
+            return None;
+        }
+        let [lo, hi] = p.impulse_ns;
+        let magnitude = if lo == hi {
+            lo
+        } else {
+            rng.random_range(lo..hi)
+        };
+        let direction = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+        Some(Vector3::new(
+            magnitude * direction.cos(),
+            magnitude * direction.sin(),
+            0.0,
+        ))
+    }
 }
 
 #[cfg(test)]
@@ -99,7 +154,25 @@ mod tests {
             friction: Some([0.3, 0.7]),
             extra_mass_kg: Some([1.0, 1.0]),
             servo_gain_scale: Some([0.5, 2.0]),
+            pushes: Some(Pushes {
+                probability: 0.25,
+                impulse_ns: [1.0, 3.0],
+            }),
         };
+        assert!(some.enabled());
+        let mut pushed = 0;
+        for _ in 0..4000 {
+            if let Some(j) = some.push(&mut rng) {
+                pushed += 1;
+                let n = j.norm();
+                assert!((1.0..3.0).contains(&n) && j.z == 0.0, "{j:?}");
+            }
+        }
+        assert!(
+            (900..1100).contains(&pushed),
+            "{pushed} of 4000 double steps pushed"
+        );
+        assert_eq!(none.push(&mut rng), None);
         let base = WorldConfig::default();
         let mut frictions = Vec::new();
         for _ in 0..200 {
