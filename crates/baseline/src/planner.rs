@@ -18,10 +18,13 @@
 //! straight to the goal. Only if no free cell lies within `escape_radius` (or the start or goal is
 //! off the map, or no path exists) is there no plan.
 
-use crate::costmap::{Cell, Costmap, MAX_NON_OBSTACLE};
+use crate::costmap::{Cell, Costmap, INSCRIBED, MAX_NON_OBSTACLE};
 use serde::{Deserialize, Serialize};
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
+
+#[cfg(test)]
+mod oracle;
 
 /// The search algorithm.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -100,43 +103,6 @@ pub fn densify(path: &[(f64, f64)], step: f64) -> Path {
     out
 }
 
-/// Visits the cells the straight line between two cell centres touches, corners included
-/// (both side cells when it passes exactly through a grid corner). Stops early and returns
-/// `false` as soon as `visit` does.
-fn supercover(a: Cell, b: Cell, mut visit: impl FnMut(Cell) -> bool) -> bool {
-    let (mut x, mut y) = (a.0 as i64, a.1 as i64);
-    let (dx, dy) = (b.0 as i64 - x, b.1 as i64 - y);
-    let (sx, sy) = (dx.signum(), dy.signum());
-    let (nx, ny) = (dx.abs(), dy.abs());
-    let cell = |x: i64, y: i64| (x as usize, y as usize);
-    if !visit(cell(x, y)) {
-        return false;
-    }
-    let (mut ix, mut iy) = (0, 0);
-    while ix < nx || iy < ny {
-        let decision = (1 + 2 * ix) * ny - (1 + 2 * iy) * nx;
-        if decision == 0 {
-            if !visit(cell(x + sx, y)) || !visit(cell(x, y + sy)) {
-                return false;
-            }
-            x += sx;
-            y += sy;
-            ix += 1;
-            iy += 1;
-        } else if decision < 0 {
-            x += sx;
-            ix += 1;
-        } else {
-            y += sy;
-            iy += 1;
-        }
-        if !visit(cell(x, y)) {
-            return false;
-        }
-    }
-    true
-}
-
 /// An entry of the open list: ordered so that the heap pops the smallest `f`, ties broken by the
 /// larger `g` (deeper first), then by the index, so the search is deterministic.
 #[derive(Clone, Copy, Debug)]
@@ -172,24 +138,48 @@ impl Ord for Open {
 #[derive(Debug, Default)]
 pub struct Planner {
     g: Vec<f64>,
+    /// The heuristic of each seen cell, computed once per search.
+    h: Vec<f64>,
     parent: Vec<u32>,
     seen: Vec<u32>,
     closed: Vec<u32>,
+    /// Cells the flood from the goal has reached.
+    flooded: Vec<u32>,
+    /// The flood's cells still to spread from.
+    flood: Vec<u32>,
     search: u32,
     open: BinaryHeap<Open>,
     /// Nodes expanded by the last search (for benchmarks and tests).
     pub expanded: usize,
 }
 
-/// The view of one search: map, weights and the goal cell.
+/// The view of one search: the map's costs, weights and the goal cell.
 struct Search<'a> {
-    map: &'a Costmap,
-    params: &'a PlannerParams,
+    costs: &'a [u8],
     nx: usize,
+    ny: usize,
+    resolution: f64,
+    params: &'a PlannerParams,
     goal: Cell,
+    /// The length of the step to each of the [`NEIGHBOURS`] [m].
+    step_length: [f64; 8],
 }
 
-impl Search<'_> {
+impl<'a> Search<'a> {
+    fn new(map: &'a Costmap, params: &'a PlannerParams, goal: Cell) -> Self {
+        let (nx, ny) = map.size();
+        let resolution = map.resolution();
+        Search {
+            costs: map.costs(),
+            nx,
+            ny,
+            resolution,
+            params,
+            goal,
+            step_length: NEIGHBOURS.map(|(dx, dy)| (dx as f64).hypot(dy as f64) * resolution),
+        }
+    }
+
     fn cell(&self, index: u32) -> Cell {
         (index as usize % self.nx, index as usize / self.nx)
     }
@@ -198,35 +188,126 @@ impl Search<'_> {
         (cell.1 * self.nx + cell.0) as u32
     }
 
+    fn is_free(&self, index: usize) -> bool {
+        self.costs[index] < INSCRIBED
+    }
+
+    /// The neighbour of `cell` in direction `k` of [`NEIGHBOURS`], if it lies on the map.
+    fn neighbour(&self, cell: Cell, k: usize) -> Option<Cell> {
+        let (dx, dy) = NEIGHBOURS[k];
+        let x = cell
+            .0
+            .checked_add_signed(dx as isize)
+            .filter(|&x| x < self.nx)?;
+        let y = cell
+            .1
+            .checked_add_signed(dy as isize)
+            .filter(|&y| y < self.ny)?;
+        Some((x, y))
+    }
+
     fn distance(&self, a: Cell, b: Cell) -> f64 {
         let (dx, dy) = (a.0 as f64 - b.0 as f64, a.1 as f64 - b.1 as f64);
-        dx.hypot(dy) * self.map.resolution()
+        dx.hypot(dy) * self.resolution
     }
 
     fn heuristic(&self, c: Cell) -> f64 {
         self.params.w_heuristic_cost * self.params.w_euc_cost * self.distance(c, self.goal)
     }
 
-    /// The cost of the straight segment a → b, or `None` if it touches a cell that is not free.
+    /// The cost of a segment of `length` whose cells' costs add up to `sum` over `count` cells.
+    fn cost(&self, length: f64, sum: u32, count: u32) -> f64 {
+        let mean = f64::from(sum) / (f64::from(count) * f64::from(MAX_NON_OBSTACLE));
+        length * (self.params.w_euc_cost + self.params.w_traversal_cost * mean)
+    }
+
+    /// The cost of the straight segment a → b between cell centres, or `None` if it touches a
+    /// cell that is not free. The cells touched are its supercover: every cell the line passes
+    /// through, and both cells beside a grid corner it passes exactly through. The walk steps
+    /// on cell indices and sums the costs as integers (exactly the floating-point sum).
     fn segment_cost(&self, a: Cell, b: Cell) -> Option<f64> {
-        let (mut sum, mut count) = (0.0, 0usize);
-        let clear = supercover(a, b, |c| {
-            let cost = self.map.cost(c);
-            sum += f64::from(cost);
+        let (dx, dy) = (b.0 as i64 - a.0 as i64, b.1 as i64 - a.1 as i64);
+        let (nx, ny) = (dx.abs(), dy.abs());
+        let (step_x, step_y) = (
+            dx.signum() as isize,
+            dy.signum() as isize * self.nx as isize,
+        );
+        let mut i = a.1 * self.nx + a.0;
+        let first = self.costs[i];
+        if first >= INSCRIBED {
+            return None;
+        }
+        let (mut sum, mut count) = (u32::from(first), 1u32);
+        // The sign of (1 + 2·ix)·ny − (1 + 2·iy)·nx says which side line the segment crosses next.
+        let mut decision = ny - nx;
+        let (mut ix, mut iy) = (0, 0);
+        while ix < nx || iy < ny {
+            if decision == 0 {
+                let side_x = self.costs[i.wrapping_add_signed(step_x)];
+                let side_y = self.costs[i.wrapping_add_signed(step_y)];
+                if side_x >= INSCRIBED || side_y >= INSCRIBED {
+                    return None;
+                }
+                sum += u32::from(side_x) + u32::from(side_y);
+                count += 2;
+                i = i.wrapping_add_signed(step_x + step_y);
+                decision += 2 * ny - 2 * nx;
+                ix += 1;
+                iy += 1;
+            } else if decision < 0 {
+                i = i.wrapping_add_signed(step_x);
+                decision += 2 * ny;
+                ix += 1;
+            } else {
+                i = i.wrapping_add_signed(step_y);
+                decision -= 2 * nx;
+                iy += 1;
+            }
+            let c = self.costs[i];
+            if c >= INSCRIBED {
+                return None;
+            }
+            sum += u32::from(c);
             count += 1;
-            self.map.is_free(c)
-        });
-        clear.then(|| {
-            let mean = sum / (count as f64 * f64::from(MAX_NON_OBSTACLE));
-            self.distance(a, b) * (self.params.w_euc_cost + self.params.w_traversal_cost * mean)
+        }
+        Some(self.cost(self.distance(a, b), sum, count))
+    }
+
+    /// The cost of the step from the free `cell` to its free neighbour in direction `k`, or
+    /// `None` if it is a diagonal step past a cell that is not free (the segment's supercover
+    /// holds both cells beside the corner).
+    fn step_cost(&self, cell: Cell, k: usize) -> Option<f64> {
+        let (dx, dy) = NEIGHBOURS[k];
+        let i = cell.1 * self.nx + cell.0;
+        let side_x = i.wrapping_add_signed(dx as isize);
+        let side_y = i.wrapping_add_signed(dy as isize * self.nx as isize);
+        let next = side_x.wrapping_add_signed(dy as isize * self.nx as isize);
+        let ends = u32::from(self.costs[i]) + u32::from(self.costs[next]);
+        if dx == 0 || dy == 0 {
+            return Some(self.cost(self.step_length[k], ends, 2));
+        }
+        let (a, b) = (self.costs[side_x], self.costs[side_y]);
+        (a < INSCRIBED && b < INSCRIBED).then(|| {
+            let sum = ends + u32::from(a) + u32::from(b);
+            self.cost(self.step_length[k], sum, 4)
         })
+    }
+
+    /// Whether the step from `cell` in direction `k` is clear, given that both ends are free.
+    fn step_clear(&self, cell: Cell, k: usize) -> bool {
+        let (dx, dy) = NEIGHBOURS[k];
+        let i = cell.1 * self.nx + cell.0;
+        dx == 0
+            || dy == 0
+            || (self.is_free(i.wrapping_add_signed(dx as isize))
+                && self.is_free(i.wrapping_add_signed(dy as isize * self.nx as isize)))
     }
 
     /// An optimistic segment cost from the end cells only (Lazy Theta*'s guess, checked later).
     fn guessed_cost(&self, a: Cell, b: Cell) -> f64 {
-        let mean = (f64::from(self.map.cost(a)) + f64::from(self.map.cost(b)))
-            / (2.0 * f64::from(MAX_NON_OBSTACLE));
-        self.distance(a, b) * (self.params.w_euc_cost + self.params.w_traversal_cost * mean)
+        let ends =
+            u32::from(self.costs[a.1 * self.nx + a.0]) + u32::from(self.costs[b.1 * self.nx + b.0]);
+        self.cost(self.distance(a, b), ends, 2)
     }
 }
 
@@ -270,20 +351,34 @@ impl Planner {
     fn reset(&mut self, cells: usize) {
         if self.g.len() < cells {
             self.g.resize(cells, 0.0);
+            self.h.resize(cells, 0.0);
             self.parent.resize(cells, 0);
             self.seen.resize(cells, 0);
             self.closed.resize(cells, 0);
+            self.flooded.resize(cells, 0);
         }
         self.search = self.search.wrapping_add(1);
         if self.search == 0 {
             self.seen.fill(0);
             self.closed.fill(0);
+            self.flooded.fill(0);
             self.search = 1;
         }
         self.open.clear();
+        self.flood.clear();
+        self.expanded = 0;
     }
 
     /// The cells of the cheapest path from `from` to `goal`, both free.
+    ///
+    /// A cell is reachable exactly when it lies in the start's 4-connected region of free cells
+    /// (every segment's supercover is such a chain, and every free edge-neighbour of an expanded
+    /// cell is opened), so an unreachable goal would have the search expand that whole region:
+    /// most of the map. Alongside the search, one cell per expansion, a flood fill spreads from
+    /// the goal through free edge-neighbours; once it touches a cell the search has seen, the
+    /// two regions are one and it stops; if it runs out of cells first, the goal's region is
+    /// closed off from the start and there is no path. It reads nothing the search writes but
+    /// the seen marks, so it never changes the order of expansion nor the path found.
     fn search(
         &mut self,
         map: &Costmap,
@@ -293,12 +388,7 @@ impl Planner {
     ) -> Option<Vec<Cell>> {
         let (nx, ny) = map.size();
         self.reset(nx * ny);
-        let s = Search {
-            map,
-            params,
-            nx,
-            goal,
-        };
+        let s = Search::new(map, params, goal);
         let stamp = self.search;
         let start = s.index(from);
         self.g[start as usize] = 0.0;
@@ -309,6 +399,10 @@ impl Planner {
             g: 0.0,
             index: start,
         });
+        let mut flooding = true;
+        let goal_index = s.index(goal);
+        self.flooded[goal_index as usize] = stamp;
+        self.flood.push(goal_index);
         while let Some(Open { g, index, .. }) = self.open.pop() {
             let i = index as usize;
             if self.closed[i] == stamp || g > self.g[i] {
@@ -323,60 +417,91 @@ impl Planner {
             if cell == goal {
                 return Some(self.trace(&s, index));
             }
-            for (dx, dy) in NEIGHBOURS {
-                let (x, y) = (cell.0 as i64 + dx, cell.1 as i64 + dy);
-                if x < 0 || y < 0 || x >= nx as i64 || y >= ny as i64 {
-                    continue;
-                }
-                let next = (x as usize, y as usize);
-                let j = s.index(next);
-                if self.closed[j as usize] == stamp || !map.is_free(next) {
-                    continue;
-                }
-                let Some((parent, g_next)) = self.relax(&s, index, next) else {
+            for k in 0..NEIGHBOURS.len() {
+                let Some(next) = s.neighbour(cell, k) else {
                     continue;
                 };
+                let j = s.index(next);
                 let ju = j as usize;
-                if self.seen[ju] != stamp || g_next < self.g[ju] {
+                if self.closed[ju] == stamp || !s.is_free(ju) {
+                    continue;
+                }
+                let Some((parent, g_next)) = self.relax(&s, index, k, next) else {
+                    continue;
+                };
+                if self.seen[ju] != stamp {
                     self.seen[ju] = stamp;
-                    self.g[ju] = g_next;
-                    self.parent[ju] = parent;
-                    self.open.push(Open {
-                        f: g_next + s.heuristic(next),
-                        g: g_next,
-                        index: j,
-                    });
+                    self.h[ju] = s.heuristic(next);
+                } else if g_next >= self.g[ju] {
+                    continue;
+                }
+                self.g[ju] = g_next;
+                self.parent[ju] = parent;
+                self.open.push(Open {
+                    f: g_next + self.h[ju],
+                    g: g_next,
+                    index: j,
+                });
+            }
+            if flooding {
+                match self.spread_flood(&s) {
+                    Flood::Spreading => {}
+                    Flood::Met => flooding = false,
+                    Flood::Exhausted => return None,
                 }
             }
         }
         None
     }
 
-    /// The parent and cost-to-come `next` would get when reached from the expanded `node`.
-    fn relax(&self, s: &Search<'_>, node: u32, next: Cell) -> Option<(u32, f64)> {
+    /// One step of the flood from the goal (see [`Planner::search`]).
+    fn spread_flood(&mut self, s: &Search<'_>) -> Flood {
+        let stamp = self.search;
+        let Some(index) = self.flood.pop() else {
+            return Flood::Exhausted;
+        };
+        if self.seen[index as usize] == stamp {
+            return Flood::Met;
+        }
+        let cell = s.cell(index);
+        // The four edge-neighbours: the first four of NEIGHBOURS.
+        for k in 0..4 {
+            if let Some(next) = s.neighbour(cell, k) {
+                let j = s.index(next);
+                if self.flooded[j as usize] != stamp && s.is_free(j as usize) {
+                    self.flooded[j as usize] = stamp;
+                    self.flood.push(j);
+                }
+            }
+        }
+        if self.flood.is_empty() {
+            Flood::Exhausted
+        } else {
+            Flood::Spreading
+        }
+    }
+
+    /// The parent and cost-to-come `next`, the neighbour in direction `k`, would get when
+    /// reached from the expanded `node`.
+    fn relax(&self, s: &Search<'_>, node: u32, k: usize, next: Cell) -> Option<(u32, f64)> {
         let cell = s.cell(node);
+        let p = self.parent[node as usize];
         let through_node = || {
-            s.segment_cost(cell, next)
+            s.step_cost(cell, k)
                 .map(|c| (node, self.g[node as usize] + c))
         };
         match s.params.algorithm {
             Algorithm::AStar => through_node(),
-            Algorithm::ThetaStar => {
-                let p = self.parent[node as usize];
-                match s.segment_cost(s.cell(p), next) {
-                    Some(c) if p != node => Some((p, self.g[p as usize] + c)),
-                    _ => through_node(),
-                }
-            }
-            Algorithm::LazyThetaStar => {
-                // The step from the node itself must be clear: it is the fallback on expansion.
-                let direct = through_node()?;
-                let p = self.parent[node as usize];
-                if p == node {
-                    return Some(direct);
-                }
-                Some((p, self.g[p as usize] + s.guessed_cost(s.cell(p), next)))
-            }
+            Algorithm::ThetaStar if p != node => match s.segment_cost(s.cell(p), next) {
+                Some(c) => Some((p, self.g[p as usize] + c)),
+                None => through_node(),
+            },
+            Algorithm::ThetaStar => through_node(),
+            // The step from the node itself must be clear: it is the fallback on expansion.
+            Algorithm::LazyThetaStar if p == node => through_node(),
+            Algorithm::LazyThetaStar => s
+                .step_clear(cell, k)
+                .then(|| (p, self.g[p as usize] + s.guessed_cost(s.cell(p), next))),
         }
     }
 
@@ -393,19 +518,17 @@ impl Planner {
             self.g[i] = self.g[p as usize] + c;
             return;
         }
-        let (nx, ny) = s.map.size();
         let mut best: Option<(u32, f64)> = None;
-        for (dx, dy) in NEIGHBOURS {
-            let (x, y) = (cell.0 as i64 + dx, cell.1 as i64 + dy);
-            if x < 0 || y < 0 || x >= nx as i64 || y >= ny as i64 {
+        for k in 0..NEIGHBOURS.len() {
+            let Some(n) = s.neighbour(cell, k) else {
                 continue;
-            }
-            let n = (x as usize, y as usize);
+            };
             let j = s.index(n);
             if self.closed[j as usize] != self.search {
                 continue;
             }
-            if let Some(c) = s.segment_cost(n, cell) {
+            // The step from the neighbour is the step towards it, reversed: the same cells.
+            if let Some(c) = s.step_cost(cell, k) {
                 let g = self.g[j as usize] + c;
                 if best.is_none_or(|(_, b)| g < b) {
                     best = Some((j, g));
@@ -431,7 +554,17 @@ impl Planner {
     }
 }
 
-/// The eight neighbours of a cell.
+/// The state of the flood from the goal after one step.
+enum Flood {
+    /// Cells are left to spread from.
+    Spreading,
+    /// It reached a cell the search has seen: the goal is reachable.
+    Met,
+    /// It filled the goal's region without meeting the search: the goal is unreachable.
+    Exhausted,
+}
+
+/// The eight neighbours of a cell: the four edge-neighbours first.
 const NEIGHBOURS: [(i64, i64); 8] = [
     (1, 0),
     (-1, 0),
@@ -471,7 +604,9 @@ fn nearest_free(map: &Costmap, cell: Cell, point: (f64, f64), radius: f64) -> Op
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::costmap::{CostmapParams, INSCRIBED, LETHAL};
+    use crate::costmap::{CostmapParams, LETHAL};
+    use crate::params::BaselineParams;
+    use env::ScenarioSet;
     use env::footstep::Circle;
 
     /// A 4 × 4 m map at 0.05 m without inflation beyond the obstacles themselves.
@@ -637,6 +772,60 @@ mod tests {
             ..geometric(Algorithm::ThetaStar)
         };
         assert_eq!(Planner::new().plan(&map, &stuck, start, (0.0, 1.5)), None);
+    }
+
+    #[test]
+    fn the_search_finds_the_straightforward_searchs_paths_on_generated_scenarios() {
+        // Both presets' maps of 200 scenarios with obstacles, every algorithm, planned from the
+        // start and from half-way to the goal: the same cells and, where there is a path, the
+        // same expansions (the same order); where there is none, never more expansions.
+        let set = ScenarioSet::generate(200, 7, true);
+        let mut planner = Planner::new();
+        let (mut solved, mut unsolvable, mut cut_short) = (0, 0, 0);
+        for preset in [BaselineParams::tuned(), BaselineParams::reference()] {
+            for scenario in &set.scenarios {
+                let goal = (scenario.goal.x, scenario.goal.y);
+                let map = Costmap::build(
+                    &preset.costmap,
+                    (0.5 * goal.0, 0.5 * goal.1),
+                    scenario.circles(),
+                );
+                for algorithm in ALL {
+                    let params = PlannerParams {
+                        algorithm,
+                        ..preset.planner
+                    };
+                    for start in [(0.0, 0.0), (0.5 * goal.0, 0.5 * goal.1)] {
+                        let free = |p: (f64, f64)| {
+                            let cell = map.cell_of(p.0, p.1)?;
+                            nearest_free(&map, cell, p, params.escape_radius)
+                        };
+                        let (Some(from), Some(to)) = (free(start), free(goal)) else {
+                            continue;
+                        };
+                        let (expected, expanded) = oracle::search(&map, &params, from, to);
+                        let cells = planner.search(&map, &params, from, to);
+                        assert_eq!(cells, expected, "{algorithm:?} {scenario:?} from {start:?}");
+                        if cells.is_some() {
+                            assert_eq!(planner.expanded, expanded, "{algorithm:?} {scenario:?}");
+                            solved += 1;
+                        } else {
+                            assert!(planner.expanded <= expanded);
+                            unsolvable += 1;
+                            if planner.expanded * 10 < expanded {
+                                cut_short += 1;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        assert!(solved > 2000, "{solved}");
+        // Goals in small pockets (between the ball and an obstacle) are found out early.
+        assert!(
+            unsolvable > 20 && cut_short > 10,
+            "{unsolvable} {cut_short}"
+        );
     }
 
     #[test]
