@@ -149,12 +149,42 @@ pub struct Planner {
     flood: Vec<u32>,
     search: u32,
     open: BinaryHeap<Open>,
+    lengths: Lengths,
     /// Nodes expanded by the last search (for benchmarks and tests).
     pub expanded: usize,
 }
 
+/// `f64::hypot(dx, dy)` for every offset (dx, dy) between two cells of a map up to the size
+/// seen, so that a search's distances are look-ups with the very values `hypot` gives.
+#[derive(Debug, Default)]
+struct Lengths {
+    width: usize,
+    height: usize,
+    table: Vec<f64>,
+}
+
+impl Lengths {
+    /// Makes the table cover a map of `nx` × `ny` cells.
+    fn cover(&mut self, nx: usize, ny: usize) {
+        if nx <= self.width && ny <= self.height {
+            return;
+        }
+        self.width = self.width.max(nx);
+        self.height = self.height.max(ny);
+        self.table = (0..self.height)
+            .flat_map(|dy| (0..self.width).map(move |dx| (dx as f64).hypot(dy as f64)))
+            .collect();
+    }
+
+    /// The length of the offset between cells `a` and `b` [cells].
+    fn between(&self, a: Cell, b: Cell) -> f64 {
+        self.table[a.1.abs_diff(b.1) * self.width + a.0.abs_diff(b.0)]
+    }
+}
+
 /// The view of one search: the map's costs, weights and the goal cell.
 struct Search<'a> {
+    lengths: &'a Lengths,
     costs: &'a [u8],
     nx: usize,
     ny: usize,
@@ -166,10 +196,11 @@ struct Search<'a> {
 }
 
 impl<'a> Search<'a> {
-    fn new(map: &'a Costmap, params: &'a PlannerParams, goal: Cell) -> Self {
+    fn new(map: &'a Costmap, lengths: &'a Lengths, params: &'a PlannerParams, goal: Cell) -> Self {
         let (nx, ny) = map.size();
         let resolution = map.resolution();
         Search {
+            lengths,
             costs: map.costs(),
             nx,
             ny,
@@ -207,8 +238,7 @@ impl<'a> Search<'a> {
     }
 
     fn distance(&self, a: Cell, b: Cell) -> f64 {
-        let (dx, dy) = (a.0 as f64 - b.0 as f64, a.1 as f64 - b.1 as f64);
-        dx.hypot(dy) * self.resolution
+        self.lengths.between(a, b) * self.resolution
     }
 
     fn heuristic(&self, c: Cell) -> f64 {
@@ -388,7 +418,18 @@ impl Planner {
     ) -> Option<Vec<Cell>> {
         let (nx, ny) = map.size();
         self.reset(nx * ny);
-        let s = Search::new(map, params, goal);
+        // The table moves out for the search, which borrows it while updating the buffers.
+        let mut lengths = std::mem::take(&mut self.lengths);
+        lengths.cover(nx, ny);
+        let s = Search::new(map, &lengths, params, goal);
+        let cells = self.run(&s, from);
+        self.lengths = lengths;
+        cells
+    }
+
+    /// [`Planner::search`] on the prepared view and buffers.
+    fn run(&mut self, s: &Search<'_>, from: Cell) -> Option<Vec<Cell>> {
+        let (params, goal) = (s.params, s.goal);
         let stamp = self.search;
         let start = s.index(from);
         self.g[start as usize] = 0.0;
@@ -410,12 +451,12 @@ impl Planner {
             }
             let cell = s.cell(index);
             if params.algorithm == Algorithm::LazyThetaStar {
-                self.settle_lazy(&s, index);
+                self.settle_lazy(s, index);
             }
             self.closed[i] = stamp;
             self.expanded += 1;
             if cell == goal {
-                return Some(self.trace(&s, index));
+                return Some(self.trace(s, index));
             }
             for k in 0..NEIGHBOURS.len() {
                 let Some(next) = s.neighbour(cell, k) else {
@@ -426,7 +467,7 @@ impl Planner {
                 if self.closed[ju] == stamp || !s.is_free(ju) {
                     continue;
                 }
-                let Some((parent, g_next)) = self.relax(&s, index, k, next) else {
+                let Some((parent, g_next)) = self.relax(s, index, k, next) else {
                     continue;
                 };
                 if self.seen[ju] != stamp {
@@ -444,7 +485,7 @@ impl Planner {
                 });
             }
             if flooding {
-                match self.spread_flood(&s) {
+                match self.spread_flood(s) {
                     Flood::Spreading => {}
                     Flood::Met => flooding = false,
                     Flood::Exhausted => return None,
