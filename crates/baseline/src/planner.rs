@@ -104,31 +104,43 @@ pub fn densify(path: &[(f64, f64)], step: f64) -> Path {
 }
 
 /// An entry of the open list: ordered so that the heap pops the smallest `f`, ties broken by the
-/// larger `g` (deeper first), then by the index, so the search is deterministic.
-#[derive(Clone, Copy, Debug)]
-struct Open {
-    f: f64,
-    g: f64,
+/// larger `g` (deeper first), then by the index, so the search is deterministic. The order is
+/// on integers, which the heap compares faster than floats: `f` and `g` are sums of
+/// non-negative terms, and the bits of non-negative floats order as the floats do (`+ 0.0`
+/// turns a −0 from a zero heuristic weight into +0, which `total_cmp` would put below it).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Key {
+    f: u64,
+    g: u64,
     index: u32,
 }
 
-impl PartialEq for Open {
-    fn eq(&self, other: &Self) -> bool {
-        self.cmp(other) == Ordering::Equal
+impl Key {
+    fn new(f: f64, g: f64, index: u32) -> Self {
+        debug_assert!(f >= 0.0 && g >= 0.0, "f {f}, g {g}");
+        Key {
+            f: (f + 0.0).to_bits(),
+            g: (g + 0.0).to_bits(),
+            index,
+        }
+    }
+
+    fn g(&self) -> f64 {
+        f64::from_bits(self.g)
     }
 }
-impl Eq for Open {}
-impl PartialOrd for Open {
+
+impl PartialOrd for Key {
     fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
         Some(self.cmp(other))
     }
 }
-impl Ord for Open {
+impl Ord for Key {
     fn cmp(&self, other: &Self) -> Ordering {
         other
             .f
-            .total_cmp(&self.f)
-            .then(self.g.total_cmp(&other.g))
+            .cmp(&self.f)
+            .then(self.g.cmp(&other.g))
             .then(other.index.cmp(&self.index))
     }
 }
@@ -137,21 +149,31 @@ impl Ord for Open {
 /// once warm. Entries are valid only where their stamp equals the current search's.
 #[derive(Debug, Default)]
 pub struct Planner {
-    g: Vec<f64>,
-    /// The heuristic of each seen cell, computed once per search.
-    h: Vec<f64>,
-    parent: Vec<u32>,
-    seen: Vec<u32>,
-    closed: Vec<u32>,
+    /// Each cell's search state, together so that a visit touches one cache line.
+    nodes: Vec<NodeState>,
     /// Cells the flood from the goal has reached.
     flooded: Vec<u32>,
     /// The flood's cells still to spread from.
     flood: Vec<u32>,
     search: u32,
-    open: BinaryHeap<Open>,
+    open: BinaryHeap<Key>,
     lengths: Lengths,
     /// Nodes expanded by the last search (for benchmarks and tests).
     pub expanded: usize,
+}
+
+/// One cell's search state; valid only where its stamps equal the current search's.
+#[derive(Clone, Copy, Debug, Default)]
+struct NodeState {
+    /// The cost-to-come.
+    g: f64,
+    /// The heuristic, computed once when the cell is first seen.
+    h: f64,
+    parent: u32,
+    /// The search that last opened the cell.
+    seen: u32,
+    /// The search that last expanded the cell.
+    closed: u32,
 }
 
 /// `f64::hypot(dx, dy)` for every offset (dx, dy) between two cells of a map up to the size
@@ -379,18 +401,13 @@ impl Planner {
     }
 
     fn reset(&mut self, cells: usize) {
-        if self.g.len() < cells {
-            self.g.resize(cells, 0.0);
-            self.h.resize(cells, 0.0);
-            self.parent.resize(cells, 0);
-            self.seen.resize(cells, 0);
-            self.closed.resize(cells, 0);
+        if self.nodes.len() < cells {
+            self.nodes.resize(cells, NodeState::default());
             self.flooded.resize(cells, 0);
         }
         self.search = self.search.wrapping_add(1);
         if self.search == 0 {
-            self.seen.fill(0);
-            self.closed.fill(0);
+            self.nodes.fill(NodeState::default());
             self.flooded.fill(0);
             self.search = 1;
         }
@@ -430,59 +447,74 @@ impl Planner {
     /// [`Planner::search`] on the prepared view and buffers.
     fn run(&mut self, s: &Search<'_>, from: Cell) -> Option<Vec<Cell>> {
         let (params, goal) = (s.params, s.goal);
+        let lazy = params.algorithm == Algorithm::LazyThetaStar;
         let stamp = self.search;
         let start = s.index(from);
-        self.g[start as usize] = 0.0;
-        self.parent[start as usize] = start;
-        self.seen[start as usize] = stamp;
-        self.open.push(Open {
-            f: s.heuristic(from),
-            g: 0.0,
-            index: start,
-        });
+        self.nodes[start as usize].g = 0.0;
+        self.nodes[start as usize].parent = start;
+        self.nodes[start as usize].seen = stamp;
+        self.open.push(Key::new(s.heuristic(from), 0.0, start));
         let mut flooding = true;
         let goal_index = s.index(goal);
         self.flooded[goal_index as usize] = stamp;
         self.flood.push(goal_index);
-        while let Some(Open { g, index, .. }) = self.open.pop() {
-            let i = index as usize;
-            if self.closed[i] == stamp || g > self.g[i] {
+        while let Some(key) = self.open.pop() {
+            let (index, i) = (key.index, key.index as usize);
+            if self.nodes[i].closed == stamp || key.g() > self.nodes[i].g {
                 continue;
             }
             let cell = s.cell(index);
-            if params.algorithm == Algorithm::LazyThetaStar {
+            if lazy {
                 self.settle_lazy(s, index);
             }
-            self.closed[i] = stamp;
+            self.nodes[i].closed = stamp;
             self.expanded += 1;
             if cell == goal {
                 return Some(self.trace(s, index));
             }
+            let parent = self.nodes[i].parent;
+            let node = Node {
+                index,
+                cell,
+                g: self.nodes[i].g,
+                parent,
+                parent_cell: s.cell(parent),
+                parent_g: self.nodes[parent as usize].g,
+            };
             for k in 0..NEIGHBOURS.len() {
                 let Some(next) = s.neighbour(cell, k) else {
                     continue;
                 };
                 let j = s.index(next);
                 let ju = j as usize;
-                if self.closed[ju] == stamp || !s.is_free(ju) {
+                if self.nodes[ju].closed == stamp || !s.is_free(ju) {
                     continue;
                 }
-                let Some((parent, g_next)) = self.relax(s, index, k, next) else {
+                let seen = self.nodes[ju].seen == stamp;
+                // Lazy Theta*: a neighbour that already has this parent got it from the same
+                // guess, so it would get the same cost again: skip the guess. (Next to the
+                // parent it may instead have got the step from it, which can cost more.)
+                if lazy
+                    && seen
+                    && parent != index
+                    && self.nodes[ju].parent == parent
+                    && !adjacent(node.parent_cell, next)
+                {
+                    continue;
+                }
+                let Some((parent, g_next)) = relax(s, &node, k, next) else {
                     continue;
                 };
-                if self.seen[ju] != stamp {
-                    self.seen[ju] = stamp;
-                    self.h[ju] = s.heuristic(next);
-                } else if g_next >= self.g[ju] {
+                if !seen {
+                    self.nodes[ju].seen = stamp;
+                    self.nodes[ju].h = s.heuristic(next);
+                } else if g_next >= self.nodes[ju].g {
                     continue;
                 }
-                self.g[ju] = g_next;
-                self.parent[ju] = parent;
-                self.open.push(Open {
-                    f: g_next + self.h[ju],
-                    g: g_next,
-                    index: j,
-                });
+                self.nodes[ju].g = g_next;
+                self.nodes[ju].parent = parent;
+                self.open
+                    .push(Key::new(g_next + self.nodes[ju].h, g_next, j));
             }
             if flooding {
                 match self.spread_flood(s) {
@@ -501,7 +533,7 @@ impl Planner {
         let Some(index) = self.flood.pop() else {
             return Flood::Exhausted;
         };
-        if self.seen[index as usize] == stamp {
+        if self.nodes[index as usize].seen == stamp {
             return Flood::Met;
         }
         let cell = s.cell(index);
@@ -522,41 +554,17 @@ impl Planner {
         }
     }
 
-    /// The parent and cost-to-come `next`, the neighbour in direction `k`, would get when
-    /// reached from the expanded `node`.
-    fn relax(&self, s: &Search<'_>, node: u32, k: usize, next: Cell) -> Option<(u32, f64)> {
-        let cell = s.cell(node);
-        let p = self.parent[node as usize];
-        let through_node = || {
-            s.step_cost(cell, k)
-                .map(|c| (node, self.g[node as usize] + c))
-        };
-        match s.params.algorithm {
-            Algorithm::AStar => through_node(),
-            Algorithm::ThetaStar if p != node => match s.segment_cost(s.cell(p), next) {
-                Some(c) => Some((p, self.g[p as usize] + c)),
-                None => through_node(),
-            },
-            Algorithm::ThetaStar => through_node(),
-            // The step from the node itself must be clear: it is the fallback on expansion.
-            Algorithm::LazyThetaStar if p == node => through_node(),
-            Algorithm::LazyThetaStar => s
-                .step_clear(cell, k)
-                .then(|| (p, self.g[p as usize] + s.guessed_cost(s.cell(p), next))),
-        }
-    }
-
     /// Lazy Theta*'s check on expansion: if the assumed parent is not in sight, take the best
     /// expanded neighbour as parent; either way the cost-to-come becomes exact.
     fn settle_lazy(&mut self, s: &Search<'_>, node: u32) {
         let i = node as usize;
-        let p = self.parent[i];
+        let p = self.nodes[i].parent;
         if p == node {
             return;
         }
         let cell = s.cell(node);
         if let Some(c) = s.segment_cost(s.cell(p), cell) {
-            self.g[i] = self.g[p as usize] + c;
+            self.nodes[i].g = self.nodes[p as usize].g + c;
             return;
         }
         let mut best: Option<(u32, f64)> = None;
@@ -565,12 +573,12 @@ impl Planner {
                 continue;
             };
             let j = s.index(n);
-            if self.closed[j as usize] != self.search {
+            if self.nodes[j as usize].closed != self.search {
                 continue;
             }
             // The step from the neighbour is the step towards it, reversed: the same cells.
             if let Some(c) = s.step_cost(cell, k) {
-                let g = self.g[j as usize] + c;
+                let g = self.nodes[j as usize].g + c;
                 if best.is_none_or(|(_, b)| g < b) {
                     best = Some((j, g));
                 }
@@ -579,20 +587,58 @@ impl Planner {
         // The node was opened from an expanded neighbour with a clear step to it, so there is
         // always a best one.
         if let Some((parent, g)) = best {
-            self.parent[i] = parent;
-            self.g[i] = g;
+            self.nodes[i].parent = parent;
+            self.nodes[i].g = g;
         }
     }
 
     fn trace(&self, s: &Search<'_>, mut index: u32) -> Vec<Cell> {
         let mut cells = vec![s.cell(index)];
-        while self.parent[index as usize] != index {
-            index = self.parent[index as usize];
+        while self.nodes[index as usize].parent != index {
+            index = self.nodes[index as usize].parent;
             cells.push(s.cell(index));
         }
         cells.reverse();
         cells
     }
+}
+
+/// The expanded node as its neighbours are relaxed.
+struct Node {
+    index: u32,
+    cell: Cell,
+    /// Its cost-to-come.
+    g: f64,
+    parent: u32,
+    parent_cell: Cell,
+    /// The parent's cost-to-come.
+    parent_g: f64,
+}
+
+/// The parent and cost-to-come `next`, the neighbour of `node` in direction `k`, would get
+/// when reached from it.
+fn relax(s: &Search<'_>, node: &Node, k: usize, next: Cell) -> Option<(u32, f64)> {
+    let through_node = || s.step_cost(node.cell, k).map(|c| (node.index, node.g + c));
+    let has_parent = node.parent != node.index;
+    match s.params.algorithm {
+        Algorithm::AStar => through_node(),
+        Algorithm::ThetaStar if has_parent => match s.segment_cost(node.parent_cell, next) {
+            Some(c) => Some((node.parent, node.parent_g + c)),
+            None => through_node(),
+        },
+        Algorithm::ThetaStar => through_node(),
+        // The step from the node itself must be clear: it is the fallback on expansion.
+        Algorithm::LazyThetaStar if has_parent => s.step_clear(node.cell, k).then(|| {
+            let c = s.guessed_cost(node.parent_cell, next);
+            (node.parent, node.parent_g + c)
+        }),
+        Algorithm::LazyThetaStar => through_node(),
+    }
+}
+
+/// Whether two cells are the same or neighbours.
+fn adjacent(a: Cell, b: Cell) -> bool {
+    a.0.abs_diff(b.0) <= 1 && a.1.abs_diff(b.1) <= 1
 }
 
 /// The state of the flood from the goal after one step.

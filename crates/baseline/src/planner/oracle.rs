@@ -3,8 +3,9 @@
 //! and no unsolvability check, so an unsolvable query expands the start's whole region. The
 //! tests hold the fast search in `planner.rs` to exactly this one's paths and expansion counts.
 
-use super::{Algorithm, NEIGHBOURS, Open, PlannerParams};
+use super::{Algorithm, NEIGHBOURS, PlannerParams};
 use crate::costmap::{Cell, Costmap, MAX_NON_OBSTACLE};
+use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
 /// The cells of the cheapest path from `from` to `goal` (both free), or `None`, and the number
@@ -174,4 +175,34 @@ fn supercover(a: Cell, b: Cell, mut visit: impl FnMut(Cell) -> bool) -> bool {
         }
     }
     true
+}
+
+/// An entry of the open list: the heap pops the smallest `f`, ties broken by the larger `g`,
+/// then by the smaller index (floats compared with `total_cmp`).
+#[derive(Clone, Copy, Debug)]
+struct Open {
+    f: f64,
+    g: f64,
+    index: u32,
+}
+
+impl PartialEq for Open {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other) == Ordering::Equal
+    }
+}
+impl Eq for Open {}
+impl PartialOrd for Open {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for Open {
+    fn cmp(&self, other: &Self) -> Ordering {
+        other
+            .f
+            .total_cmp(&self.f)
+            .then(self.g.total_cmp(&other.g))
+            .then(other.index.cmp(&self.index))
+    }
 }
