@@ -162,7 +162,8 @@ pub struct Planner {
     pub expanded: usize,
 }
 
-/// One cell's search state; valid only where its stamps equal the current search's.
+/// One cell's search state (24 bytes, so that the states of a search's neighbourhood stay in
+/// cache); valid only where its mark is the current search's.
 #[derive(Clone, Copy, Debug, Default)]
 struct NodeState {
     /// The cost-to-come.
@@ -170,10 +171,19 @@ struct NodeState {
     /// The heuristic, computed once when the cell is first seen.
     h: f64,
     parent: u32,
-    /// The search that last opened the cell.
-    seen: u32,
-    /// The search that last expanded the cell.
-    closed: u32,
+    /// `2 · search` once the search has seen (opened) the cell, `2 · search + 1` once it has
+    /// expanded (closed) it; anything else: not seen by this search.
+    mark: u32,
+}
+
+impl NodeState {
+    fn seen(&self, search: u32) -> bool {
+        self.mark >> 1 == search
+    }
+
+    fn closed(&self, search: u32) -> bool {
+        self.mark == 2 * search + 1
+    }
 }
 
 /// `f64::hypot(dx, dy)` for every offset (dx, dy) between two cells of a map up to the size
@@ -405,8 +415,9 @@ impl Planner {
             self.nodes.resize(cells, NodeState::default());
             self.flooded.resize(cells, 0);
         }
-        self.search = self.search.wrapping_add(1);
-        if self.search == 0 {
+        // Marks hold twice the search's number: start again before that overflows.
+        self.search += 1;
+        if self.search > u32::MAX / 2 - 1 {
             self.nodes.fill(NodeState::default());
             self.flooded.fill(0);
             self.search = 1;
@@ -452,7 +463,7 @@ impl Planner {
         let start = s.index(from);
         self.nodes[start as usize].g = 0.0;
         self.nodes[start as usize].parent = start;
-        self.nodes[start as usize].seen = stamp;
+        self.nodes[start as usize].mark = 2 * stamp;
         self.open.push(Key::new(s.heuristic(from), 0.0, start));
         let mut flooding = true;
         let goal_index = s.index(goal);
@@ -460,14 +471,14 @@ impl Planner {
         self.flood.push(goal_index);
         while let Some(key) = self.open.pop() {
             let (index, i) = (key.index, key.index as usize);
-            if self.nodes[i].closed == stamp || key.g() > self.nodes[i].g {
+            if self.nodes[i].closed(stamp) || key.g() > self.nodes[i].g {
                 continue;
             }
             let cell = s.cell(index);
             if lazy {
                 self.settle_lazy(s, index);
             }
-            self.nodes[i].closed = stamp;
+            self.nodes[i].mark = 2 * stamp + 1;
             self.expanded += 1;
             if cell == goal {
                 return Some(self.trace(s, index));
@@ -487,10 +498,10 @@ impl Planner {
                 };
                 let j = s.index(next);
                 let ju = j as usize;
-                if self.nodes[ju].closed == stamp || !s.is_free(ju) {
+                if self.nodes[ju].closed(stamp) || !s.is_free(ju) {
                     continue;
                 }
-                let seen = self.nodes[ju].seen == stamp;
+                let seen = self.nodes[ju].seen(stamp);
                 // Lazy Theta*: a neighbour that already has this parent got it from the same
                 // guess, so it would get the same cost again: skip the guess. (Next to the
                 // parent it may instead have got the step from it, which can cost more.)
@@ -506,7 +517,7 @@ impl Planner {
                     continue;
                 };
                 if !seen {
-                    self.nodes[ju].seen = stamp;
+                    self.nodes[ju].mark = 2 * stamp;
                     self.nodes[ju].h = s.heuristic(next);
                 } else if g_next >= self.nodes[ju].g {
                     continue;
@@ -533,7 +544,7 @@ impl Planner {
         let Some(index) = self.flood.pop() else {
             return Flood::Exhausted;
         };
-        if self.nodes[index as usize].seen == stamp {
+        if self.nodes[index as usize].seen(stamp) {
             return Flood::Met;
         }
         let cell = s.cell(index);
@@ -573,7 +584,7 @@ impl Planner {
                 continue;
             };
             let j = s.index(n);
-            if self.nodes[j as usize].closed != self.search {
+            if !self.nodes[j as usize].closed(self.search) {
                 continue;
             }
             // The step from the neighbour is the step towards it, reversed: the same cells.
