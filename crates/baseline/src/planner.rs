@@ -17,6 +17,12 @@
 //! inflated obstacle is approached through the free cell nearest to it, the last segment going
 //! straight to the goal. Only if no free cell lies within `escape_radius` (or the start or goal is
 //! off the map, or no path exists) is there no plan.
+//!
+//! **No path, found out early.** The goal's free cell often lies in a pocket between the ball
+//! and an obstacle, cut off from the start; the search would then expand the start's whole
+//! region (most of the map) every cycle. A flood fill from the goal runs alongside it, one cell
+//! per expansion, and ends the search as soon as it has filled the goal's region without
+//! meeting it. It never changes the order of expansion, so the paths found are the same.
 
 use crate::costmap::{Cell, Costmap, INSCRIBED, MAX_NON_OBSTACLE};
 use serde::{Deserialize, Serialize};
