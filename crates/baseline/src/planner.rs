@@ -264,15 +264,10 @@ impl<'a> Search<'a> {
     /// The neighbour of `cell` in direction `k` of [`NEIGHBOURS`], if it lies on the map.
     fn neighbour(&self, cell: Cell, k: usize) -> Option<Cell> {
         let (dx, dy) = NEIGHBOURS[k];
-        let x = cell
-            .0
-            .checked_add_signed(dx as isize)
-            .filter(|&x| x < self.nx)?;
-        let y = cell
-            .1
-            .checked_add_signed(dy as isize)
-            .filter(|&y| y < self.ny)?;
-        Some((x, y))
+        // Below 0 wraps round to a huge index, off the map like one past the last.
+        let x = cell.0.wrapping_add_signed(dx as isize);
+        let y = cell.1.wrapping_add_signed(dy as isize);
+        (x < self.nx && y < self.ny).then_some((x, y))
     }
 
     fn distance(&self, a: Cell, b: Cell) -> f64 {
