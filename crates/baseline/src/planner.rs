@@ -17,11 +17,20 @@
 //! inflated obstacle is approached through the free cell nearest to it, the last segment going
 //! straight to the goal. Only if no free cell lies within `escape_radius` (or the start or goal is
 //! off the map, or no path exists) is there no plan.
+//!
+//! **No path, found out early.** The goal's free cell often lies in a pocket between the ball
+//! and an obstacle, cut off from the start; the search would then expand the start's whole
+//! region (most of the map) every cycle. A flood fill from the goal runs alongside it, one cell
+//! per expansion, and ends the search as soon as it has filled the goal's region without
+//! meeting it. It never changes the order of expansion, so the paths found are the same.
 
-use crate::costmap::{Cell, Costmap, MAX_NON_OBSTACLE};
+use crate::costmap::{Cell, Costmap, INSCRIBED, MAX_NON_OBSTACLE};
 use serde::{Deserialize, Serialize};
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
+
+#[cfg(test)]
+mod oracle;
 
 /// The search algorithm.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -100,69 +109,44 @@ pub fn densify(path: &[(f64, f64)], step: f64) -> Path {
     out
 }
 
-/// Visits the cells the straight line between two cell centres touches, corners included
-/// (both side cells when it passes exactly through a grid corner). Stops early and returns
-/// `false` as soon as `visit` does.
-fn supercover(a: Cell, b: Cell, mut visit: impl FnMut(Cell) -> bool) -> bool {
-    let (mut x, mut y) = (a.0 as i64, a.1 as i64);
-    let (dx, dy) = (b.0 as i64 - x, b.1 as i64 - y);
-    let (sx, sy) = (dx.signum(), dy.signum());
-    let (nx, ny) = (dx.abs(), dy.abs());
-    let cell = |x: i64, y: i64| (x as usize, y as usize);
-    if !visit(cell(x, y)) {
-        return false;
-    }
-    let (mut ix, mut iy) = (0, 0);
-    while ix < nx || iy < ny {
-        let decision = (1 + 2 * ix) * ny - (1 + 2 * iy) * nx;
-        if decision == 0 {
-            if !visit(cell(x + sx, y)) || !visit(cell(x, y + sy)) {
-                return false;
-            }
-            x += sx;
-            y += sy;
-            ix += 1;
-            iy += 1;
-        } else if decision < 0 {
-            x += sx;
-            ix += 1;
-        } else {
-            y += sy;
-            iy += 1;
-        }
-        if !visit(cell(x, y)) {
-            return false;
-        }
-    }
-    true
-}
-
 /// An entry of the open list: ordered so that the heap pops the smallest `f`, ties broken by the
-/// larger `g` (deeper first), then by the index, so the search is deterministic.
-#[derive(Clone, Copy, Debug)]
-struct Open {
-    f: f64,
-    g: f64,
+/// larger `g` (deeper first), then by the index, so the search is deterministic. The order is
+/// on integers, which the heap compares faster than floats: `f` and `g` are sums of
+/// non-negative terms, and the bits of non-negative floats order as the floats do (`+ 0.0`
+/// turns a −0 from a zero heuristic weight into +0, which `total_cmp` would put below it).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Key {
+    f: u64,
+    g: u64,
     index: u32,
 }
 
-impl PartialEq for Open {
-    fn eq(&self, other: &Self) -> bool {
-        self.cmp(other) == Ordering::Equal
+impl Key {
+    fn new(f: f64, g: f64, index: u32) -> Self {
+        debug_assert!(f >= 0.0 && g >= 0.0, "f {f}, g {g}");
+        Key {
+            f: (f + 0.0).to_bits(),
+            g: (g + 0.0).to_bits(),
+            index,
+        }
+    }
+
+    fn g(&self) -> f64 {
+        f64::from_bits(self.g)
     }
 }
-impl Eq for Open {}
-impl PartialOrd for Open {
+
+impl PartialOrd for Key {
     fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
         Some(self.cmp(other))
     }
 }
-impl Ord for Open {
+impl Ord for Key {
     fn cmp(&self, other: &Self) -> Ordering {
         other
             .f
-            .total_cmp(&self.f)
-            .then(self.g.total_cmp(&other.g))
+            .cmp(&self.f)
+            .then(self.g.cmp(&other.g))
             .then(other.index.cmp(&self.index))
     }
 }
@@ -171,25 +155,100 @@ impl Ord for Open {
 /// once warm. Entries are valid only where their stamp equals the current search's.
 #[derive(Debug, Default)]
 pub struct Planner {
-    g: Vec<f64>,
-    parent: Vec<u32>,
-    seen: Vec<u32>,
-    closed: Vec<u32>,
+    /// Each cell's search state, together so that a visit touches one cache line.
+    nodes: Vec<NodeState>,
+    /// Cells the flood from the goal has reached.
+    flooded: Vec<u32>,
+    /// The flood's cells still to spread from.
+    flood: Vec<u32>,
     search: u32,
-    open: BinaryHeap<Open>,
+    open: BinaryHeap<Key>,
+    lengths: Lengths,
     /// Nodes expanded by the last search (for benchmarks and tests).
     pub expanded: usize,
 }
 
-/// The view of one search: map, weights and the goal cell.
-struct Search<'a> {
-    map: &'a Costmap,
-    params: &'a PlannerParams,
-    nx: usize,
-    goal: Cell,
+/// One cell's search state (24 bytes, so that the states of a search's neighbourhood stay in
+/// cache); valid only where its mark is the current search's.
+#[derive(Clone, Copy, Debug, Default)]
+struct NodeState {
+    /// The cost-to-come.
+    g: f64,
+    /// The heuristic, computed once when the cell is first seen.
+    h: f64,
+    parent: u32,
+    /// `2 · search` once the search has seen (opened) the cell, `2 · search + 1` once it has
+    /// expanded (closed) it; anything else: not seen by this search.
+    mark: u32,
 }
 
-impl Search<'_> {
+impl NodeState {
+    fn seen(&self, search: u32) -> bool {
+        self.mark >> 1 == search
+    }
+
+    fn closed(&self, search: u32) -> bool {
+        self.mark == 2 * search + 1
+    }
+}
+
+/// `f64::hypot(dx, dy)` for every offset (dx, dy) between two cells of a map up to the size
+/// seen, so that a search's distances are look-ups with the very values `hypot` gives.
+#[derive(Debug, Default)]
+struct Lengths {
+    width: usize,
+    height: usize,
+    table: Vec<f64>,
+}
+
+impl Lengths {
+    /// Makes the table cover a map of `nx` × `ny` cells.
+    fn cover(&mut self, nx: usize, ny: usize) {
+        if nx <= self.width && ny <= self.height {
+            return;
+        }
+        self.width = self.width.max(nx);
+        self.height = self.height.max(ny);
+        self.table = (0..self.height)
+            .flat_map(|dy| (0..self.width).map(move |dx| (dx as f64).hypot(dy as f64)))
+            .collect();
+    }
+
+    /// The length of the offset between cells `a` and `b` [cells].
+    fn between(&self, a: Cell, b: Cell) -> f64 {
+        self.table[a.1.abs_diff(b.1) * self.width + a.0.abs_diff(b.0)]
+    }
+}
+
+/// The view of one search: the map's costs, weights and the goal cell.
+struct Search<'a> {
+    lengths: &'a Lengths,
+    costs: &'a [u8],
+    nx: usize,
+    ny: usize,
+    resolution: f64,
+    params: &'a PlannerParams,
+    goal: Cell,
+    /// The length of the step to each of the [`NEIGHBOURS`] [m].
+    step_length: [f64; 8],
+}
+
+impl<'a> Search<'a> {
+    fn new(map: &'a Costmap, lengths: &'a Lengths, params: &'a PlannerParams, goal: Cell) -> Self {
+        let (nx, ny) = map.size();
+        let resolution = map.resolution();
+        Search {
+            lengths,
+            costs: map.costs(),
+            nx,
+            ny,
+            resolution,
+            params,
+            goal,
+            step_length: NEIGHBOURS.map(|(dx, dy)| (dx as f64).hypot(dy as f64) * resolution),
+        }
+    }
+
     fn cell(&self, index: u32) -> Cell {
         (index as usize % self.nx, index as usize / self.nx)
     }
@@ -198,35 +257,120 @@ impl Search<'_> {
         (cell.1 * self.nx + cell.0) as u32
     }
 
+    fn is_free(&self, index: usize) -> bool {
+        self.costs[index] < INSCRIBED
+    }
+
+    /// The neighbour of `cell` in direction `k` of [`NEIGHBOURS`], if it lies on the map.
+    fn neighbour(&self, cell: Cell, k: usize) -> Option<Cell> {
+        let (dx, dy) = NEIGHBOURS[k];
+        // Below 0 wraps round to a huge index, off the map like one past the last.
+        let x = cell.0.wrapping_add_signed(dx as isize);
+        let y = cell.1.wrapping_add_signed(dy as isize);
+        (x < self.nx && y < self.ny).then_some((x, y))
+    }
+
     fn distance(&self, a: Cell, b: Cell) -> f64 {
-        let (dx, dy) = (a.0 as f64 - b.0 as f64, a.1 as f64 - b.1 as f64);
-        dx.hypot(dy) * self.map.resolution()
+        self.lengths.between(a, b) * self.resolution
     }
 
     fn heuristic(&self, c: Cell) -> f64 {
         self.params.w_heuristic_cost * self.params.w_euc_cost * self.distance(c, self.goal)
     }
 
-    /// The cost of the straight segment a → b, or `None` if it touches a cell that is not free.
+    /// The cost of a segment of `length` whose cells' costs add up to `sum` over `count` cells.
+    fn cost(&self, length: f64, sum: u32, count: u32) -> f64 {
+        let mean = f64::from(sum) / (f64::from(count) * f64::from(MAX_NON_OBSTACLE));
+        length * (self.params.w_euc_cost + self.params.w_traversal_cost * mean)
+    }
+
+    /// The cost of the straight segment a → b between cell centres, or `None` if it touches a
+    /// cell that is not free. The cells touched are its supercover: every cell the line passes
+    /// through, and both cells beside a grid corner it passes exactly through. The walk steps
+    /// on cell indices and sums the costs as integers (exactly the floating-point sum).
     fn segment_cost(&self, a: Cell, b: Cell) -> Option<f64> {
-        let (mut sum, mut count) = (0.0, 0usize);
-        let clear = supercover(a, b, |c| {
-            let cost = self.map.cost(c);
-            sum += f64::from(cost);
+        let (dx, dy) = (b.0 as i64 - a.0 as i64, b.1 as i64 - a.1 as i64);
+        let (nx, ny) = (dx.abs(), dy.abs());
+        let (step_x, step_y) = (
+            dx.signum() as isize,
+            dy.signum() as isize * self.nx as isize,
+        );
+        let mut i = a.1 * self.nx + a.0;
+        let first = self.costs[i];
+        if first >= INSCRIBED {
+            return None;
+        }
+        let (mut sum, mut count) = (u32::from(first), 1u32);
+        // The sign of (1 + 2·ix)·ny − (1 + 2·iy)·nx says which side line the segment crosses next.
+        let mut decision = ny - nx;
+        let (mut ix, mut iy) = (0, 0);
+        while ix < nx || iy < ny {
+            if decision == 0 {
+                let side_x = self.costs[i.wrapping_add_signed(step_x)];
+                let side_y = self.costs[i.wrapping_add_signed(step_y)];
+                if side_x >= INSCRIBED || side_y >= INSCRIBED {
+                    return None;
+                }
+                sum += u32::from(side_x) + u32::from(side_y);
+                count += 2;
+                i = i.wrapping_add_signed(step_x + step_y);
+                decision += 2 * ny - 2 * nx;
+                ix += 1;
+                iy += 1;
+            } else if decision < 0 {
+                i = i.wrapping_add_signed(step_x);
+                decision += 2 * ny;
+                ix += 1;
+            } else {
+                i = i.wrapping_add_signed(step_y);
+                decision -= 2 * nx;
+                iy += 1;
+            }
+            let c = self.costs[i];
+            if c >= INSCRIBED {
+                return None;
+            }
+            sum += u32::from(c);
             count += 1;
-            self.map.is_free(c)
-        });
-        clear.then(|| {
-            let mean = sum / (count as f64 * f64::from(MAX_NON_OBSTACLE));
-            self.distance(a, b) * (self.params.w_euc_cost + self.params.w_traversal_cost * mean)
+        }
+        Some(self.cost(self.distance(a, b), sum, count))
+    }
+
+    /// The cost of the step from the free `cell` to its free neighbour in direction `k`, or
+    /// `None` if it is a diagonal step past a cell that is not free (the segment's supercover
+    /// holds both cells beside the corner).
+    fn step_cost(&self, cell: Cell, k: usize) -> Option<f64> {
+        let (dx, dy) = NEIGHBOURS[k];
+        let i = cell.1 * self.nx + cell.0;
+        let side_x = i.wrapping_add_signed(dx as isize);
+        let side_y = i.wrapping_add_signed(dy as isize * self.nx as isize);
+        let next = side_x.wrapping_add_signed(dy as isize * self.nx as isize);
+        let ends = u32::from(self.costs[i]) + u32::from(self.costs[next]);
+        if dx == 0 || dy == 0 {
+            return Some(self.cost(self.step_length[k], ends, 2));
+        }
+        let (a, b) = (self.costs[side_x], self.costs[side_y]);
+        (a < INSCRIBED && b < INSCRIBED).then(|| {
+            let sum = ends + u32::from(a) + u32::from(b);
+            self.cost(self.step_length[k], sum, 4)
         })
+    }
+
+    /// Whether the step from `cell` in direction `k` is clear, given that both ends are free.
+    fn step_clear(&self, cell: Cell, k: usize) -> bool {
+        let (dx, dy) = NEIGHBOURS[k];
+        let i = cell.1 * self.nx + cell.0;
+        dx == 0
+            || dy == 0
+            || (self.is_free(i.wrapping_add_signed(dx as isize))
+                && self.is_free(i.wrapping_add_signed(dy as isize * self.nx as isize)))
     }
 
     /// An optimistic segment cost from the end cells only (Lazy Theta*'s guess, checked later).
     fn guessed_cost(&self, a: Cell, b: Cell) -> f64 {
-        let mean = (f64::from(self.map.cost(a)) + f64::from(self.map.cost(b)))
-            / (2.0 * f64::from(MAX_NON_OBSTACLE));
-        self.distance(a, b) * (self.params.w_euc_cost + self.params.w_traversal_cost * mean)
+        let ends =
+            u32::from(self.costs[a.1 * self.nx + a.0]) + u32::from(self.costs[b.1 * self.nx + b.0]);
+        self.cost(self.distance(a, b), ends, 2)
     }
 }
 
@@ -268,22 +412,32 @@ impl Planner {
     }
 
     fn reset(&mut self, cells: usize) {
-        if self.g.len() < cells {
-            self.g.resize(cells, 0.0);
-            self.parent.resize(cells, 0);
-            self.seen.resize(cells, 0);
-            self.closed.resize(cells, 0);
+        if self.nodes.len() < cells {
+            self.nodes.resize(cells, NodeState::default());
+            self.flooded.resize(cells, 0);
         }
-        self.search = self.search.wrapping_add(1);
-        if self.search == 0 {
-            self.seen.fill(0);
-            self.closed.fill(0);
+        // Marks hold twice the search's number: start again before that overflows.
+        self.search += 1;
+        if self.search > u32::MAX / 2 - 1 {
+            self.nodes.fill(NodeState::default());
+            self.flooded.fill(0);
             self.search = 1;
         }
         self.open.clear();
+        self.flood.clear();
+        self.expanded = 0;
     }
 
     /// The cells of the cheapest path from `from` to `goal`, both free.
+    ///
+    /// A cell is reachable exactly when it lies in the start's 4-connected region of free cells
+    /// (every segment's supercover is such a chain, and every free edge-neighbour of an expanded
+    /// cell is opened), so an unreachable goal would have the search expand that whole region:
+    /// most of the map. Alongside the search, one cell per expansion, a flood fill spreads from
+    /// the goal through free edge-neighbours; once it touches a cell the search has seen, the
+    /// two regions are one and it stops; if it runs out of cells first, the goal's region is
+    /// closed off from the start and there is no path. It reads nothing the search writes but
+    /// the seen marks, so it never changes the order of expansion nor the path found.
     fn search(
         &mut self,
         map: &Costmap,
@@ -293,90 +447,122 @@ impl Planner {
     ) -> Option<Vec<Cell>> {
         let (nx, ny) = map.size();
         self.reset(nx * ny);
-        let s = Search {
-            map,
-            params,
-            nx,
-            goal,
-        };
+        // The table moves out for the search, which borrows it while updating the buffers.
+        let mut lengths = std::mem::take(&mut self.lengths);
+        lengths.cover(nx, ny);
+        let s = Search::new(map, &lengths, params, goal);
+        let cells = self.run(&s, from);
+        self.lengths = lengths;
+        cells
+    }
+
+    /// [`Planner::search`] on the prepared view and buffers.
+    fn run(&mut self, s: &Search<'_>, from: Cell) -> Option<Vec<Cell>> {
+        let (params, goal) = (s.params, s.goal);
+        let lazy = params.algorithm == Algorithm::LazyThetaStar;
         let stamp = self.search;
         let start = s.index(from);
-        self.g[start as usize] = 0.0;
-        self.parent[start as usize] = start;
-        self.seen[start as usize] = stamp;
-        self.open.push(Open {
-            f: s.heuristic(from),
-            g: 0.0,
-            index: start,
-        });
-        while let Some(Open { g, index, .. }) = self.open.pop() {
-            let i = index as usize;
-            if self.closed[i] == stamp || g > self.g[i] {
+        self.nodes[start as usize].g = 0.0;
+        self.nodes[start as usize].parent = start;
+        self.nodes[start as usize].mark = 2 * stamp;
+        self.open.push(Key::new(s.heuristic(from), 0.0, start));
+        let mut flooding = true;
+        let goal_index = s.index(goal);
+        self.flooded[goal_index as usize] = stamp;
+        self.flood.push(goal_index);
+        while let Some(key) = self.open.pop() {
+            let (index, i) = (key.index, key.index as usize);
+            if self.nodes[i].closed(stamp) || key.g() > self.nodes[i].g {
                 continue;
             }
             let cell = s.cell(index);
-            if params.algorithm == Algorithm::LazyThetaStar {
-                self.settle_lazy(&s, index);
+            if lazy {
+                self.settle_lazy(s, index);
             }
-            self.closed[i] = stamp;
+            self.nodes[i].mark = 2 * stamp + 1;
             self.expanded += 1;
             if cell == goal {
-                return Some(self.trace(&s, index));
+                return Some(self.trace(s, index));
             }
-            for (dx, dy) in NEIGHBOURS {
-                let (x, y) = (cell.0 as i64 + dx, cell.1 as i64 + dy);
-                if x < 0 || y < 0 || x >= nx as i64 || y >= ny as i64 {
-                    continue;
-                }
-                let next = (x as usize, y as usize);
-                let j = s.index(next);
-                if self.closed[j as usize] == stamp || !map.is_free(next) {
-                    continue;
-                }
-                let Some((parent, g_next)) = self.relax(&s, index, next) else {
+            let parent = self.nodes[i].parent;
+            let node = Node {
+                index,
+                cell,
+                g: self.nodes[i].g,
+                parent,
+                parent_cell: s.cell(parent),
+                parent_g: self.nodes[parent as usize].g,
+            };
+            for k in 0..NEIGHBOURS.len() {
+                let Some(next) = s.neighbour(cell, k) else {
                     continue;
                 };
+                let j = s.index(next);
                 let ju = j as usize;
-                if self.seen[ju] != stamp || g_next < self.g[ju] {
-                    self.seen[ju] = stamp;
-                    self.g[ju] = g_next;
-                    self.parent[ju] = parent;
-                    self.open.push(Open {
-                        f: g_next + s.heuristic(next),
-                        g: g_next,
-                        index: j,
-                    });
+                if self.nodes[ju].closed(stamp) || !s.is_free(ju) {
+                    continue;
+                }
+                let seen = self.nodes[ju].seen(stamp);
+                // Lazy Theta*: a neighbour that already has this parent got it from the same
+                // guess, so it would get the same cost again: skip the guess. (Next to the
+                // parent it may instead have got the step from it, which can cost more.)
+                if lazy
+                    && seen
+                    && parent != index
+                    && self.nodes[ju].parent == parent
+                    && !adjacent(node.parent_cell, next)
+                {
+                    continue;
+                }
+                let Some((parent, g_next)) = relax(s, &node, k, next) else {
+                    continue;
+                };
+                if !seen {
+                    self.nodes[ju].mark = 2 * stamp;
+                    self.nodes[ju].h = s.heuristic(next);
+                } else if g_next >= self.nodes[ju].g {
+                    continue;
+                }
+                self.nodes[ju].g = g_next;
+                self.nodes[ju].parent = parent;
+                self.open
+                    .push(Key::new(g_next + self.nodes[ju].h, g_next, j));
+            }
+            if flooding {
+                match self.spread_flood(s) {
+                    Flood::Spreading => {}
+                    Flood::Met => flooding = false,
+                    Flood::Exhausted => return None,
                 }
             }
         }
         None
     }
 
-    /// The parent and cost-to-come `next` would get when reached from the expanded `node`.
-    fn relax(&self, s: &Search<'_>, node: u32, next: Cell) -> Option<(u32, f64)> {
-        let cell = s.cell(node);
-        let through_node = || {
-            s.segment_cost(cell, next)
-                .map(|c| (node, self.g[node as usize] + c))
+    /// One step of the flood from the goal (see [`Planner::search`]).
+    fn spread_flood(&mut self, s: &Search<'_>) -> Flood {
+        let stamp = self.search;
+        let Some(index) = self.flood.pop() else {
+            return Flood::Exhausted;
         };
-        match s.params.algorithm {
-            Algorithm::AStar => through_node(),
-            Algorithm::ThetaStar => {
-                let p = self.parent[node as usize];
-                match s.segment_cost(s.cell(p), next) {
-                    Some(c) if p != node => Some((p, self.g[p as usize] + c)),
-                    _ => through_node(),
+        if self.nodes[index as usize].seen(stamp) {
+            return Flood::Met;
+        }
+        let cell = s.cell(index);
+        // The four edge-neighbours: the first four of NEIGHBOURS.
+        for k in 0..4 {
+            if let Some(next) = s.neighbour(cell, k) {
+                let j = s.index(next);
+                if self.flooded[j as usize] != stamp && s.is_free(j as usize) {
+                    self.flooded[j as usize] = stamp;
+                    self.flood.push(j);
                 }
             }
-            Algorithm::LazyThetaStar => {
-                // The step from the node itself must be clear: it is the fallback on expansion.
-                let direct = through_node()?;
-                let p = self.parent[node as usize];
-                if p == node {
-                    return Some(direct);
-                }
-                Some((p, self.g[p as usize] + s.guessed_cost(s.cell(p), next)))
-            }
+        }
+        if self.flood.is_empty() {
+            Flood::Exhausted
+        } else {
+            Flood::Spreading
         }
     }
 
@@ -384,29 +570,27 @@ impl Planner {
     /// expanded neighbour as parent; either way the cost-to-come becomes exact.
     fn settle_lazy(&mut self, s: &Search<'_>, node: u32) {
         let i = node as usize;
-        let p = self.parent[i];
+        let p = self.nodes[i].parent;
         if p == node {
             return;
         }
         let cell = s.cell(node);
         if let Some(c) = s.segment_cost(s.cell(p), cell) {
-            self.g[i] = self.g[p as usize] + c;
+            self.nodes[i].g = self.nodes[p as usize].g + c;
             return;
         }
-        let (nx, ny) = s.map.size();
         let mut best: Option<(u32, f64)> = None;
-        for (dx, dy) in NEIGHBOURS {
-            let (x, y) = (cell.0 as i64 + dx, cell.1 as i64 + dy);
-            if x < 0 || y < 0 || x >= nx as i64 || y >= ny as i64 {
+        for k in 0..NEIGHBOURS.len() {
+            let Some(n) = s.neighbour(cell, k) else {
                 continue;
-            }
-            let n = (x as usize, y as usize);
+            };
             let j = s.index(n);
-            if self.closed[j as usize] != self.search {
+            if !self.nodes[j as usize].closed(self.search) {
                 continue;
             }
-            if let Some(c) = s.segment_cost(n, cell) {
-                let g = self.g[j as usize] + c;
+            // The step from the neighbour is the step towards it, reversed: the same cells.
+            if let Some(c) = s.step_cost(cell, k) {
+                let g = self.nodes[j as usize].g + c;
                 if best.is_none_or(|(_, b)| g < b) {
                     best = Some((j, g));
                 }
@@ -415,15 +599,15 @@ impl Planner {
         // The node was opened from an expanded neighbour with a clear step to it, so there is
         // always a best one.
         if let Some((parent, g)) = best {
-            self.parent[i] = parent;
-            self.g[i] = g;
+            self.nodes[i].parent = parent;
+            self.nodes[i].g = g;
         }
     }
 
     fn trace(&self, s: &Search<'_>, mut index: u32) -> Vec<Cell> {
         let mut cells = vec![s.cell(index)];
-        while self.parent[index as usize] != index {
-            index = self.parent[index as usize];
+        while self.nodes[index as usize].parent != index {
+            index = self.nodes[index as usize].parent;
             cells.push(s.cell(index));
         }
         cells.reverse();
@@ -431,7 +615,55 @@ impl Planner {
     }
 }
 
-/// The eight neighbours of a cell.
+/// The expanded node as its neighbours are relaxed.
+struct Node {
+    index: u32,
+    cell: Cell,
+    /// Its cost-to-come.
+    g: f64,
+    parent: u32,
+    parent_cell: Cell,
+    /// The parent's cost-to-come.
+    parent_g: f64,
+}
+
+/// The parent and cost-to-come `next`, the neighbour of `node` in direction `k`, would get
+/// when reached from it.
+fn relax(s: &Search<'_>, node: &Node, k: usize, next: Cell) -> Option<(u32, f64)> {
+    let through_node = || s.step_cost(node.cell, k).map(|c| (node.index, node.g + c));
+    let has_parent = node.parent != node.index;
+    match s.params.algorithm {
+        Algorithm::AStar => through_node(),
+        Algorithm::ThetaStar if has_parent => match s.segment_cost(node.parent_cell, next) {
+            Some(c) => Some((node.parent, node.parent_g + c)),
+            None => through_node(),
+        },
+        Algorithm::ThetaStar => through_node(),
+        // The step from the node itself must be clear: it is the fallback on expansion.
+        Algorithm::LazyThetaStar if has_parent => s.step_clear(node.cell, k).then(|| {
+            let c = s.guessed_cost(node.parent_cell, next);
+            (node.parent, node.parent_g + c)
+        }),
+        Algorithm::LazyThetaStar => through_node(),
+    }
+}
+
+/// Whether two cells are the same or neighbours.
+fn adjacent(a: Cell, b: Cell) -> bool {
+    a.0.abs_diff(b.0) <= 1 && a.1.abs_diff(b.1) <= 1
+}
+
+/// The state of the flood from the goal after one step.
+enum Flood {
+    /// Cells are left to spread from.
+    Spreading,
+    /// It reached a cell the search has seen: the goal is reachable.
+    Met,
+    /// It filled the goal's region without meeting the search: the goal is unreachable.
+    Exhausted,
+}
+
+/// The eight neighbours of a cell: the four edge-neighbours first.
 const NEIGHBOURS: [(i64, i64); 8] = [
     (1, 0),
     (-1, 0),
@@ -471,7 +703,9 @@ fn nearest_free(map: &Costmap, cell: Cell, point: (f64, f64), radius: f64) -> Op
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::costmap::{CostmapParams, INSCRIBED, LETHAL};
+    use crate::costmap::{CostmapParams, LETHAL};
+    use crate::params::BaselineParams;
+    use env::ScenarioSet;
     use env::footstep::Circle;
 
     /// A 4 × 4 m map at 0.05 m without inflation beyond the obstacles themselves.
@@ -637,6 +871,60 @@ mod tests {
             ..geometric(Algorithm::ThetaStar)
         };
         assert_eq!(Planner::new().plan(&map, &stuck, start, (0.0, 1.5)), None);
+    }
+
+    #[test]
+    fn the_search_finds_the_straightforward_searchs_paths_on_generated_scenarios() {
+        // Both presets' maps of 200 scenarios with obstacles, every algorithm, planned from the
+        // start and from half-way to the goal: the same cells and, where there is a path, the
+        // same expansions (the same order); where there is none, never more expansions.
+        let set = ScenarioSet::generate(200, 7, true);
+        let mut planner = Planner::new();
+        let (mut solved, mut unsolvable, mut cut_short) = (0, 0, 0);
+        for preset in [BaselineParams::tuned(), BaselineParams::reference()] {
+            for scenario in &set.scenarios {
+                let goal = (scenario.goal.x, scenario.goal.y);
+                let map = Costmap::build(
+                    &preset.costmap,
+                    (0.5 * goal.0, 0.5 * goal.1),
+                    scenario.circles(),
+                );
+                for algorithm in ALL {
+                    let params = PlannerParams {
+                        algorithm,
+                        ..preset.planner
+                    };
+                    for start in [(0.0, 0.0), (0.5 * goal.0, 0.5 * goal.1)] {
+                        let free = |p: (f64, f64)| {
+                            let cell = map.cell_of(p.0, p.1)?;
+                            nearest_free(&map, cell, p, params.escape_radius)
+                        };
+                        let (Some(from), Some(to)) = (free(start), free(goal)) else {
+                            continue;
+                        };
+                        let (expected, expanded) = oracle::search(&map, &params, from, to);
+                        let cells = planner.search(&map, &params, from, to);
+                        assert_eq!(cells, expected, "{algorithm:?} {scenario:?} from {start:?}");
+                        if cells.is_some() {
+                            assert_eq!(planner.expanded, expanded, "{algorithm:?} {scenario:?}");
+                            solved += 1;
+                        } else {
+                            assert!(planner.expanded <= expanded);
+                            unsolvable += 1;
+                            if planner.expanded * 10 < expanded {
+                                cut_short += 1;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        assert!(solved > 2000, "{solved}");
+        // Goals in small pockets (between the ball and an obstacle) are found out early.
+        assert!(
+            unsolvable > 20 && cut_short > 10,
+            "{unsolvable} {cut_short}"
+        );
     }
 
     #[test]
