@@ -3,11 +3,11 @@
 //!
 //! With the reference simulation's servos (Webots position control, `physics::ServoConfig`) the
 //! robot walks upright: fused roll stays within about 0.15 rad and pitch within 0.2 rad of
-//! the trunk's planned 0.106 rad. It covers roughly half to two thirds of what the 2D model
-//! promises (the feet land short of their targets, since the servos lag), and forward walking
-//! veers by up to about a radian in 20 cycles: the open-loop walk has no heading feedback, so
-//! the policy must close that loop. Forward steps above about 0.11 m (70 % of the limit) and
-//! turns near the 0.764 rad limit fall within a few cycles.
+//! the trunk's planned 0.106 rad. It covers a half to two thirds of what the 2D model promises
+//! (the feet land short of their targets, since the servos lag): 2.1 m of 3.1 m forward,
+//! 1.4 m of 2.1 m sideways, 8.3 rad of 15.3 rad turning. The open-loop walk has no heading
+//! feedback; the policy closes that loop. Forward steps above about 0.11 m (70 % of the limit)
+//! and turns near the 0.764 rad limit fall within a few cycles.
 
 use env::footstep3d::robot::{FALL_THRESHOLD, SimRobot};
 use physics::{Scene, WorldConfig};
@@ -72,19 +72,24 @@ fn walks_on_the_spot_twenty_cycles_without_drifting() {
 #[test]
 fn walks_forward_twenty_cycles_at_half_the_maximum_step() {
     let w = walk(half_max(1.0, 0.0, 0.0), 20);
-    // The 2D model advances 3.12 m; the simulated robot gets about half as far.
+    // The 2D model advances 3.12 m; the simulated robot gets about two thirds as far.
     let p = w.pose;
-    assert!(p.x > 1.2 && p.x.hypot(p.y) > 1.4, "{p:?}");
+    assert!(
+        p.x > 1.6 && p.y.abs() < 0.5 && w.turned.abs() < 0.5,
+        "{p:?} {}",
+        w.turned
+    );
 }
 
 #[test]
 fn turns_twenty_cycles_at_half_the_maximum_step() {
     for dir in [1.0, -1.0] {
         let w = walk(half_max(0.0, 0.0, dir), 20);
-        // On the spot, turning the commanded way: the 2D model turns 15.3 rad in 20 cycles.
+        // On the spot, turning the commanded way: the 2D model turns 15.3 rad in 20 cycles,
+        // the simulated robot a little over half of that.
         let p = w.pose;
         assert!(p.x.hypot(p.y) < 0.3, "{p:?}");
-        assert!(dir * w.turned > 4.0, "turned {} rad", w.turned);
+        assert!(dir * w.turned > 6.5, "turned {} rad", w.turned);
     }
 }
 
@@ -94,7 +99,7 @@ fn walks_sideways_twenty_cycles_at_half_the_maximum_step() {
         let w = walk(half_max(0.0, dir, 0.0), 20);
         // The 2D model moves 2.06 m sideways.
         let p = w.pose;
-        assert!(dir * p.y > 1.0 && p.x.abs() < 0.4, "{p:?}");
+        assert!(dir * p.y > 1.1 && p.x.abs() < 0.4, "{p:?}");
         assert!(w.turned.abs() < 0.5, "turned {} rad", w.turned);
     }
 }
