@@ -26,6 +26,10 @@ pub enum PhysicsError {
     /// A scene or start pose that cannot be simulated.
     #[error("invalid scene: {0}")]
     InvalidScene(String),
+    /// A [`crate::WorldSnapshot`] that cannot be taken or restored (another configuration, or
+    /// damaged data); the message says which.
+    #[error("world snapshot: {0}")]
+    Snapshot(String),
     /// The benchmark could not set up its thread pool, or the simulation blew up in it.
     #[error("benchmark: {0}")]
     Bench(String),

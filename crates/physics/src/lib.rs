@@ -10,7 +10,9 @@
 //!   encoders, read as one [`Sensors`] value.
 //! - [`world`]: [`World`] = robot + turf ground + cylinder obstacles + ball; [`World::reset`] puts
 //!   the robot in the standing pose anywhere on the plane, [`World::step`] advances a fixed dt and
-//!   reports a numerical blow-up as [`StepOutcome::BlownUp`] instead of panicking.
+//!   reports a numerical blow-up as [`StepOutcome::BlownUp`] instead of panicking;
+//!   [`World::snapshot`] / [`World::restore`] save and restore its complete state
+//!   ([`WorldSnapshot`], serde), after which it steps on bit-identically.
 //! - [`bench`]: real-time factor of one or many worlds on rayon.
 //!
 //! rapier speaks glam (f32); this crate's public API speaks nalgebra (f64) and converts at the
@@ -37,6 +39,7 @@ pub use sensors::{FootContact, FusedAngles, Sensors};
 pub use servo::ServoConfig;
 pub use world::{
     BallConfig, BlowUp, JointSolver, Obstacle, Scene, StepOutcome, World, WorldConfig,
+    WorldSnapshot,
 };
 
 // Many worlds step in parallel on rayon: a World must stay Send (compile-time check).

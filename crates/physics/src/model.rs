@@ -25,6 +25,7 @@ use rapier3d_urdf::urdf_rs;
 use crate::PhysicsError;
 use crate::convert::iso;
 use nalgebra::Isometry3;
+use serde::{Deserialize, Serialize};
 
 /// The shipped robot description (see `data/README.md` for its source and licence).
 pub const WOLFGANG_URDF: &str = include_str!("../data/wolfgang.urdf");
@@ -86,7 +87,7 @@ pub fn joint_index(name: &str) -> Result<usize, PhysicsError> {
 }
 
 /// Which joints move in the simulation.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub enum ModelVariant {
     /// The 12 leg joints move; arms and head are welded to the torso at their standing angles
     /// (they do not move while walking). About 2–3× cheaper to simulate than [`Self::Full20`].
@@ -97,7 +98,7 @@ pub enum ModelVariant {
 }
 
 /// How to build the robot model (default: 12 moving joints, URDF mass).
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
 pub struct ModelConfig {
     /// Which joints move.
     pub variant: ModelVariant,

@@ -23,9 +23,10 @@
 
 use crate::PhysicsError;
 use crate::model::{NUM_JOINTS, RobotModel};
+use serde::{Deserialize, Serialize};
 
 /// How the servos track their targets.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum ServoConfig {
     /// Webots position control (the reference simulation's motors).
     Webots {
@@ -133,6 +134,14 @@ pub(crate) struct MotorCommand {
     pub damping: f64,
 }
 
+/// What the servos remember from step to step (the rest follows from config and model).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub(crate) struct ServoState {
+    targets: [f64; NUM_JOINTS],
+    setpoints: [f64; NUM_JOINTS],
+    rates: [f64; NUM_JOINTS],
+}
+
 /// Targets (and, for PD servos, rate-limited setpoints) of all 20 servos.
 #[derive(Clone, Debug)]
 pub(crate) struct Servos {
@@ -172,6 +181,22 @@ impl Servos {
         self.targets = *q;
         self.setpoints = *q;
         self.rates = [0.0; NUM_JOINTS];
+    }
+
+    /// The targets, setpoints and rates, for a snapshot.
+    pub fn state(&self) -> ServoState {
+        ServoState {
+            targets: self.targets,
+            setpoints: self.setpoints,
+            rates: self.rates,
+        }
+    }
+
+    /// Restores a [`Self::state`] of servos with the same config and model.
+    pub fn set_state(&mut self, state: &ServoState) {
+        self.targets = state.targets;
+        self.setpoints = state.setpoints;
+        self.rates = state.rates;
     }
 
     pub fn set_target(&mut self, joint: usize, angle: f64) -> Result<(), PhysicsError> {

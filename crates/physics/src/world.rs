@@ -5,6 +5,7 @@ use std::sync::Arc;
 use nalgebra::{Vector2, Vector3};
 use rapier3d::math::{Pose, Real, Rotation, Vector};
 use rapier3d::prelude::*;
+use serde::{Deserialize, Serialize};
 
 use crate::PhysicsError;
 use crate::convert::{iso, quat, vec3};
@@ -12,8 +13,11 @@ use crate::model::{ColliderKind, ModelConfig, NUM_JOINTS, RobotModel, STAND_POSE
 use crate::sensors::{FootContact, FusedAngles, Sensors};
 use crate::servo::{ServoConfig, Servos};
 
+mod snapshot;
+pub use snapshot::WorldSnapshot;
+
 /// How the robot's joints are simulated.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub enum JointSolver {
     /// Reduced-coordinate multibody (Featherstone-style) joints: exact joint constraints, stiff
     /// and stable servo tracking. The default; see the crate docs for the measurements.
@@ -25,7 +29,7 @@ pub enum JointSolver {
 }
 
 /// The ball (defaults: RoboCup KidSize ball of the HLVS simulation, NOTES-bitbots.md §e).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BallConfig {
     /// Radius (m).
     pub radius: f64,
@@ -49,7 +53,7 @@ impl Default for BallConfig {
 }
 
 /// Everything fixed for the life of a [`World`].
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct WorldConfig {
     /// Robot model (which joints move, extra mass).
     pub model: ModelConfig,
@@ -205,7 +209,7 @@ impl Scene {
 }
 
 /// Why a simulation was declared numerically broken.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BlowUp {
     /// Name of the body (URDF link of the body frame, or `ball`).
     pub body: String,
@@ -252,6 +256,7 @@ fn groups(member: Group, filter: Group) -> InteractionGroups {
     InteractionGroups::new(member, filter, InteractionTestMode::And)
 }
 
+#[derive(Serialize, Deserialize)]
 enum JointHandles {
     Multibody(Vec<MultibodyJointHandle>),
     Impulse(Vec<ImpulseJointHandle>),
