@@ -25,6 +25,7 @@ use crate::pose::{Pose2, wrap_angle};
 use crate::spline::{Knot, MIN_SEGMENT, SmoothSpline, SplineError, State};
 use crate::velocity::{Velocity, footstep_from_velocity};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 use thiserror::Error;
 
@@ -60,7 +61,7 @@ pub enum EngineError {
 }
 
 /// Where the engine is in its state machine.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum WalkState {
     /// Standing still.
     Idle,
@@ -128,14 +129,14 @@ impl WalkOutput {
 }
 
 /// How the engine gets its footsteps.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 enum Mode {
     Footsteps,
     Velocity(Velocity),
 }
 
 /// The six coordinates x, y, z, roll, pitch, yaw of a pose trajectory.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 struct PoseSplines([SmoothSpline; 6]);
 
 impl PoseSplines {
@@ -189,8 +190,9 @@ fn reframe(s: [State; 6], origin: &Pose2) -> [State; 6] {
     out
 }
 
-/// The quintic walking engine (see the module documentation).
-#[derive(Clone, Debug)]
+/// The quintic walking engine (see the module documentation). Serialisable (serde) mid-walk:
+/// a deserialised engine continues exactly as the original would.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct WalkEngine {
     params: WalkParams,
     geometry: FootstepGeometry,

@@ -6,13 +6,14 @@
 //! C² wherever the knots say so. Knots closer in time than [`MIN_SEGMENT`] produce no segment
 //! (the later knot starts the next segment), and evaluation clamps `t` to the knots' time span.
 
+use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 /// Knot pairs closer in time than this [s] produce no segment.
 pub const MIN_SEGMENT: f64 = 1e-5;
 
 /// A boundary condition of a spline: time, position, velocity and acceleration.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Knot {
     /// Time [s].
     pub t: f64,
@@ -65,7 +66,7 @@ impl Knot {
 }
 
 /// Position, velocity and acceleration of one coordinate at one instant.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct State {
     /// Position.
     pub pos: f64,
@@ -92,7 +93,7 @@ pub enum SplineError {
 }
 
 /// One quintic polynomial `p(τ) = Σ cᵢ τⁱ` on `τ ∈ [0, duration]`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Quintic {
     coeffs: [f64; 6],
 }
@@ -124,7 +125,7 @@ impl Quintic {
     }
 }
 
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 struct Segment {
     start: f64,
     end: f64,
@@ -132,7 +133,7 @@ struct Segment {
 }
 
 /// A C²-smooth piecewise quintic spline through a list of knots.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SmoothSpline {
     segments: Vec<Segment>,
     /// Used when there is no segment (all knots at one instant): the last knot.

@@ -6,6 +6,7 @@ use crate::kinematics::{
     IkError, IkSolution, LEG_JOINT_NAMES, LegKinematics, UPPER_BODY_WALKING_POSE,
 };
 use crate::params::WalkParams;
+use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 /// Why a tick failed.
@@ -44,12 +45,25 @@ impl WalkTick {
 }
 
 /// The walking engine with the Wolfgang-OP's leg kinematics: what a controller runs each tick.
-#[derive(Clone, Debug)]
+///
+/// Serialisable (serde): only the engine is written; the legs' kinematics are constants and
+/// are rebuilt on reading.
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Walker {
     /// The walking engine; command it directly (footsteps, velocity, stop).
     pub engine: WalkEngine,
+    #[serde(skip, default = "left_leg")]
     left: LegKinematics,
+    #[serde(skip, default = "right_leg")]
     right: LegKinematics,
+}
+
+fn left_leg() -> LegKinematics {
+    LegKinematics::new(Foot::Left)
+}
+
+fn right_leg() -> LegKinematics {
+    LegKinematics::new(Foot::Right)
 }
 
 impl Walker {
@@ -57,8 +71,8 @@ impl Walker {
     pub fn new(params: WalkParams) -> Result<Self, EngineError> {
         Ok(Walker {
             engine: WalkEngine::new(params)?,
-            left: LegKinematics::new(Foot::Left),
-            right: LegKinematics::new(Foot::Right),
+            left: left_leg(),
+            right: right_leg(),
         })
     }
 
@@ -82,6 +96,7 @@ impl Walker {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::footstep::Footstep;
     use crate::velocity::Velocity;
     use std::collections::HashSet;
 
@@ -119,5 +134,63 @@ mod tests {
                 assert!(got.rotation.angle_to(&want.rotation) < 1e-9);
             }
         }
+    }
+
+    #[test]
+    fn a_deserialised_walker_continues_bit_for_bit() {
+        let mut walker = Walker::new(WalkParams::default()).unwrap();
+        let steps = [
+            (
+                Foot::Left,
+                Footstep {
+                    x: 0.05,
+                    y: 0.01,
+                    theta: 0.1,
+                },
+            ),
+            (
+                Foot::Right,
+                Footstep {
+                    x: 0.04,
+                    y: -0.02,
+                    theta: -0.05,
+                },
+            ),
+            (
+                Foot::Left,
+                Footstep {
+                    x: 0.06,
+                    y: 0.0,
+                    theta: 0.2,
+                },
+            ),
+            (
+                Foot::Right,
+                Footstep {
+                    x: 0.03,
+                    y: 0.01,
+                    theta: 0.0,
+                },
+            ),
+        ];
+        for (foot, step) in steps {
+            walker.engine.push_footstep(foot, step).unwrap();
+        }
+        // Mid-step, with footsteps still queued.
+        for _ in 0..137 {
+            walker.tick(0.008).unwrap();
+        }
+        let json = serde_json::to_string(&walker).unwrap();
+        let mut copy: Walker = serde_json::from_str(&json).unwrap();
+        assert_eq!(copy.engine, walker.engine);
+        let mut states = HashSet::new();
+        for _ in 0..300 {
+            let (a, b) = (walker.tick(0.008).unwrap(), copy.tick(0.008).unwrap());
+            assert_eq!(a, b);
+            states.insert(a.plan.state);
+        }
+        // The rest of the queue was walked and the engine stopped: all of it was restored.
+        assert!(states.contains(&crate::WalkState::Walking), "{states:?}");
+        assert_eq!(walker.engine.state(), crate::WalkState::Idle);
     }
 }
