@@ -227,6 +227,41 @@ pub fn state_to_json(state: &impl serde::Serialize) -> Option<serde_json::Value>
     serde_json::to_value(state).ok()
 }
 
+/// The leaves in which two serialisable values (options, typically) differ, each as
+/// `path: saved …, this …` with `path` like `task.noise`; empty if they serialise alike.
+pub fn differences(saved: &impl serde::Serialize, this: &impl serde::Serialize) -> Vec<String> {
+    fn walk(path: String, a: &serde_json::Value, b: &serde_json::Value, out: &mut Vec<String>) {
+        use serde_json::Value::Object;
+        match (a, b) {
+            (Object(x), Object(y)) => {
+                let keys: std::collections::BTreeSet<_> = x.keys().chain(y.keys()).collect();
+                let null = serde_json::Value::Null;
+                for k in keys {
+                    let sub = if path.is_empty() {
+                        k.clone()
+                    } else {
+                        format!("{path}.{k}")
+                    };
+                    walk(
+                        sub,
+                        x.get(k).unwrap_or(&null),
+                        y.get(k).unwrap_or(&null),
+                        out,
+                    );
+                }
+            }
+            _ if a != b => out.push(format!("{path}: saved {a}, this {b}")),
+            _ => {}
+        }
+    }
+    let mut out = Vec::new();
+    match (serde_json::to_value(saved), serde_json::to_value(this)) {
+        (Ok(a), Ok(b)) => walk(String::new(), &a, &b, &mut out),
+        _ => out.push("(options that cannot be compared)".into()),
+    }
+    out
+}
+
 /// Reads a state written by [`state_to_json`] for [`Env::load_state`], naming the
 /// environment if it does not fit.
 pub fn state_from_json<T: serde::de::DeserializeOwned>(

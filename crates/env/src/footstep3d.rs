@@ -9,12 +9,19 @@
 //! which does not end the episode (thesis §5.1.2) unless `terminate_on_ball_contact` asks for
 //! it (§6.2.2). Observation, reward, goals and noise are the shared [`FootstepTask`], so policies
 //! move between the 2D and the 3D environment (§6.3).
+//!
+//! [`Env::save_state`] writes the task, the randomisation generator and the whole simulated
+//! robot (physics snapshot, walking engine mid-step, step clock), so a checkpointed training
+//! run resumes bit for bit; a state is about 0.2 MB of JSON.
 
 pub mod gap;
 pub mod randomisation;
 pub mod robot;
 
-use crate::api::{BoxSpace, Env, EnvError, EnvSpec, Transition, check_action, check_observation};
+use crate::api::{
+    BoxSpace, Env, EnvError, EnvSpec, Transition, check_action, check_observation, differences,
+    state_from_json, state_to_json,
+};
 use crate::evaluation::ScenarioEnv;
 use crate::footstep::Scenario;
 use crate::footstep::task::{ACTION_DIM, FootstepTask, RewardTerms, StepEvents, TaskConfig};
@@ -23,7 +30,7 @@ use nalgebra::Vector2;
 use physics::{Obstacle, Scene, WorldConfig};
 use rand::SeedableRng;
 pub use randomisation::DomainRandomisation;
-use robot::SimRobot;
+use robot::{RobotError, SimRobot, SimRobotState};
 use serde::{Deserialize, Serialize};
 use walk::{Feet, FootstepGeometry, Pose2, WalkParams};
 
@@ -87,6 +94,17 @@ pub fn scene_of(scenario: &Scenario) -> Scene {
             .collect(),
         ball: scenario.ball.map(|b| Vector2::new(b.x, b.y)),
     }
+}
+
+/// What [`Footstep3d`] saves: everything its future depends on.
+#[derive(Serialize, Deserialize)]
+struct SavedState {
+    config: Footstep3dConfig,
+    task: FootstepTask,
+    robot: SimRobotState,
+    rng: EnvRng,
+    ball_start: Option<Vector2<f64>>,
+    over: bool,
 }
 
 /// A physics error as an environment error.
@@ -214,5 +232,61 @@ impl Env for Footstep3d {
         let t = self.task.step(&self.robot.pose(), &a, events, obs);
         self.over = t.done();
         Ok(t)
+    }
+
+    /// The task, the randomisation generator and the simulated robot; `None` only if the
+    /// physics state could not be encoded.
+    fn save_state(&self) -> Option<serde_json::Value> {
+        let saved = SavedState {
+            config: self.config,
+            task: self.task.clone(),
+            robot: self.robot.save().ok()?,
+            rng: self.rng.clone(),
+            ball_start: self.ball_start,
+            over: self.over,
+        };
+        state_to_json(&saved)
+    }
+
+    /// Restores a state of a `Footstep3d` with the same options (the error names each option
+    /// that differs). The episode's simulation settings (randomised ones included) come with
+    /// the state; the robot model is rebuilt only if they differ from the current episode's.
+    /// On error the environment is unchanged.
+    fn load_state(&mut self, state: serde_json::Value) -> Result<(), EnvError> {
+        let saved: SavedState = state_from_json(&self.spec, state)?;
+        let mismatch = |message: String| EnvError::State {
+            env: self.spec.name.clone(),
+            message,
+        };
+        let options = differences(&saved.config, &self.config);
+        if !options.is_empty() {
+            return Err(mismatch(format!(
+                "it was saved with other options: {}",
+                options.join("; ")
+            )));
+        }
+        if saved.task.config() != &self.config.task {
+            return Err(mismatch(format!(
+                "its task has options {:?}, not {:?} as its environment",
+                saved.task.config(),
+                self.config.task
+            )));
+        }
+        let robot_error = |e: RobotError| mismatch(e.to_string());
+        let world_config = saved.robot.world_config().clone();
+        if world_config == self.world_config {
+            self.robot.restore(&saved.robot).map_err(robot_error)?;
+        } else {
+            let mut robot =
+                SimRobot::new(world_config.clone(), *self.robot.params()).map_err(robot_error)?;
+            robot.restore(&saved.robot).map_err(robot_error)?;
+            self.robot = robot;
+            self.world_config = world_config;
+        }
+        self.task = saved.task;
+        self.rng = saved.rng;
+        self.ball_start = saved.ball_start;
+        self.over = saved.over;
+        Ok(())
     }
 }

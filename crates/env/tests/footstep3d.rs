@@ -1,10 +1,12 @@
-//! Episode basics of `Footstep3d`: spaces, observation, determinism, falls, ball contact and
-//! reaching a near goal.
+//! Episode basics of `Footstep3d`: spaces, observation, determinism, falls, ball contact,
+//! reaching a near goal, and saving and restoring its state mid-episode.
 
 use env::footstep::task::{FootstepTask, StepEvents};
 use env::footstep::{Circle, Scenario};
 use env::{DomainRandomisation, Env, Footstep2d, Footstep2dConfig, Footstep3d, Footstep3dConfig};
 use env::{Outcome, ScenarioEnv};
+use rand::{RngExt, SeedableRng};
+use std::time::Instant;
 use walk::Pose2;
 
 fn env(config: Footstep3dConfig) -> (Footstep3d, Vec<f32>) {
@@ -177,4 +179,111 @@ fn the_gap_measurement_counts_every_single_step_that_did_not_fall() {
     let p = r.footstep2d.position;
     // The simulated feet never land exactly where the 2D model puts them.
     assert!(p.mean > 0.0 && p.max_abs >= p.mean && p.std > 0.0, "{p:?}");
+}
+
+/// Obstacles (and so a ball), noise and randomised friction, mass and servos, with short
+/// episodes: the task's and the randomisation's generators both matter after a restore.
+fn resumable_config() -> Footstep3dConfig {
+    let mut config = Footstep3dConfig::new(true, true);
+    config.task.max_steps = 4;
+    config.randomisation = DomainRandomisation {
+        friction: Some([0.4, 0.6]),
+        extra_mass_kg: Some([0.0, 1.0]),
+        servo_gain_scale: Some([0.8, 1.2]),
+    };
+    config
+}
+
+/// Steps with `actions`, resetting (from the environment's own stream) when an episode ends;
+/// returns every observation, transition and pose.
+fn play(env: &mut Footstep3d, obs: &mut [f32], actions: &[[f32; 6]]) -> Vec<String> {
+    let mut trace = Vec::new();
+    for a in actions {
+        let t = env.step(a, obs).unwrap();
+        trace.push(format!("{obs:?} {t:?} {:?} {:?}", env.pose(), env.feet()));
+        if t.done() {
+            env.reset(None, obs).unwrap();
+            trace.push(format!("reset {obs:?} {:?}", env.pose()));
+        }
+    }
+    trace
+}
+
+#[test]
+fn a_restored_environment_continues_bit_for_bit() {
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(5);
+    let actions: Vec<[f32; 6]> = (0..16)
+        .map(|_| std::array::from_fn(|_| rng.random_range(-1.0f32..1.0)))
+        .collect();
+    let (mut env, mut obs) = env(resumable_config());
+    env.reset(Some(21), &mut obs).unwrap();
+    // Ends mid-episode (4-step episodes), after one reset.
+    play(&mut env, &mut obs, &actions[..6]);
+
+    let start = Instant::now();
+    let state = env.save_state().expect("Footstep3d saves its state");
+    let text = serde_json::to_string(&state).unwrap();
+    let saved = start.elapsed();
+    let start = Instant::now();
+    let (mut copy, mut copy_obs) = self::env(resumable_config());
+    let built = start.elapsed();
+    // The episode's randomised simulation settings differ from a new environment's: this
+    // load rebuilds the robot model.
+    copy.load_state(serde_json::from_str(&text).unwrap())
+        .unwrap();
+    let loaded = start.elapsed();
+    // Now the settings agree: loading again reuses the model.
+    let start = Instant::now();
+    copy.load_state(serde_json::from_str(&text).unwrap())
+        .unwrap();
+    let reloaded = start.elapsed();
+    eprintln!(
+        "Footstep3d state: {} bytes of JSON; save {saved:?}, load {loaded:?} (of which \
+         Footstep3d::new {built:?}), load reusing the model {reloaded:?}",
+        text.len()
+    );
+    copy_obs.copy_from_slice(&obs);
+    assert_eq!(copy.pose(), env.pose());
+    assert_eq!(copy.feet(), env.feet());
+
+    let straight = play(&mut env, &mut obs, &actions[6..]);
+    let resumed = play(&mut copy, &mut copy_obs, &actions[6..]);
+    assert!(straight.iter().filter(|l| l.starts_with("reset")).count() >= 2);
+    assert_eq!(resumed, straight);
+}
+
+#[test]
+fn a_state_of_other_options_is_refused_with_the_options_named() {
+    let (mut env, mut obs) = env(resumable_config());
+    env.reset(Some(2), &mut obs).unwrap();
+    env.step(&[0.3; 6], &mut obs).unwrap();
+    let state = env.save_state().unwrap();
+
+    let mut other_config = resumable_config();
+    other_config.task.noise = false;
+    other_config.terminate_on_ball_contact = true;
+    let (mut other, mut other_obs) = self::env(other_config);
+    other.reset(Some(2), &mut other_obs).unwrap();
+    let before = (other.pose(), other.feet());
+    let e = other.load_state(state.clone()).unwrap_err().to_string();
+    assert!(
+        e.contains("footstep3d")
+            && e.contains("task.noise: saved true, this false")
+            && e.contains("terminate_on_ball_contact: saved false, this true")
+            && !e.contains("obstacles"),
+        "{e}"
+    );
+    assert_eq!(
+        (other.pose(), other.feet()),
+        before,
+        "unchanged after a refusal"
+    );
+
+    // A 2D state is no 3D state.
+    let flat = Footstep2d::new(Footstep2dConfig::new(true, true));
+    let e = env
+        .load_state(flat.save_state().unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("cannot restore the footstep3d state"), "{e}");
 }

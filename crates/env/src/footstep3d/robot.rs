@@ -9,7 +9,8 @@
 
 use nalgebra::{UnitQuaternion, Vector2};
 use physics::{FusedAngles, JOINT_NAMES, NUM_JOINTS, PhysicsError, Scene, StepOutcome, World};
-use physics::{Sensors, WorldConfig};
+use physics::{Sensors, WorldConfig, WorldSnapshot};
+use serde::{Deserialize, Serialize};
 use walk::{Feet, Foot, Footstep, Pose2, WalkError, WalkParams, Walker};
 
 /// Fused roll or pitch beyond this ends an episode as a fall [rad] (thesis §5.1.2, SPEC §2).
@@ -28,6 +29,9 @@ pub enum RobotError {
     /// The walking engine or its IK refused a command.
     #[error(transparent)]
     Walk(#[from] WalkError),
+    /// A saved robot that does not fit this one.
+    #[error("cannot restore the robot: {0}")]
+    State(String),
 }
 
 /// How a double step went.
@@ -40,6 +44,30 @@ pub struct DoubleStepReport {
     pub max_tilt: [f64; 2],
     /// Physics steps taken.
     pub ticks: u32,
+}
+
+/// Everything a [`SimRobot`] continues from: the physics world's snapshot, the walking engine
+/// mid-step and the step clock ([`SimRobot::save`], [`SimRobot::restore`]).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct SimRobotState {
+    world: WorldSnapshot,
+    params: WalkParams,
+    walker: Walker,
+    ticks: u64,
+    step_end: f64,
+    fallen: bool,
+}
+
+impl SimRobotState {
+    /// The configuration of the saved physics world.
+    pub fn world_config(&self) -> &WorldConfig {
+        self.world.config()
+    }
+
+    /// The saved physics world.
+    pub fn world(&self) -> &WorldSnapshot {
+        &self.world
+    }
 }
 
 /// The walking engine driving the simulated robot.
@@ -99,6 +127,36 @@ impl SimRobot {
         self.ticks = 0;
         self.step_end = 0.0;
         self.fallen = false;
+        Ok(())
+    }
+
+    /// The complete state of the robot, its surroundings and its engine, for [`Self::restore`].
+    pub fn save(&self) -> Result<SimRobotState, RobotError> {
+        Ok(SimRobotState {
+            world: self.world.snapshot()?,
+            params: self.params,
+            walker: self.walker.clone(),
+            ticks: self.ticks,
+            step_end: self.step_end,
+            fallen: self.fallen,
+        })
+    }
+
+    /// Continues from a [`Self::save`] of a robot with the same world configuration and walking
+    /// parameters (the robot model is reused): walking on gives exactly what the saved robot
+    /// would have. Fails, changing nothing, if the configuration or parameters differ.
+    pub fn restore(&mut self, state: &SimRobotState) -> Result<(), RobotError> {
+        if state.params != self.params || state.walker.engine.params() != &self.params {
+            return Err(RobotError::State(format!(
+                "it was saved walking with other parameters: saved {:?}, this robot {:?}",
+                state.params, self.params
+            )));
+        }
+        self.world.restore(&state.world)?;
+        self.walker = state.walker.clone();
+        self.ticks = state.ticks;
+        self.step_end = state.step_end;
+        self.fallen = state.fallen;
         Ok(())
     }
 
