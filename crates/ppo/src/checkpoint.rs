@@ -4,9 +4,10 @@
 //! A checkpoint is a directory written as a whole: into `<dir>.tmp`, then swapped in by two
 //! renames, so a run killed at any moment leaves either the old or the new checkpoint. On
 //! resume the environments continue their episodes exactly where they were if they can save
-//! their state ([`env::Env::save_state`]; the 2D task and Pendulum can), so the run goes on bit
-//! for bit as if it had never stopped; others start fresh episodes, seeded from the run seed
-//! and the iteration.
+//! their state ([`env::Env::save_state`]; `Footstep2d`, `Footstep3d` — its simulated robot
+//! and walking engine included — and Pendulum can), so the run goes on bit for bit as if it
+//! had never stopped; environments that cannot start fresh episodes, seeded from the run seed
+//! and the iteration. A `Footstep3d` adds about 0.2 MB per environment to `trainer.json`.
 
 use crate::config::PpoConfig;
 use crate::normalize::ObsNormalizer;

@@ -1,6 +1,6 @@
 //! A checkpoint restores the policy, the normaliser and the counters exactly.
 
-use env::{Footstep2d, Footstep2dConfig};
+use env::{Footstep2d, Footstep2dConfig, Footstep3d, Footstep3dConfig};
 use ppo::saved::EnvOptions;
 use ppo::{PpoConfig, Trainer};
 
@@ -109,6 +109,68 @@ fn a_resumed_run_continues_bit_for_bit() {
     first.save_checkpoint(&ckpt, &options).unwrap();
     drop(first);
     let mut resumed = Trainer::resume(&ckpt, noisy(3)).unwrap();
+    let resumed_logs: Vec<_> = (0..2)
+        .map(|_| figures(&resumed.iterate().unwrap()))
+        .collect();
+    assert_eq!(resumed_logs, logs[2..]);
+    assert_eq!(
+        resumed.policy().actor().dense_layers(),
+        straight.policy().actor().dense_layers()
+    );
+    assert_eq!(resumed.normalizer(), straight.normalizer());
+}
+
+#[test]
+fn a_resumed_3d_run_continues_bit_for_bit() {
+    // The simulated robot is saved mid-step (physics, walking engine) with the task: a resume
+    // that rebuilt the world or restarted episodes would diverge at once. Short episodes
+    // with noise, so that episodes end and restart from the restored generators too.
+    let robots = |n: usize| -> Vec<Footstep3d> {
+        (0..n)
+            .map(|_| {
+                let mut config = Footstep3dConfig::new(false, true);
+                config.task.max_steps = 5;
+                Footstep3d::new(config).unwrap()
+            })
+            .collect()
+    };
+    let config = PpoConfig {
+        n_envs: 2,
+        n_steps: 8,
+        batch_size: 8,
+        n_epochs: 2,
+        normalize: true,
+        ..Default::default()
+    };
+    let options = EnvOptions {
+        name: "footstep3d".into(),
+        obstacles: false,
+        noise: true,
+    };
+    let figures = |log: &ppo::IterationLog| {
+        [
+            log.ep_rew_mean,
+            log.ep_len_mean,
+            log.success_rate,
+            log.policy_gradient_loss,
+            log.value_loss,
+            log.approx_kl,
+            log.explained_variance,
+        ]
+    };
+    let mut straight = Trainer::new(config.clone(), robots(2), 4).unwrap();
+    let logs: Vec<_> = (0..4)
+        .map(|_| figures(&straight.iterate().unwrap()))
+        .collect();
+
+    let mut first = Trainer::new(config, robots(2), 4).unwrap();
+    first.iterate().unwrap();
+    first.iterate().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let ckpt = dir.path().join("checkpoint");
+    first.save_checkpoint(&ckpt, &options).unwrap();
+    drop(first);
+    let mut resumed = Trainer::resume(&ckpt, robots(2)).unwrap();
     let resumed_logs: Vec<_> = (0..2)
         .map(|_| figures(&resumed.iterate().unwrap()))
         .collect();
