@@ -546,8 +546,12 @@ impl World {
         // rebuilt on reset, so turn that panic into the blow-up outcome.
         let physics = &mut self.physics;
         let stepped = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| physics.step()));
-        // A push lasts one step.
-        self.physics.bodies[self.bodies[0]].reset_forces(false);
+        // A push lasts one step. Only a pushed torso is touched: mutable access marks a body
+        // as modified for rapier, which changes the next step's numbers.
+        let torso = self.bodies[0];
+        if self.physics.bodies[torso].user_force() != Vector::ZERO {
+            self.physics.bodies[torso].reset_forces(false);
+        }
         self.time += self.config.dt;
         let verdict = match stepped {
             Ok(()) => self.check_sanity(),
