@@ -62,6 +62,51 @@ fn a_resumed_trainer_acts_exactly_like_the_saved_one() {
     assert!(err.contains("n_envs = 2, not 3"), "{err}");
 }
 
+/// Runs 4 iterations straight and 2 + checkpoint + resume + 2 from the same seed, and asserts
+/// that the resumed half logs the same figures and ends with the same weights and normaliser.
+fn assert_resume_is_bit_identical<E: env::Env>(
+    make: impl Fn(usize) -> Vec<E>,
+    config: PpoConfig,
+    options: &EnvOptions,
+    seed: u64,
+) {
+    let figures = |log: &ppo::IterationLog| {
+        [
+            log.ep_rew_mean,
+            log.ep_len_mean,
+            log.success_rate,
+            log.policy_gradient_loss,
+            log.value_loss,
+            log.entropy_loss,
+            log.approx_kl,
+            log.explained_variance,
+        ]
+    };
+    let n = config.n_envs;
+    let mut straight = Trainer::new(config.clone(), make(n), seed).unwrap();
+    let logs: Vec<_> = (0..4)
+        .map(|_| figures(&straight.iterate().unwrap()))
+        .collect();
+
+    let mut first = Trainer::new(config, make(n), seed).unwrap();
+    first.iterate().unwrap();
+    first.iterate().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let ckpt = dir.path().join("checkpoint");
+    first.save_checkpoint(&ckpt, options).unwrap();
+    drop(first);
+    let mut resumed = Trainer::resume(&ckpt, make(n)).unwrap();
+    let resumed_logs: Vec<_> = (0..2)
+        .map(|_| figures(&resumed.iterate().unwrap()))
+        .collect();
+    assert_eq!(resumed_logs, logs[2..]);
+    assert_eq!(
+        resumed.policy().actor().dense_layers(),
+        straight.policy().actor().dense_layers()
+    );
+    assert_eq!(resumed.normalizer(), straight.normalizer());
+}
+
 #[test]
 fn a_resumed_run_continues_bit_for_bit() {
     // Noise makes the environments draw from their generators every step, so a resume that
@@ -84,40 +129,7 @@ fn a_resumed_run_continues_bit_for_bit() {
         obstacles: false,
         noise: true,
     };
-    let figures = |log: &ppo::IterationLog| {
-        [
-            log.ep_rew_mean,
-            log.ep_len_mean,
-            log.success_rate,
-            log.policy_gradient_loss,
-            log.value_loss,
-            log.entropy_loss,
-            log.approx_kl,
-            log.explained_variance,
-        ]
-    };
-    let mut straight = Trainer::new(config.clone(), noisy(3), 9).unwrap();
-    let logs: Vec<_> = (0..4)
-        .map(|_| figures(&straight.iterate().unwrap()))
-        .collect();
-
-    let mut first = Trainer::new(config, noisy(3), 9).unwrap();
-    first.iterate().unwrap();
-    first.iterate().unwrap();
-    let dir = tempfile::tempdir().unwrap();
-    let ckpt = dir.path().join("checkpoint");
-    first.save_checkpoint(&ckpt, &options).unwrap();
-    drop(first);
-    let mut resumed = Trainer::resume(&ckpt, noisy(3)).unwrap();
-    let resumed_logs: Vec<_> = (0..2)
-        .map(|_| figures(&resumed.iterate().unwrap()))
-        .collect();
-    assert_eq!(resumed_logs, logs[2..]);
-    assert_eq!(
-        resumed.policy().actor().dense_layers(),
-        straight.policy().actor().dense_layers()
-    );
-    assert_eq!(resumed.normalizer(), straight.normalizer());
+    assert_resume_is_bit_identical(noisy, config, &options, 9);
 }
 
 #[test]
@@ -147,37 +159,5 @@ fn a_resumed_3d_run_continues_bit_for_bit() {
         obstacles: false,
         noise: true,
     };
-    let figures = |log: &ppo::IterationLog| {
-        [
-            log.ep_rew_mean,
-            log.ep_len_mean,
-            log.success_rate,
-            log.policy_gradient_loss,
-            log.value_loss,
-            log.approx_kl,
-            log.explained_variance,
-        ]
-    };
-    let mut straight = Trainer::new(config.clone(), robots(2), 4).unwrap();
-    let logs: Vec<_> = (0..4)
-        .map(|_| figures(&straight.iterate().unwrap()))
-        .collect();
-
-    let mut first = Trainer::new(config, robots(2), 4).unwrap();
-    first.iterate().unwrap();
-    first.iterate().unwrap();
-    let dir = tempfile::tempdir().unwrap();
-    let ckpt = dir.path().join("checkpoint");
-    first.save_checkpoint(&ckpt, &options).unwrap();
-    drop(first);
-    let mut resumed = Trainer::resume(&ckpt, robots(2)).unwrap();
-    let resumed_logs: Vec<_> = (0..2)
-        .map(|_| figures(&resumed.iterate().unwrap()))
-        .collect();
-    assert_eq!(resumed_logs, logs[2..]);
-    assert_eq!(
-        resumed.policy().actor().dense_layers(),
-        straight.policy().actor().dense_layers()
-    );
-    assert_eq!(resumed.normalizer(), straight.normalizer());
+    assert_resume_is_bit_identical(robots, config, &options, 4);
 }
