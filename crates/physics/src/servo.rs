@@ -12,7 +12,7 @@
 //!   optimised in that simulator, lag included: with it the open-loop walk of our engine stays
 //!   up, walks on the spot with the trunk within 0.07 rad of its planned roll, and walks 20
 //!   cycles forward, sideways and turning (crates/env/tests/walking3d.rs); with the stiff PD
-//!   servo below the same walk falls on the spot within 3 s.
+//!   servo below the same walk falls on the spot after 3.1 s.
 //! - [`ServoConfig::Pd`] is a stiff PD motor `τ = kp·(q_s − q) + kd·(q̇_s − q̇)` on a setpoint
 //!   `q_s` that moves toward the target at most at the speed limit: a servo that tracks as fast
 //!   as its limits allow.
