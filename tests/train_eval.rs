@@ -129,6 +129,44 @@ fn train_writes_a_run_that_eval_and_resume_accept() {
     .unwrap_err()
     .to_string();
     assert!(err.contains("takes 17 observations"), "{err}");
+
+    // --init-from carries the weights over and keeps the policy's architecture, whatever the
+    // configuration asks for; the run's config.toml says so. A learning rate too small to
+    // move any weight leaves the policy as it was, so both evaluate alike.
+    let other = dir.path().join("other.toml");
+    std::fs::write(
+        &other,
+        "n_envs = 4\nn_steps = 64\nbatch_size = 128\nn_epochs = 1\nlearning_rate = 1e-20\n\
+         net_arch = [32]\nactivation_fn = \"relu\"\n",
+    )
+    .unwrap();
+    let child = dir.path().join("child");
+    run_cli(&[
+        "train",
+        "--init-from",
+        p(&run),
+        "--config",
+        p(&other),
+        "--steps",
+        "256",
+        "--out",
+        p(&child),
+        "--eval-freq",
+        "0",
+        "--quiet",
+    ])
+    .unwrap();
+    let written = std::fs::read_to_string(child.join("config.toml")).unwrap();
+    assert!(written.contains("net_arch = [64, 64]"), "{written}");
+    assert!(written.contains("activation_fn = \"tanh\""), "{written}");
+    // The outcome table without its first column, which names the policy.
+    let outcomes = |policy: &std::path::Path| -> Vec<String> {
+        let table = run_cli(&["eval", "--policy", p(policy), "--scenarios", p(&set)]).unwrap();
+        let rows = table.lines().skip(2);
+        rows.map(|row| row.splitn(3, '|').nth(2).unwrap().to_string())
+            .collect()
+    };
+    assert_eq!(outcomes(&child.join("final")), outcomes(&run.join("final")));
 }
 
 #[test]

@@ -21,6 +21,14 @@ pub enum Activation {
 }
 
 impl Activation {
+    /// The name used in configuration files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Activation::Tanh => "tanh",
+            Activation::Relu => "relu",
+        }
+    }
+
     fn apply<const D: usize>(self, x: Tensor<D>) -> Tensor<D> {
         match self {
             Activation::Tanh => x.tanh(),

@@ -133,13 +133,19 @@ impl<E: Env> Trainer<E> {
         Self::with_policy(config, envs, seed, policy)
     }
 
-    /// A learner starting from an existing policy (for `--init-from`).
+    /// A learner starting from an existing policy (for `--init-from`). The policy's
+    /// architecture (net_arch, activation, distribution) replaces the configuration's, so that
+    /// [`Trainer::config`] describes the network actually trained.
     pub fn with_policy(
-        config: PpoConfig,
+        mut config: PpoConfig,
         envs: Vec<E>,
         seed: u64,
         policy: ActorCritic,
     ) -> Result<Self, TrainError> {
+        let spec = policy.spec();
+        config.net_arch = spec.net_arch.clone();
+        config.activation_fn = spec.activation;
+        config.distribution = spec.distribution;
         config.validate()?;
         let device = config.backend.device().autodiff();
         let policy = policy.fork(&device).train();

@@ -196,11 +196,13 @@ fn train<E: Env + 'static>(
                     );
                 }
                 if meta.spec.net_arch != config.net_arch
+                    || meta.spec.activation != config.activation_fn
                     || meta.spec.distribution != config.distribution
                 {
                     eprintln!(
-                        "note: --init-from keeps the policy's net_arch {:?} and distribution {}",
+                        "note: --init-from keeps the policy's net_arch {:?}, activation_fn {} and distribution {}",
                         meta.spec.net_arch,
+                        meta.spec.activation.name(),
                         meta.spec.distribution.name()
                     );
                 }
@@ -211,7 +213,7 @@ fn train<E: Env + 'static>(
             .with_context(|| format!("cannot create {}", run_dir.display()))?;
         env::files::write_atomic(
             &run_dir.join("config.toml"),
-            config::to_toml(&config).as_bytes(),
+            config::to_toml(trainer.config()).as_bytes(),
         )
         .with_context(|| format!("cannot write {}", run_dir.join("config.toml").display()))?;
         trainer
