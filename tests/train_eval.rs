@@ -170,6 +170,42 @@ fn train_writes_a_run_that_eval_and_resume_accept() {
 }
 
 #[test]
+fn resume_continues_in_the_environment_the_run_started_in() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let small = dir.path().join("small.toml");
+    std::fs::write(
+        &small,
+        "n_envs = 2\nn_steps = 64\nbatch_size = 64\nn_epochs = 1\nnet_arch = [16, 16]\n",
+    )
+    .unwrap();
+    let common = [
+        "--config",
+        p(&small),
+        "--out",
+        p(&run),
+        "--eval-freq",
+        "0",
+        "--quiet",
+    ];
+    // A finished run: the resume has nothing left to do, but must build the run's environment
+    // (53 observations) to accept the checkpoint.
+    let mut first = vec!["train", "--obstacles", "--noise", "--steps", "256"];
+    first.extend_from_slice(&common);
+    run_cli(&first).unwrap();
+    // The command the interrupted-run message suggests names neither obstacles nor noise.
+    let resumed = run_cli(&["train", "--out", p(&run), "--resume", "--quiet"]).unwrap();
+    assert!(resumed.contains("trained 256 steps"), "{resumed}");
+    let err = run_cli(&["train", "--out", p(&run), "--resume", "--env", "pendulum"])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("trained in footstep2d with obstacles with noise; leave out --env"),
+        "{err}"
+    );
+}
+
+#[test]
 fn a_tiny_search_writes_a_configuration_train_accepts() {
     let dir = tempfile::tempdir().unwrap();
     let journal = dir.path().join("study.log");

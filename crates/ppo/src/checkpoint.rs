@@ -180,9 +180,11 @@ impl<E: Env> Trainer<E> {
     }
 }
 
-/// The hyperparameters a checkpoint was trained with (to build its environments).
-pub fn saved_config(dir: &Path) -> Result<PpoConfig, CheckpointError> {
-    Ok(read_state(dir)?.1.config)
+/// The hyperparameters and the environment a checkpoint was trained with (to build its
+/// environments).
+pub fn saved_run(dir: &Path) -> Result<(PpoConfig, EnvOptions), CheckpointError> {
+    let (dir, state) = read_state(dir)?;
+    Ok((state.config, crate::saved::load_meta(&dir)?.env))
 }
 
 /// The checkpoint directory actually holding the checkpoint (a run killed between the two

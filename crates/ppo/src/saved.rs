@@ -91,11 +91,8 @@ pub fn save_policy(
     Ok(())
 }
 
-/// Reads a policy directory onto `device`.
-pub fn load_policy(
-    dir: &Path,
-    device: &Device,
-) -> Result<(ActorCritic, PolicyMeta), PolicyIoError> {
+/// Reads and checks a policy directory's description (`policy.json`), without its weights.
+pub fn load_meta(dir: &Path) -> Result<PolicyMeta, PolicyIoError> {
     let meta_path = dir.join(META_FILE);
     let text = std::fs::read_to_string(&meta_path).map_err(|source| PolicyIoError::Io {
         path: meta_path.clone(),
@@ -114,6 +111,15 @@ pub fn load_policy(
             ),
         });
     }
+    Ok(meta)
+}
+
+/// Reads a policy directory onto `device`.
+pub fn load_policy(
+    dir: &Path,
+    device: &Device,
+) -> Result<(ActorCritic, PolicyMeta), PolicyIoError> {
+    let meta = load_meta(dir)?;
     let weights = dir.join(WEIGHTS_FILE);
     let bytes = std::fs::read(&weights).map_err(|source| PolicyIoError::Io {
         path: weights.clone(),

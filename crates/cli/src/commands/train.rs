@@ -12,7 +12,7 @@ use anyhow::{Context, anyhow, bail};
 use env::evaluation::run_seeded;
 use env::{Env, Pendulum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use ppo::checkpoint::saved_config;
+use ppo::checkpoint::saved_run;
 use ppo::saved::{EnvOptions, load_policy, save_policy};
 use ppo::{IterationLog, Trainer};
 use std::io::Write;
@@ -25,12 +25,12 @@ use std::time::{Duration, Instant};
 pub const LEARNING_CURVE_FILE: &str = "learning-curve.png";
 
 /// Options of `cli train`.
-#[derive(Debug, clap::Args)]
+#[derive(Clone, Debug, clap::Args)]
 pub struct Args {
-    /// The environment to train on.
-    #[arg(long, value_enum, default_value = "footstep2d")]
-    pub env: EnvName,
-    /// The footstep task's options.
+    /// The environment to train on [default: footstep2d; with --resume, the run's].
+    #[arg(long, value_enum)]
+    pub env: Option<EnvName>,
+    /// The footstep task's options (with --resume, the run's).
     #[command(flatten)]
     pub task: super::TaskArgs,
     /// Hyperparameters as TOML with stable-baselines3 / rl-zoo keys (learning_rate, n_steps,
@@ -51,7 +51,8 @@ pub struct Args {
     /// Run directory [default: runs/<env>[-obstacles][-noise]_<k>, the first free k].
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Continue the run in --out from its checkpoint.
+    /// Continue the run in --out from its checkpoint, in the environment and with the
+    /// hyperparameters it was started with.
     #[arg(long, requires = "out")]
     pub resume: bool,
     /// Start from the weights of this policy (a run directory or a policy directory).
@@ -70,7 +71,8 @@ pub struct Args {
 
 /// Trains on the chosen environment.
 pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
-    match args.env {
+    let args = &with_run_environment(args)?;
+    match args.env() {
         EnvName::Footstep2d => {
             let task = args.task;
             train(args, move || task.footstep2d(), out)
@@ -113,8 +115,54 @@ pub fn policy_dir(path: &Path) -> anyhow::Result<PathBuf> {
     )
 }
 
+impl Args {
+    /// The environment to train on.
+    pub fn env(&self) -> EnvName {
+        self.env.unwrap_or(EnvName::Footstep2d)
+    }
+}
+
+/// With --resume, the arguments with the environment the run was started in, read from its
+/// checkpoint; options given on the command line must agree with it.
+fn with_run_environment(args: &Args) -> anyhow::Result<Args> {
+    let Some(run_dir) = args.out.as_ref().filter(|_| args.resume) else {
+        return Ok(args.clone());
+    };
+    let checkpoint = run_dir.join("checkpoint");
+    let (_, saved) = saved_run(&checkpoint)
+        .with_context(|| format!("{} has no checkpoint to resume", run_dir.display()))?;
+    let env = <EnvName as clap::ValueEnum>::from_str(&saved.name, false).map_err(|_| {
+        anyhow!(
+            "{}: the run trained in {:?}, which this cli does not know",
+            checkpoint.display(),
+            saved.name
+        )
+    })?;
+    let differs = args.env.is_some_and(|e| e != env)
+        || (args.task.obstacles && !saved.obstacles)
+        || (args.task.noise && !saved.noise);
+    if differs {
+        bail!(
+            "--resume: the run in {} trained in {}{}{}; leave out --env, --obstacles and --noise, it continues as it started",
+            run_dir.display(),
+            saved.name,
+            if saved.obstacles {
+                " with obstacles"
+            } else {
+                ""
+            },
+            if saved.noise { " with noise" } else { "" },
+        );
+    }
+    let mut args = args.clone();
+    args.env = Some(env);
+    args.task.obstacles = saved.obstacles;
+    args.task.noise = saved.noise;
+    Ok(args)
+}
+
 fn default_run_dir(args: &Args) -> PathBuf {
-    let mut name = args.env.name().to_string();
+    let mut name = args.env().name().to_string();
     if args.task.obstacles {
         name += "-obstacles";
     }
@@ -133,7 +181,7 @@ fn train<E: Env + 'static>(
     out: &mut dyn Write,
 ) -> anyhow::Result<()> {
     let env_options = EnvOptions {
-        name: args.env.name().into(),
+        name: args.env().name().into(),
         obstacles: args.task.obstacles,
         noise: args.task.noise,
     };
@@ -149,7 +197,7 @@ fn train<E: Env + 'static>(
                 "--resume continues a run as it was configured: leave out --config, --init-from, --steps and --envs"
             );
         }
-        let config = saved_config(&checkpoint_dir)
+        let (config, _) = saved_run(&checkpoint_dir)
             .with_context(|| format!("{} has no checkpoint to resume", run_dir.display()))?;
         let envs = (0..config.n_envs).map(|_| make()).collect();
         let trainer = Trainer::resume(&checkpoint_dir, envs)?;
@@ -165,7 +213,7 @@ fn train<E: Env + 'static>(
                 run_dir.display()
             );
         }
-        let mut config = config::resolve(args.env, args.task.obstacles, args.config.as_deref())?;
+        let mut config = config::resolve(args.env(), args.task.obstacles, args.config.as_deref())?;
         if let Some(steps) = args.steps {
             config.n_timesteps = steps;
         }
