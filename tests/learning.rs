@@ -34,7 +34,11 @@ fn train(args: &[&str], run: &Path) {
 /// The run's best evaluated policy (kept by the periodic evaluation, like stable-baselines3's
 /// `EvalCallback`).
 fn policy(run: &Path) -> DeterministicPolicy {
-    DeterministicPolicy::load(&run.join("best"), ppo::config::Backend::Flex.device())
+    load(&run.join("best"))
+}
+
+fn load(policy_dir: &Path) -> DeterministicPolicy {
+    DeterministicPolicy::load(policy_dir, ppo::config::Backend::Flex.device())
         .unwrap()
         .0
 }
@@ -46,8 +50,8 @@ fn pendulum_return(run: &Path) -> f64 {
     Summary::new(&results).mean_return
 }
 
-/// The outcome table of the policy on the default 500 evaluation scenarios.
-fn footstep_summary(run: &Path, obstacles: bool) -> Summary {
+/// The outcome table of the policy in `policy_dir` on the default 500 evaluation scenarios.
+fn footstep_summary(policy_dir: &Path, obstacles: bool) -> Summary {
     let set = ScenarioSet::generate(500, cli::commands::scenarios::DEFAULT_SEED, obstacles);
     let mut config = Footstep2dConfig::new(obstacles, false);
     config.task.max_steps = EVALUATION_MAX_STEPS;
@@ -56,7 +60,7 @@ fn footstep_summary(run: &Path, obstacles: bool) -> Summary {
         .iter()
         .map(|_| Footstep2d::new(config))
         .collect();
-    let results = run_scenarios(&mut envs, &set.scenarios, 0, &mut policy(run)).unwrap();
+    let results = run_scenarios(&mut envs, &set.scenarios, 0, &mut load(policy_dir)).unwrap();
     let summary = Summary::new(&results);
     eprintln!(
         "{}\n{}",
@@ -111,19 +115,50 @@ fn footstep2d_reaches_the_thesis_2d_figure() {
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run");
     train(&[], &run);
-    let summary = footstep_summary(&run, false);
+    let summary = footstep_summary(&run.join("best"), false);
     // Thesis Table 6.1, 2D policy without obstacles: success 0.99+, 2.27 s mean success time.
     assert!(summary.success_rate() >= 0.99, "{summary:?}");
     assert!(summary.success_time.0 <= 2.27, "{summary:?}");
 }
 
+/// The documented obstacle recipe (docs/README.md): `cli train --obstacles` (6 M steps) and
+/// 3 M steps more at a lower learning rate made `docs/policies/footstep2d-obstacles-finetuned`
+/// (0.946 success); five stages of 3 M steps at a longer horizon (γ 0.98, then 0.99) follow.
+/// This runs those five from the committed policy with the seed that made
+/// `docs/policies/footstep2d-obstacles-horizon`, so it repeats that run bit for bit (on 2
+/// threads, as it was made).
 #[test]
-#[ignore = "trains for several minutes; run with --ignored"]
+#[ignore = "trains 15 M steps, about 80 minutes on 2 cores; run with --ignored"]
 fn footstep2d_with_obstacles_reaches_the_thesis_figure() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let dir = tempfile::tempdir().unwrap();
-    let run = dir.path().join("run");
-    train(&["--obstacles"], &run);
-    let summary = footstep_summary(&run, true);
+    let mut from = root.join("docs/policies/footstep2d-obstacles-finetuned/final");
+    for stage in [
+        "1-gamma-0.98",
+        "2-gamma-0.99",
+        "3-gamma-0.99-slower",
+        "4-gamma-0.99-larger-rollout",
+        "5-gamma-0.99-largest-rollout",
+    ] {
+        let config = root
+            .join("docs/policies/footstep2d-obstacles-horizon/stages")
+            .join(format!("{stage}.toml"));
+        let run = dir.path().join(stage);
+        train(
+            &[
+                "--obstacles",
+                "--config",
+                config.to_str().unwrap(),
+                "--init-from",
+                from.to_str().unwrap(),
+                "--eval-freq",
+                "250000",
+            ],
+            &run,
+        );
+        from = run.join("final");
+    }
+    let summary = footstep_summary(&from, true);
     // Thesis Table 6.2, 2D policy with obstacles: success 0.968.
     assert!(summary.success_rate() >= 0.968, "{summary:?}");
 }
