@@ -156,6 +156,11 @@ fn train_writes_a_run_that_eval_and_resume_accept() {
         "--quiet",
     ])
     .unwrap();
+    let meta = |dir: &std::path::Path| ppo::saved::load_meta(dir).unwrap();
+    let (parent, child_meta) = (meta(&run.join("final")), meta(&child.join("final")));
+    assert_eq!(child_meta.timesteps, 256);
+    assert_eq!(child_meta.initial_timesteps, parent.total_timesteps());
+    assert_eq!(parent.initial_timesteps, 0);
     let written = std::fs::read_to_string(child.join("config.toml")).unwrap();
     assert!(written.contains("net_arch = [64, 64]"), "{written}");
     assert!(written.contains("activation_fn = \"tanh\""), "{written}");

@@ -76,6 +76,7 @@ impl<E: Env> Trainer<E> {
             normalizer: self.normalizer.clone(),
             env: env.clone(),
             timesteps: self.num_timesteps,
+            initial_timesteps: self.initial_timesteps,
         }
     }
 
@@ -176,6 +177,7 @@ impl<E: Env> Trainer<E> {
         trainer.num_timesteps = state.num_timesteps;
         trainer.iteration = state.iteration;
         trainer.elapsed_before = state.elapsed;
+        trainer.initial_timesteps = meta.initial_timesteps;
         Ok(trainer)
     }
 }

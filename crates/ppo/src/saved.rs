@@ -42,8 +42,19 @@ pub struct PolicyMeta {
     pub normalizer: Option<ObsNormalizer>,
     /// The training environment.
     pub env: EnvOptions,
-    /// Environment steps the policy was trained for.
+    /// Environment steps the policy was trained for in its own run.
     pub timesteps: u64,
+    /// Environment steps behind the policy its run started from (`--init-from`), in all; 0 for
+    /// a run from scratch.
+    #[serde(default)]
+    pub initial_timesteps: u64,
+}
+
+impl PolicyMeta {
+    /// Environment steps behind this policy, its initial policy's included.
+    pub fn total_timesteps(&self) -> u64 {
+        self.initial_timesteps + self.timesteps
+    }
 }
 
 /// A policy directory that cannot be read or written.

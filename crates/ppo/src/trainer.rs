@@ -110,6 +110,8 @@ pub struct Trainer<E: Env> {
     pub(crate) iteration: u64,
     started: Instant,
     pub(crate) elapsed_before: f64,
+    /// Steps behind the initial policy (`--init-from`), recorded in saved policies.
+    pub(crate) initial_timesteps: u64,
 }
 
 impl<E: Env> Trainer<E> {
@@ -167,7 +169,14 @@ impl<E: Env> Trainer<E> {
             iteration: 0,
             started: Instant::now(),
             elapsed_before: 0.0,
+            initial_timesteps: 0,
         })
+    }
+
+    /// Records that the initial policy had been trained `steps` environment steps before this
+    /// run (`--init-from`), so the policies this run saves say how many steps are behind them.
+    pub fn set_initial_timesteps(&mut self, steps: u64) {
+        self.initial_timesteps = steps;
     }
 
     /// Seconds of training so far, across resumes.

@@ -280,11 +280,20 @@ fn load_approaches(args: &Args) -> anyhow::Result<Vec<Approach>> {
         approaches.push(Approach {
             label: dir.display().to_string(),
             description: format!(
-                "{:?} policy, {:?} {:?}, trained {} steps in {}{}{}",
+                "{:?} policy, {:?} {:?}, trained {} steps{} in {}{}{}",
                 meta.spec.distribution,
                 meta.spec.activation,
                 meta.spec.net_arch,
                 meta.timesteps,
+                if meta.initial_timesteps > 0 {
+                    format!(
+                        " from a policy trained {} steps before ({} in all)",
+                        meta.initial_timesteps,
+                        meta.total_timesteps()
+                    )
+                } else {
+                    String::new()
+                },
                 meta.env.name,
                 if meta.env.obstacles {
                     ", with obstacles"

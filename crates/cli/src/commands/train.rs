@@ -254,7 +254,9 @@ fn train<E: Env + 'static>(
                         meta.spec.distribution.name()
                     );
                 }
-                Trainer::with_policy(config.clone(), envs, args.seed, model)?
+                let mut trainer = Trainer::with_policy(config.clone(), envs, args.seed, model)?;
+                trainer.set_initial_timesteps(meta.total_timesteps());
+                trainer
             }
         };
         std::fs::create_dir_all(&run_dir)
