@@ -205,7 +205,7 @@ fn resume_continues_in_the_environment_the_run_started_in() {
         .unwrap_err()
         .to_string();
     assert!(
-        err.contains("trained in footstep2d with obstacles with noise; leave out --env"),
+        err.contains("trained in footstep2d with obstacles and noise; leave out --env"),
         "{err}"
     );
 }

@@ -142,16 +142,16 @@ fn with_run_environment(args: &Args) -> anyhow::Result<Args> {
         || (args.task.obstacles && !saved.obstacles)
         || (args.task.noise && !saved.noise);
     if differs {
+        let options = match (saved.obstacles, saved.noise) {
+            (true, true) => " with obstacles and noise",
+            (true, false) => " with obstacles",
+            (false, true) => " with noise",
+            (false, false) => "",
+        };
         bail!(
-            "--resume: the run in {} trained in {}{}{}; leave out --env, --obstacles and --noise, it continues as it started",
+            "--resume: the run in {} trained in {}{options}; leave out --env, --obstacles and --noise, it continues as it started",
             run_dir.display(),
             saved.name,
-            if saved.obstacles {
-                " with obstacles"
-            } else {
-                ""
-            },
-            if saved.noise { " with noise" } else { "" },
         );
     }
     let mut args = args.clone();
