@@ -132,7 +132,7 @@ fn train_writes_a_run_that_eval_and_resume_accept() {
 
     // --init-from carries the weights over and keeps the policy's architecture, whatever the
     // configuration asks for; the run's config.toml says so. A learning rate too small to
-    // move any weight leaves the policy as it was, so both evaluate alike.
+    // move any weight leaves the policy as it was, so both act alike.
     let other = dir.path().join("other.toml");
     std::fs::write(
         &other,
@@ -164,14 +164,23 @@ fn train_writes_a_run_that_eval_and_resume_accept() {
     let written = std::fs::read_to_string(child.join("config.toml")).unwrap();
     assert!(written.contains("net_arch = [64, 64]"), "{written}");
     assert!(written.contains("activation_fn = \"tanh\""), "{written}");
-    // The outcome table without its first column, which names the policy.
-    let outcomes = |policy: &std::path::Path| -> Vec<String> {
-        let table = run_cli(&["eval", "--policy", p(policy), "--scenarios", p(&set)]).unwrap();
-        let rows = table.lines().skip(2);
-        rows.map(|row| row.splitn(3, '|').nth(2).unwrap().to_string())
-            .collect()
+    // On observations where the parent's deterministic actions vary, the child's equal them.
+    let actions = |policy: &std::path::Path| -> Vec<f32> {
+        let device = ppo::config::Backend::Flex.device();
+        let (policy, _) = ppo::saved::DeterministicPolicy::load(policy, device).unwrap();
+        let obs: Vec<f32> = (0..32 * 17)
+            .map(|i| ((i * 37 % 101) as f32 / 50.0) - 1.0)
+            .collect();
+        policy.actions(&obs)
     };
-    assert_eq!(outcomes(&child.join("final")), outcomes(&run.join("final")));
+    let (theirs, ours) = (actions(&run.join("final")), actions(&child.join("final")));
+    assert!(
+        theirs.iter().any(|&a| (a - theirs[0]).abs() > 1e-3),
+        "{theirs:?}"
+    );
+    for (a, b) in theirs.iter().zip(&ours) {
+        assert!((a - b).abs() < 1e-6, "{a} vs {b}");
+    }
 }
 
 #[test]
