@@ -184,6 +184,27 @@ impl BaselineController {
         }
     }
 
+    /// The baseline with `params` as an approach of an evaluation suite, named `label`: it runs
+    /// every set in `envs`, a fresh controller for each environment's walking.
+    pub fn approach(
+        params: BaselineParams,
+        label: String,
+        envs: Vec<env::EnvName>,
+    ) -> env::evaluation::suite::Approach {
+        env::evaluation::suite::Approach {
+            label,
+            description: "the navigation baseline (thesis §4): costmap, Theta*, carrot planner"
+                .into(),
+            controller: Box::new(move |env| {
+                Box::new(BaselineController::new(params, env.walk_params()))
+            }),
+            obstacles: None,
+            envs,
+            baseline: true,
+            run_dir: None,
+        }
+    }
+
     /// The parameters.
     pub fn params(&self) -> &BaselineParams {
         &self.params

@@ -7,6 +7,8 @@
 //!   it does when the robot stands inside an inflated obstacle (§6.2.2).
 //! - [`local`]: the carrot local planner (§4.3): the global path → a velocity (v_x, v_y, ω).
 //! - [`params`]: all parameters in one struct, with the `reference` (2022) and `tuned` presets.
+//! - [`search`]: the tuning problem — the search space as a table and the score on training
+//!   scenario sets (`cli tune-baseline`).
 //! - [`controller`]: [`BaselineController`], the [`env::Controller`] that runs the approach
 //!   strategy (§4.4), replans every step and turns the velocity into footsteps with the walking
 //!   engine's velocity rule, so that it drives any footstep environment.
@@ -18,6 +20,7 @@ pub mod costmap;
 pub mod local;
 pub mod params;
 pub mod planner;
+pub mod search;
 
 pub use controller::{BaselineController, LastPlan, Phase, PlanView, velocity_to_action};
 pub use costmap::{Costmap, CostmapParams};

@@ -55,6 +55,7 @@ pub struct BaselineParams {
 
 /// A named parameter set.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum Preset {
     /// The Bit-Bots' 2022 navigation values.

@@ -15,14 +15,23 @@ use crate::footstep::task::{ACTION_DIM, FootstepTask, RewardTerms, StepEvents, T
 use serde::{Deserialize, Serialize};
 use walk::{Feet, FootstepGeometry, Pose2};
 
+/// The options of the 2D model beyond the task's (`[env.footstep2d]`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Footstep2dOptions {
+    /// Keep the flying foot at least 0.12 m from the support foot laterally (spec §1);
+    /// off by default, as in the thesis.
+    #[serde(default)]
+    pub foot_collision: bool,
+}
+
 /// Options of [`Footstep2d`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Footstep2dConfig {
     /// The task's options (obstacles, noise, episode length).
     pub task: TaskConfig,
-    /// Keep the flying foot at least 0.12 m from the support foot laterally (SPEC §1);
-    /// off by default, as in the thesis.
-    pub foot_collision: bool,
+    /// The model's own options.
+    pub options: Footstep2dOptions,
 }
 
 impl Footstep2dConfig {
@@ -30,7 +39,7 @@ impl Footstep2dConfig {
     pub fn new(obstacles: bool, noise: bool) -> Self {
         Footstep2dConfig {
             task: TaskConfig::new(obstacles, noise),
-            foot_collision: false,
+            options: Footstep2dOptions::default(),
         }
     }
 }
@@ -49,6 +58,7 @@ impl Footstep2d {
     pub fn new(config: Footstep2dConfig) -> Self {
         let geometry = FootstepGeometry {
             min_foot_separation: config
+                .options
                 .foot_collision
                 .then_some(FootstepGeometry::MIN_FOOT_SEPARATION),
             ..FootstepGeometry::default()
@@ -99,6 +109,18 @@ impl ScenarioEnv for Footstep2d {
 
     fn task(&self) -> &FootstepTask {
         &self.task
+    }
+
+    fn pose(&self) -> Pose2 {
+        Footstep2d::pose(self)
+    }
+
+    fn feet(&self) -> Feet {
+        self.feet
+    }
+
+    fn last_reward_terms(&self) -> RewardTerms {
+        *self.task.last_reward_terms()
     }
 }
 

@@ -1,7 +1,7 @@
 //! `Footstep3d`: the thesis' 3D footstep environment (§5.1.2) on the walking engine and the
 //! rapier Wolfgang-OP.
 //!
-//! An action is the same double step as in [`crate::Footstep2d`] (SPEC §1): the two single
+//! An action is the same double step as in [`crate::Footstep2d`] (spec §1): the two single
 //! steps go to the walking engine in footstep mode, whose joint targets drive the simulated
 //! robot until the double step ends ([`robot`]). The navigation pose is the base link (torso
 //! frame) projected onto the ground; a fused roll or pitch beyond [`robot::FALL_THRESHOLD`] is
@@ -15,6 +15,7 @@
 //! run resumes bit for bit; a state is about 0.2 MB of JSON.
 
 pub mod gap;
+pub mod options;
 pub mod randomisation;
 pub mod robot;
 
@@ -27,6 +28,7 @@ use crate::footstep::Scenario;
 use crate::footstep::task::{ACTION_DIM, FootstepTask, RewardTerms, StepEvents, TaskConfig};
 use crate::seeding::EnvRng;
 use nalgebra::Vector2;
+pub use options::{Footstep3dOptions, PhysicsOptions};
 use physics::{Obstacle, Scene, WorldConfig};
 use rand::SeedableRng;
 pub use randomisation::{DomainRandomisation, Pushes};
@@ -44,24 +46,21 @@ pub const BALL_CONTACT_DISPLACEMENT: f64 = 0.01;
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Footstep3dConfig {
     /// The task's options (obstacles, noise, episode length). Its geometric collision rule
-    /// stays off: in 3D obstacles are bodies the robot bumps into (SPEC §2).
+    /// stays off: in 3D obstacles are bodies the robot bumps into (spec §2).
     pub task: TaskConfig,
-    /// Touching the ball ends the episode as a collision (thesis §6.2.2); off by default.
-    pub terminate_on_ball_contact: bool,
-    /// Per-episode randomisation of the simulation (thesis §9); all off by default.
-    pub randomisation: DomainRandomisation,
+    /// The simulated robot's own options: ball contact, physics, randomisation.
+    pub options: Footstep3dOptions,
 }
 
 impl Footstep3dConfig {
-    /// The training configuration with the given options: no collision termination, no
-    /// randomisation.
+    /// The training configuration with the given options: no collision termination, default
+    /// physics, no randomisation.
     pub fn new(obstacles: bool, noise: bool) -> Self {
         let mut task = TaskConfig::new(obstacles, noise);
         task.collision_terminates = false;
         Footstep3dConfig {
             task,
-            terminate_on_ball_contact: false,
-            randomisation: DomainRandomisation::default(),
+            options: Footstep3dOptions::default(),
         }
     }
 }
@@ -114,11 +113,11 @@ fn simulation(e: impl std::fmt::Display) -> EnvError {
 
 impl Footstep3d {
     /// An environment with the given options; call [`Env::reset`] or [`ScenarioEnv::reset_to`].
-    /// Fails with the offending field named if the randomisation ranges are invalid.
+    /// Fails with the offending field named if an option is out of range.
     pub fn new(config: Footstep3dConfig) -> Result<Self, EnvError> {
-        config.randomisation.validate()?;
+        config.options.validate()?;
         let params = WalkParams::default();
-        let world_config = WorldConfig::default();
+        let world_config = config.options.physics.world_config();
         let robot = SimRobot::new(world_config.clone(), params).map_err(simulation)?;
         Ok(Footstep3d {
             spec: EnvSpec {
@@ -140,7 +139,12 @@ impl Footstep3d {
     }
 
     fn begin(&mut self, scenario: Scenario, obs: &mut [f32]) -> Result<(), EnvError> {
-        let world_config = self.config.randomisation.sample(&mut self.rng);
+        let base = self.config.options.physics.world_config();
+        let world_config = self
+            .config
+            .options
+            .randomisation
+            .sample(&base, &mut self.rng);
         if world_config != self.world_config {
             self.robot =
                 SimRobot::new(world_config.clone(), *self.robot.params()).map_err(simulation)?;
@@ -196,6 +200,18 @@ impl ScenarioEnv for Footstep3d {
     fn task(&self) -> &FootstepTask {
         &self.task
     }
+
+    fn pose(&self) -> Pose2 {
+        self.robot.pose()
+    }
+
+    fn feet(&self) -> Feet {
+        self.robot.feet()
+    }
+
+    fn last_reward_terms(&self) -> RewardTerms {
+        *self.task.last_reward_terms()
+    }
 }
 
 impl Env for Footstep3d {
@@ -224,13 +240,13 @@ impl Env for Footstep3d {
         let a: [f64; ACTION_DIM] = std::array::from_fn(|i| f64::from(action[i]).clamp(-1.0, 1.0));
         let left = self.geometry.scale([a[0], a[1], a[2]]);
         let right = self.geometry.scale([a[3], a[4], a[5]]);
-        if let Some(impulse) = self.config.randomisation.push(&mut self.rng) {
+        if let Some(impulse) = self.config.options.randomisation.push(&mut self.rng) {
             self.robot.world_mut().push(impulse).map_err(simulation)?;
         }
         let report = self.robot.double_step(left, right).map_err(simulation)?;
         let events = StepEvents {
             fell: report.fell,
-            collision: self.config.terminate_on_ball_contact && self.ball_touched(),
+            collision: self.config.options.terminate_on_ball_contact && self.ball_touched(),
         };
         let t = self.task.step(&self.robot.pose(), &a, events, obs);
         self.over = t.done();

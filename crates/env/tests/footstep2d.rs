@@ -96,7 +96,7 @@ fn a_reachable_goal_is_reached_with_the_bonus() {
 #[test]
 fn foot_collision_clamp_keeps_the_feet_apart() {
     let mut config = Footstep2dConfig::new(false, false);
-    config.foot_collision = true;
+    config.options.foot_collision = true;
     let mut env = Footstep2d::new(config);
     let mut obs = vec![0.0; 17];
     env.reset_to(Scenario::open(Pose2::new(2.0, 0.0, 0.0)), 0, &mut obs)

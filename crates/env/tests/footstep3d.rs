@@ -91,7 +91,7 @@ fn same_seed_gives_bitwise_equal_episodes() {
 #[test]
 fn a_robot_too_weak_to_stand_falls_and_the_episode_ends() {
     let mut config = Footstep3dConfig::new(false, false);
-    config.randomisation = DomainRandomisation {
+    config.options.randomisation = DomainRandomisation {
         servo_gain_scale: Some([0.05, 0.05]),
         ..Default::default()
     };
@@ -133,7 +133,7 @@ fn touching_the_ball_ends_the_episode_only_when_asked() {
     let mut outcomes = Vec::new();
     for terminate in [false, true] {
         let mut config = Footstep3dConfig::new(true, false);
-        config.terminate_on_ball_contact = terminate;
+        config.options.terminate_on_ball_contact = terminate;
         let (mut env, mut obs) = env(config);
         env.reset_to(scenario.clone(), 0, &mut obs).unwrap();
         let mut outcome = None;
@@ -189,7 +189,7 @@ fn the_gap_measurement_counts_every_single_step_that_did_not_fall() {
 fn random_pushes_are_seeded_and_strong_ones_make_the_robot_fall() {
     let run = |pushes: Option<Pushes>| {
         let mut config = Footstep3dConfig::new(false, false);
-        config.randomisation.pushes = pushes;
+        config.options.randomisation.pushes = pushes;
         let (mut env, mut obs) = env(config);
         env.reset_to(Scenario::open(Pose2::new(1.0, 0.0, 0.0)), 4, &mut obs)
             .unwrap();
@@ -234,7 +234,7 @@ fn random_pushes_are_seeded_and_strong_ones_make_the_robot_fall() {
 fn resumable_config() -> Footstep3dConfig {
     let mut config = Footstep3dConfig::new(true, true);
     config.task.max_steps = 4;
-    config.randomisation = DomainRandomisation {
+    config.options.randomisation = DomainRandomisation {
         friction: Some([0.4, 0.6]),
         extra_mass_kg: Some([0.0, 1.0]),
         servo_gain_scale: Some([0.8, 1.2]),
@@ -313,7 +313,7 @@ fn a_state_of_other_options_is_refused_with_the_options_named() {
 
     let mut other_config = resumable_config();
     other_config.task.noise = false;
-    other_config.terminate_on_ball_contact = true;
+    other_config.options.terminate_on_ball_contact = true;
     let (mut other, mut other_obs) = self::env(other_config);
     other.reset(Some(2), &mut other_obs).unwrap();
     let before = (other.pose(), other.feet());
@@ -321,7 +321,7 @@ fn a_state_of_other_options_is_refused_with_the_options_named() {
     assert!(
         e.contains("footstep3d")
             && e.contains("task.noise: saved true, this false")
-            && e.contains("terminate_on_ball_contact: saved false, this true")
+            && e.contains("options.terminate_on_ball_contact: saved false, this true")
             && !e.contains("obstacles"),
         "{e}"
     );

@@ -25,6 +25,29 @@ pub struct RealTimeFactor {
     pub micros_per_world_step: f64,
 }
 
+impl RealTimeFactor {
+    /// The markdown table header of [`RealTimeFactor::markdown_row`]; `period` is the
+    /// environment step the last column converts to [s].
+    pub fn markdown_header(period: f64) -> String {
+        format!(
+            "| worlds | threads | simulated s per wall s | µs per world step | env steps/s ({period:.3} s each) |\n|---|---|---|---|---|"
+        )
+    }
+
+    /// One row: worlds, threads, real-time factor, µs per step, environment steps of `period`
+    /// seconds per wall second.
+    pub fn markdown_row(&self, period: f64) -> String {
+        format!(
+            "| {} | {} | {:.1} | {:.1} | {:.0} |",
+            self.worlds,
+            self.threads,
+            self.real_time_factor,
+            self.micros_per_world_step,
+            self.real_time_factor / period
+        )
+    }
+}
+
 /// Builds `worlds` worlds with `config`, each with the robot standing (at x = 2·i m), and steps
 /// them for `seconds` of simulated time on a rayon pool of `threads` threads (chunks of worlds
 /// per thread). Errors on bad input or if any world blows up.

@@ -1,4 +1,4 @@
-//! The rollout buffer: what one rollout collected, and GAE(λ) over it (SPEC §5).
+//! The rollout buffer: what one rollout collected, and GAE(λ) over it (spec §5).
 //!
 //! Truncated episodes are bootstrapped the way stable-baselines3 does it: the environment's
 //! final observation is valued by the critic and γ·V(s_final) is added to the last reward,

@@ -11,10 +11,10 @@
 
 use crate::config::PpoConfig;
 use crate::normalize::ObsNormalizer;
-use crate::saved::{EnvOptions, FORMAT, PolicyIoError, PolicyMeta, load_policy, save_policy};
+use crate::saved::{FORMAT, PolicyIoError, PolicyMeta, load_policy, save_policy};
 use crate::trainer::{TrainError, Trainer};
 use burn::optim::AdamConfig;
-use env::{Env, EpisodeInfo, VecEnv, VecEnvState};
+use env::{AnyEnv, Env, EnvConfig, EpisodeInfo, VecEnv, VecEnvState};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -68,20 +68,20 @@ fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> PolicyIoError + '_ {
 
 impl<E: Env> Trainer<E> {
     /// The policy directory description for this trainer's current policy.
-    pub fn policy_meta(&self, env: &EnvOptions) -> PolicyMeta {
+    pub fn policy_meta(&self, env: &EnvConfig) -> PolicyMeta {
         PolicyMeta {
             format: FORMAT.into(),
             version: 1,
             spec: self.policy.spec().clone(),
             normalizer: self.normalizer.clone(),
-            env: env.clone(),
+            env: *env,
             timesteps: self.num_timesteps,
             initial_timesteps: self.initial_timesteps,
         }
     }
 
     /// Writes a checkpoint to `dir`, replacing any previous one there as a whole.
-    pub fn save_checkpoint(&self, dir: &Path, env: &EnvOptions) -> Result<(), CheckpointError> {
+    pub fn save_checkpoint(&self, dir: &Path, env: &EnvConfig) -> Result<(), CheckpointError> {
         let tmp = dir.with_extension("tmp");
         let old = dir.with_extension("old");
         if tmp.exists() {
@@ -184,9 +184,55 @@ impl<E: Env> Trainer<E> {
 
 /// The hyperparameters and the environment a checkpoint was trained with (to build its
 /// environments).
-pub fn saved_run(dir: &Path) -> Result<(PpoConfig, EnvOptions), CheckpointError> {
+pub fn saved_run(dir: &Path) -> Result<(PpoConfig, EnvConfig), CheckpointError> {
     let (dir, state) = read_state(dir)?;
     Ok((state.config, crate::saved::load_meta(&dir)?.env))
+}
+
+impl<E: Env> Trainer<E> {
+    /// A learner starting from the weights of the policy in `dir` (`--init-from`): its
+    /// architecture replaces the configuration's, and the policies this run saves count the
+    /// steps behind it. The policy must fit the environments' spaces.
+    pub fn starting_from(
+        config: PpoConfig,
+        envs: Vec<E>,
+        seed: u64,
+        dir: &Path,
+    ) -> Result<Self, CheckpointError> {
+        let (model, meta) = load_policy(dir, &config.backend.device())?;
+        let spec = envs
+            .first()
+            .ok_or(env::EnvError::NoEnvironments)
+            .map_err(TrainError::from)?
+            .spec()
+            .clone();
+        if meta.spec.obs_dim != spec.observation.dim() || meta.spec.act_dim != spec.action.dim() {
+            return Err(CheckpointError::Mismatch {
+                path: dir.to_path_buf(),
+                message: format!(
+                    "the policy takes {} observations and gives {} actions, {} needs {} and {}",
+                    meta.spec.obs_dim,
+                    meta.spec.act_dim,
+                    spec.name,
+                    spec.observation.dim(),
+                    spec.action.dim()
+                ),
+            });
+        }
+        let mut trainer = Trainer::with_policy(config, envs, seed, model)?;
+        trainer.set_initial_timesteps(meta.total_timesteps());
+        Ok(trainer)
+    }
+}
+
+impl Trainer<AnyEnv> {
+    /// Continues the run checkpointed in `dir` in the environment it was started in (built
+    /// from the checkpoint's [`EnvConfig`]); returns that configuration too.
+    pub fn resume_run(dir: &Path) -> Result<(Self, EnvConfig), CheckpointError> {
+        let (config, env) = saved_run(dir)?;
+        let envs = env.build_many(config.n_envs).map_err(TrainError::from)?;
+        Ok((Trainer::resume(dir, envs)?, env))
+    }
 }
 
 /// The checkpoint directory actually holding the checkpoint (a run killed between the two

@@ -64,6 +64,7 @@ impl<'de> Deserialize<'de> for Schedule {
 
 /// The CPU tensor backend.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum Backend {
     /// burn's pure-Rust SIMD backend (the faster one here).

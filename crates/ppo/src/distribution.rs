@@ -1,4 +1,4 @@
-//! Action distributions behind one interface (SPEC §5, thesis §5.3): Beta and Gaussian.
+//! Action distributions behind one interface (spec §5, thesis §5.3): Beta and Gaussian.
 //!
 //! A policy's actor outputs the distribution's parameters; this module turns them into
 //! log-probabilities, entropies and the deterministic action as tensors (so autodiff sees
@@ -14,7 +14,7 @@ use rand::RngExt;
 use rand_distr::{Beta as BetaSampler, Distribution as _, StandardNormal};
 use serde::{Deserialize, Serialize};
 
-/// Beta samples are kept this far from 0 and 1 before any logarithm (SPEC §5).
+/// Beta samples are kept this far from 0 and 1 before any logarithm (spec §5).
 pub const BETA_EPS: f32 = 1e-6;
 /// The actor's raw Beta outputs are clamped to ±this before softplus, so α, β ≤ 31 stay finite.
 pub const BETA_LOGIT_LIMIT: f64 = 30.0;
@@ -77,7 +77,7 @@ pub enum ActionDistribution {
 
 impl ActionDistribution {
     /// Beta parameters from the actor's raw outputs `[batch, 2·act_dim]`:
-    /// α = softplus(z_α) + 1, β = softplus(z_β) + 1 (SPEC §5), so the mode exists.
+    /// α = softplus(z_α) + 1, β = softplus(z_β) + 1 (spec §5), so the mode exists.
     pub fn beta_from_logits(z: Tensor<2>) -> Self {
         let act_dim = z.dims()[1] / 2;
         let z = z.clamp(-BETA_LOGIT_LIMIT, BETA_LOGIT_LIMIT);

@@ -13,7 +13,7 @@
 use crate::distribution::{BETA_LOGIT_LIMIT, DistributionKind};
 use crate::normalize::CLIP_OBS;
 use crate::policy::{Activation, ActorCritic};
-use crate::saved::{EnvOptions, PolicyIoError, PolicyMeta};
+use crate::saved::{PolicyIoError, PolicyMeta};
 use safetensors::tensor::{Dtype, TensorView};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -50,7 +50,7 @@ pub struct ExportedPolicy {
     /// The weights file, relative to this description.
     pub weights: String,
     /// The environment the policy was trained on.
-    pub env: EnvOptions,
+    pub env: env::EnvConfig,
     /// Environment steps the policy was trained for.
     pub timesteps: u64,
     /// What the policy reads.
@@ -176,7 +176,7 @@ pub fn export_policy(
         format: EXPORT_FORMAT.into(),
         version: 1,
         weights: EXPORT_WEIGHTS_FILE.into(),
-        env: meta.env.clone(),
+        env: meta.env,
         timesteps: meta.timesteps,
         observation: ObservationDescription {
             dim: spec.obs_dim,

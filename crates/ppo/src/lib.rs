@@ -1,29 +1,43 @@
-//! PPO with Beta and Gaussian policies on burn (SPEC §5; thesis §3.1.1, §5.3).
+//! PPO with Beta and Gaussian policies on burn (spec §5; thesis §3.1.1, §5.3).
 //!
 //! - [`config`]: the hyperparameters, with stable-baselines3 / rl-zoo names and defaults.
 //! - [`policy`]: separate actor and critic MLPs; [`distribution`]: the Beta and Gaussian
 //!   heads behind one interface; [`special`]: ln Γ and ψ as tensor expressions for the Beta.
 //! - [`buffer`]: the rollout buffer and GAE; [`normalize`]: running observation statistics.
-//! - [`trainer`]: the loop — rollout on the plain device, clipped update with autodiff.
+//! - [`trainer`]: one iteration — rollout on the plain device, clipped update with autodiff.
+//! - [`learn`]: the training loop over iterations with [`callbacks`] (progress log,
+//!   evaluation and best policy, checkpoints, stopping); [`run_dir`]: a run's files.
 //! - [`saved`]: policy directories (weights + description) and the deterministic controller.
 //! - [`checkpoint`]: whole-directory checkpoints a killed run resumes from.
 //! - [`export`]: the deterministic actor as safetensors + JSON for robot-side programs.
+//! - [`search`]: rl-zoo's PPO search space as a table, and a trial's configuration from it.
 //! - [`grad_clip`]: global gradient-norm clipping; [`init`]: orthogonal initialisation.
+//! - [`bench`]: a timed training run and its evaluation (`cli bench train`).
 
+pub mod bench;
 pub mod buffer;
+pub mod callbacks;
 pub mod checkpoint;
 pub mod config;
 pub mod distribution;
 pub mod export;
 pub mod grad_clip;
 pub mod init;
+pub mod learn;
 pub mod normalize;
 pub mod policy;
+pub mod run_dir;
 pub mod saved;
+pub mod search;
 pub mod special;
 pub mod trainer;
 
+pub use callbacks::{
+    CheckpointCallback, EvalCallback, EvalSchedule, Evaluator, ProgressLog, StopFlag, SuccessTarget,
+};
 pub use config::PpoConfig;
 pub use distribution::DistributionKind;
+pub use learn::{Callback, Control, LearnError, Learned, Stop, learn};
 pub use policy::{ActorCritic, PolicySpec};
+pub use run_dir::{RunDir, policy_dir};
 pub use trainer::{IterationLog, TrainError, Trainer};

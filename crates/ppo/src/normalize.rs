@@ -1,4 +1,4 @@
-//! Running observation normalisation, like stable-baselines3's `VecNormalize` (SPEC §5).
+//! Running observation normalisation, like stable-baselines3's `VecNormalize` (spec §5).
 
 use serde::{Deserialize, Serialize};
 

@@ -8,6 +8,7 @@ use crate::policy::{ActorCritic, PolicySpec};
 use burn::module::Module;
 use burn::store::ModuleRecord;
 use burn::tensor::{Device, Tensor, TensorData};
+use env::EnvConfig;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -17,17 +18,6 @@ pub const FORMAT: &str = "footstep-rl policy";
 pub const WEIGHTS_FILE: &str = "policy.bpk";
 /// The description file in a policy directory.
 pub const META_FILE: &str = "policy.json";
-
-/// The environment a policy was trained on, as the command line names it.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct EnvOptions {
-    /// `footstep2d`, `pendulum`, …
-    pub name: String,
-    /// Obstacles observed (footstep environments).
-    pub obstacles: bool,
-    /// Localization noise in training (footstep environments).
-    pub noise: bool,
-}
 
 /// `policy.json`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -40,8 +30,9 @@ pub struct PolicyMeta {
     pub spec: PolicySpec,
     /// Observation statistics, if training normalised observations.
     pub normalizer: Option<ObsNormalizer>,
-    /// The training environment.
-    pub env: EnvOptions,
+    /// The training environment (policies of before the typed configuration recorded only
+    /// its name, obstacles and noise; the other options read as their defaults).
+    pub env: EnvConfig,
     /// Environment steps the policy was trained for in its own run.
     pub timesteps: u64,
     /// Environment steps behind the policy its run started from (`--init-from`), in all; 0 for
@@ -55,6 +46,61 @@ impl PolicyMeta {
     pub fn total_timesteps(&self) -> u64 {
         self.initial_timesteps + self.timesteps
     }
+
+    /// The policy in words: `beta policy, tanh [64, 64], trained 1000448 steps in footstep2d,
+    /// with obstacles`.
+    pub fn describe(&self) -> String {
+        let before = match self.initial_timesteps {
+            0 => String::new(),
+            steps => format!(
+                " from a policy trained {steps} steps before ({} in all)",
+                self.total_timesteps()
+            ),
+        };
+        let env = &self.env;
+        format!(
+            "{:?} policy, {:?} {:?}, trained {} steps{before} in {}{}{}",
+            self.spec.distribution,
+            self.spec.activation,
+            self.spec.net_arch,
+            self.timesteps,
+            env.name,
+            if env.obstacles {
+                ", with obstacles"
+            } else {
+                ""
+            },
+            if env.noise { ", with noise" } else { "" },
+        )
+        .to_lowercase()
+    }
+}
+
+/// The footstep policy at `path` (a run or policy directory) as an approach of an evaluation
+/// suite: it runs the sets that match what it observes, in `envs` (none given: the
+/// environment it was trained in).
+pub fn policy_approach(
+    path: &Path,
+    envs: &[env::EnvName],
+) -> Result<env::evaluation::suite::Approach, PolicyIoError> {
+    let dir = crate::run_dir::policy_dir(path).map_err(|source| PolicyIoError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let (policy, meta, obstacles) = load_footstep_policy(&dir)?;
+    Ok(env::evaluation::suite::Approach {
+        label: dir.display().to_string(),
+        description: meta.describe(),
+        controller: Box::new(move |_| Box::new(policy.clone())),
+        obstacles: Some(obstacles),
+        envs: if envs.is_empty() {
+            vec![meta.env.name]
+        } else {
+            envs.to_vec()
+        },
+        baseline: false,
+        run_dir: env::evaluation::suite::run_dir_of(path, &dir),
+    })
 }
 
 /// A policy directory that cannot be read or written.
@@ -152,8 +198,38 @@ pub fn load_policy(
     Ok((model, meta))
 }
 
+/// Loads a policy of the footstep task for deterministic control (on the default backend),
+/// with its description and whether it observes obstacles (53 values) or not (17).
+pub fn load_footstep_policy(
+    dir: &Path,
+) -> Result<(DeterministicPolicy, PolicyMeta, bool), PolicyIoError> {
+    use env::footstep::task::{BASE_OBSERVATION_DIM, OBSTACLE_OBSERVATION_DIM};
+    let (policy, meta) = DeterministicPolicy::load(dir, crate::config::Backend::Flex.device())?;
+    let format = |message: String| PolicyIoError::Format {
+        path: dir.to_path_buf(),
+        message,
+    };
+    if !meta.env.name.is_footstep() {
+        return Err(format(format!(
+            "trained on {}; footstep scenario sets need a footstep policy",
+            meta.env.name
+        )));
+    }
+    let obstacles = match meta.spec.obs_dim {
+        BASE_OBSERVATION_DIM => false,
+        OBSTACLE_OBSERVATION_DIM => true,
+        d => {
+            return Err(format(format!(
+                "the policy takes {d} observations; the footstep task gives 17 or 53"
+            )));
+        }
+    };
+    Ok((policy, meta, obstacles))
+}
+
 /// A policy acting deterministically (Beta mode or Gaussian mean) on raw observations:
 /// normalises them as in training and maps actions to the environment's box.
+#[derive(Clone)]
 pub struct DeterministicPolicy {
     model: ActorCritic,
     normalizer: Option<ObsNormalizer>,

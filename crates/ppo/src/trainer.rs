@@ -1,4 +1,4 @@
-//! The PPO loop (SPEC §5): collect a rollout from a `VecEnv`, compute GAE, and run the
+//! The PPO loop (spec §5): collect a rollout from a `VecEnv`, compute GAE, and run the
 //! clipped-surrogate update over shuffled minibatches — stable-baselines3's algorithm.
 //!
 //! Reading order: [`Trainer::iterate`] = [`Trainer::collect_rollout`] then

@@ -1,7 +1,6 @@
 //! A checkpoint restores the policy, the normaliser and the counters exactly.
 
-use env::{Footstep2d, Footstep2dConfig, Footstep3d, Footstep3dConfig};
-use ppo::saved::EnvOptions;
+use env::{EnvConfig, EnvName, Footstep2d, Footstep2dConfig, Footstep3d, Footstep3dConfig};
 use ppo::{PpoConfig, Trainer};
 
 fn envs(n: usize) -> Vec<Footstep2d> {
@@ -25,11 +24,7 @@ fn a_resumed_trainer_acts_exactly_like_the_saved_one() {
     trainer.iterate().unwrap();
     let dir = tempfile::tempdir().unwrap();
     let ckpt = dir.path().join("checkpoint");
-    let options = EnvOptions {
-        name: "footstep2d".into(),
-        obstacles: false,
-        noise: false,
-    };
+    let options = EnvConfig::new(EnvName::Footstep2d, false, false);
     trainer.save_checkpoint(&ckpt, &options).unwrap();
     // Saving again replaces the checkpoint as a whole and leaves no temporary directory.
     trainer.save_checkpoint(&ckpt, &options).unwrap();
@@ -67,7 +62,7 @@ fn a_resumed_trainer_acts_exactly_like_the_saved_one() {
 fn assert_resume_is_bit_identical<E: env::Env>(
     make: impl Fn(usize) -> Vec<E>,
     config: PpoConfig,
-    options: &EnvOptions,
+    options: &EnvConfig,
     seed: u64,
 ) {
     let figures = |log: &ppo::IterationLog| {
@@ -124,11 +119,7 @@ fn a_resumed_run_continues_bit_for_bit() {
         normalize: true,
         ..Default::default()
     };
-    let options = EnvOptions {
-        name: "footstep2d".into(),
-        obstacles: false,
-        noise: true,
-    };
+    let options = EnvConfig::new(EnvName::Footstep2d, false, true);
     assert_resume_is_bit_identical(noisy, config, &options, 9);
 }
 
@@ -154,10 +145,6 @@ fn a_resumed_3d_run_continues_bit_for_bit() {
         normalize: true,
         ..Default::default()
     };
-    let options = EnvOptions {
-        name: "footstep3d".into(),
-        obstacles: false,
-        noise: true,
-    };
+    let options = EnvConfig::new(EnvName::Footstep3d, false, true);
     assert_resume_is_bit_identical(robots, config, &options, 4);
 }

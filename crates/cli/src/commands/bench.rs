@@ -2,12 +2,10 @@
 //! measured gap between the 2D footstep model and the simulated robot.
 
 use anyhow::Context;
-use env::{Env, VecEnv};
-use physics::bench::real_time_factor;
+use physics::bench::{RealTimeFactor, real_time_factor};
 use physics::model::ModelVariant;
 use physics::world::WorldConfig;
 use std::io::Write;
-use std::time::Instant;
 
 /// What to measure.
 #[derive(Debug, clap::Subcommand)]
@@ -74,23 +72,12 @@ pub fn run(target: &Target, out: &mut dyn Write) -> anyhow::Result<()> {
                 config.model.variant = ModelVariant::Full20;
             }
             let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
-            writeln!(
-                out,
-                "| worlds | threads | simulated s per wall s | µs per world step | env steps/s (0.509 s each) |"
-            )?;
-            writeln!(out, "|---|---|---|---|---|")?;
+            let period = env::footstep::task::DOUBLE_STEP_PERIOD;
+            writeln!(out, "{}", RealTimeFactor::markdown_header(period))?;
             for (worlds, threads) in [(1, 1), (args.worlds, threads)] {
                 let r = real_time_factor(&config, worlds, threads, args.seconds)
                     .context("physics benchmark")?;
-                writeln!(
-                    out,
-                    "| {} | {} | {:.1} | {:.1} | {:.0} |",
-                    r.worlds,
-                    r.threads,
-                    r.real_time_factor,
-                    r.micros_per_world_step,
-                    r.real_time_factor / env::footstep::task::DOUBLE_STEP_PERIOD
-                )?;
+                writeln!(out, "{}", r.markdown_row(period))?;
             }
             Ok(())
         }
@@ -115,7 +102,7 @@ pub struct TrainArgs {
         value_delimiter = ',',
         default_value = "flex,ndarray"
     )]
-    pub backends: Vec<BackendName>,
+    pub backends: Vec<ppo::config::Backend>,
     /// Seed of the trainings.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -124,118 +111,57 @@ pub struct TrainArgs {
     pub eval_scenarios: usize,
 }
 
-/// A tensor backend, as the command line names it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum BackendName {
-    /// burn's flex backend (SIMD, the default).
-    Flex,
-    /// burn's ndarray backend.
-    Ndarray,
-}
-
 /// The training success rate that counts as "learned" for the time-to-success figure.
 const LEARNED_SUCCESS: f64 = 0.99;
 
 fn bench_train(args: &TrainArgs, out: &mut dyn Write) -> anyhow::Result<()> {
-    use env::evaluation::{Summary, run_scenarios};
-    use ppo::config::Backend;
     writeln!(
         out,
         "| backend | steps | wall s | steps/s | rollout s | update s | steps to {LEARNED_SUCCESS} training success | s to it | eval success | eval time [s] |"
     )?;
     writeln!(out, "|---|---|---|---|---|---|---|---|---|---|")?;
+    let choice = crate::config::EnvChoice {
+        name: Some(super::EnvName::Footstep2d),
+        obstacles: args.task.obstacles,
+        noise: args.task.noise,
+    };
     let set = env::ScenarioSet::generate(
         args.eval_scenarios,
         super::scenarios::DEFAULT_SEED,
         args.task.obstacles,
     );
-    for &name in &args.backends {
-        let mut config =
-            crate::config::resolve(super::EnvName::Footstep2d, args.task.obstacles, None)?;
-        config.n_timesteps = args.steps;
-        config.backend = match name {
-            BackendName::Flex => Backend::Flex,
-            BackendName::Ndarray => Backend::Ndarray,
-        };
-        let envs = (0..config.n_envs).map(|_| args.task.footstep2d()).collect();
-        let mut trainer = ppo::Trainer::new(config, envs, args.seed)?;
-        let (mut rollout, mut update) = (0.0, 0.0);
-        let mut learned: Option<(u64, f64)> = None;
-        while trainer.num_timesteps() < args.steps {
-            let log = trainer.iterate()?;
-            rollout += log.time_rollout;
-            update += log.time_update;
-            if learned.is_none() && log.success_rate >= LEARNED_SUCCESS {
-                learned = Some((log.timesteps, trainer.elapsed()));
-            }
-        }
-        let wall = trainer.elapsed();
-        let mut eval_config = env::Footstep2dConfig::new(args.task.obstacles, args.task.noise);
-        eval_config.task.max_steps = env::footstep::task::EVALUATION_MAX_STEPS;
-        let mut envs: Vec<env::Footstep2d> = set
-            .scenarios
-            .iter()
-            .map(|_| env::Footstep2d::new(eval_config))
-            .collect();
-        let results = run_scenarios(
-            &mut envs,
-            &set.scenarios,
-            0,
-            &mut trainer.deterministic_policy(),
-        )?;
-        let summary = Summary::new(&results);
-        let (to_steps, to_secs) = learned.map_or(("never".into(), "–".into()), |(s, t)| {
+    for &backend in &args.backends {
+        let (mut config, env) = crate::config::resolve(choice, None)?;
+        config.backend = backend;
+        let r = ppo::bench::training(config, &env, args.steps, args.seed, LEARNED_SUCCESS, &set)?;
+        let (to_steps, to_secs) = r.learned.map_or(("never".into(), "–".into()), |(s, t)| {
             (s.to_string(), format!("{t:.1}"))
         });
+        let e = &r.evaluation;
         writeln!(
             out,
-            "| {name:?} | {} | {wall:.1} | {:.0} | {rollout:.1} | {update:.1} | {to_steps} | {to_secs} | {:.3} | {:.2} ± {:.2} |",
-            trainer.num_timesteps(),
-            trainer.num_timesteps() as f64 / wall,
-            summary.success_rate(),
-            summary.success_time.0,
-            summary.success_time.1,
+            "| {backend:?} | {} | {:.1} | {:.0} | {:.1} | {:.1} | {to_steps} | {to_secs} | {:.3} | {:.2} ± {:.2} |",
+            r.steps,
+            r.wall,
+            r.steps as f64 / r.wall,
+            r.rollout,
+            r.update,
+            e.success_rate(),
+            e.success_time.0,
+            e.success_time.1,
         )?;
     }
     Ok(())
-}
-
-/// A varied action sequence in [−1, 1]⁶ without a random generator (the speed of a step does
-/// not depend on how the actions were drawn).
-fn action(step: usize, env: usize) -> [f32; 6] {
-    std::array::from_fn(|i| ((step as f32) * 1.7 + (env * 6 + i) as f32 * 0.9).sin())
 }
 
 fn bench_footstep3d(args: &Footstep3dArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     if args.envs == 0 || args.steps == 0 {
         anyhow::bail!("--envs and --steps must be at least 1");
     }
-    let make = || env::Footstep3d::new(env::Footstep3dConfig::new(false, false));
-    let mut single = make()?;
-    let mut obs = vec![0.0; single.spec().observation.dim()];
-    single.reset(Some(0), &mut obs)?;
-    let start = Instant::now();
-    for k in 0..args.steps {
-        if single.step(&action(k, 0), &mut obs)?.done() {
-            single.reset(None, &mut obs)?;
-        }
-    }
-    let one = args.steps as f64 / start.elapsed().as_secs_f64();
+    let config = env::EnvConfig::new(super::EnvName::Footstep3d, false, false);
+    let one = env::speed::single(&config, args.steps)?;
     let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
-    let envs = (0..args.envs)
-        .map(|_| make())
-        .collect::<Result<Vec<_>, _>>()?;
-    let mut vec_env = VecEnv::new(envs, 0)?.with_threads(threads)?;
-    let rounds = args.steps.div_ceil(args.envs);
-    let mut actions = vec![0.0; args.envs * 6];
-    let start = Instant::now();
-    for k in 0..rounds {
-        for (i, a) in actions.chunks_exact_mut(6).enumerate() {
-            a.copy_from_slice(&action(k, i));
-        }
-        vec_env.step(&actions)?;
-    }
-    let many = (rounds * args.envs) as f64 / start.elapsed().as_secs_f64();
+    let many = env::speed::vectorised(&config, args.envs, threads, args.steps)?;
     writeln!(
         out,
         "| footstep3d | envs | threads | env steps/s | simulated s per wall s |"
@@ -255,32 +181,6 @@ fn bench_gap(args: &GapArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     if args.steps == 0 {
         anyhow::bail!("--steps must be at least 1");
     }
-    let r = env::footstep3d::gap::measure(args.steps, args.seed)?;
-    writeln!(
-        out,
-        "2D model vs simulated feet: {} single steps of random actions ({} double steps fell and are left out)\n",
-        r.single_steps, r.falls
-    )?;
-    writeln!(
-        out,
-        "| model | error | mean | std | max abs |\n|---|---|---|---|---|"
-    )?;
-    for (model, row) in [
-        ("footstep2d", &r.footstep2d),
-        ("with 0.12 m clamp", &r.clamped),
-    ] {
-        for (name, s, unit) in [
-            ("forward", &row.forward, "m"),
-            ("lateral", &row.lateral, "m"),
-            ("position", &row.position, "m"),
-            ("yaw", &row.yaw, "rad"),
-        ] {
-            writeln!(
-                out,
-                "| {model} | {name} [{unit}] | {:.4} | {:.4} | {:.4} |",
-                s.mean, s.std, s.max_abs
-            )?;
-        }
-    }
-    Ok(())
+    let report = env::footstep3d::gap::measure(args.steps, args.seed)?;
+    Ok(write!(out, "{}", report.markdown())?)
 }

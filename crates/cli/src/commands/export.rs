@@ -1,12 +1,9 @@
 //! `cli export`: a trained policy as safetensors weights plus a JSON description that a
 //! robot-side program in any language can run (see `ppo::export` for the format).
 
-use super::train::policy_dir;
-use anyhow::{Context, bail};
-use env::footstep::task::TaskConfig;
-use env::pendulum::PENDULUM_OBSERVATION_LABELS;
 use ppo::export::{EXPORT_META_FILE, EXPORT_WEIGHTS_FILE, export_policy};
-use ppo::saved::{EnvOptions, load_policy};
+use ppo::policy_dir;
+use ppo::saved::load_policy;
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -21,22 +18,11 @@ pub struct Args {
     pub out: PathBuf,
 }
 
-/// Names of the observation values of the environment a policy was trained on.
-fn observation_labels(env: &EnvOptions) -> anyhow::Result<Vec<String>> {
-    Ok(match env.name.as_str() {
-        "footstep2d" | "footstep3d" => {
-            TaskConfig::new(env.obstacles, env.noise).observation_labels()
-        }
-        "pendulum" => PENDULUM_OBSERVATION_LABELS.map(String::from).into(),
-        other => bail!("unknown training environment {other:?} in the policy description"),
-    })
-}
-
 /// Exports and says where the files went.
 pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
     let dir = policy_dir(&args.policy)?;
     let (model, meta) = load_policy(&dir, &ppo::config::Backend::Flex.device())?;
-    let labels = observation_labels(&meta.env).with_context(|| dir.display().to_string())?;
+    let labels = meta.env.observation_labels();
     let exported = export_policy(&model, &meta, labels, &args.out)?;
     writeln!(
         out,

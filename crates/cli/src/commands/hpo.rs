@@ -1,20 +1,19 @@
 //! `cli hpo`: a TPE search over PPO's hyperparameters on a footstep task, as the thesis did
-//! with rl-baselines3-zoo and Optuna (§5.6); search space and settings of SPEC §6.
+//! with rl-baselines3-zoo and Optuna (§5.6); the space is `ppo::search::RL_ZOO_SPACE`, the
+//! settings those of spec §6.
 
-use crate::config;
+use super::EnvName;
+use crate::config::{self, EnvChoice};
 use anyhow::{Context, bail};
-use env::evaluation::run_seeded;
-use env::{Footstep2d, Summary};
-use hpo::{
-    Direction, InMemoryStorage, JournalStorage, MedianPruner, Study, TpeOptions, TpeSampler, Trial,
-    TrialError, TrialState,
-};
+use env::EnvConfig;
+use hpo::{Direction, MedianPruner, Study, TpeOptions, TpeSampler, Trial, TrialError, TrialState};
 use indicatif::{ProgressBar, ProgressStyle};
-use ppo::policy::Activation;
-use ppo::{DistributionKind, PpoConfig, TrainError, Trainer};
+use ppo::{
+    Control, EvalCallback, EvalSchedule, Evaluator, LearnError, PpoConfig, TrainError, Trainer,
+};
+use std::cell::Cell;
 use std::io::Write;
 use std::path::PathBuf;
-use std::sync::Arc;
 
 /// Options of `cli hpo`.
 #[derive(Debug, clap::Args)]
@@ -61,131 +60,106 @@ pub struct Args {
     pub out: PathBuf,
 }
 
-/// rl-baselines3-zoo's PPO search space (SPEC §6), on top of the environment's defaults.
-/// `min_batch_pow` (2 in rl-zoo) raises the smallest minibatch size to `2^min_batch_pow`.
-fn sample(
-    trial: &mut Trial,
+impl Args {
+    /// The smallest minibatch's exponent, once every count is known to be usable.
+    fn checked(&self) -> anyhow::Result<i64> {
+        if self.env != EnvName::Footstep2d {
+            bail!(
+                "--env {}: the search runs on footstep2d (the thesis tuned in 2D, §5.6)",
+                self.env
+            );
+        }
+        if self.evals == 0 || self.budget == 0 || self.trials == 0 || self.jobs == 0 {
+            bail!("--trials, --jobs, --budget and --evals must all be at least 1");
+        }
+        if !self.min_batch_size.is_power_of_two() || !(4..=1024).contains(&self.min_batch_size) {
+            bail!(
+                "--min-batch-size {}: must be a power of two from 4 to 1024",
+                self.min_batch_size
+            );
+        }
+        Ok(i64::from(self.min_batch_size.trailing_zeros()))
+    }
+
+    fn env(&self) -> EnvChoice {
+        EnvChoice {
+            name: Some(self.env),
+            obstacles: self.task.obstacles,
+            noise: self.task.noise,
+        }
+    }
+
+    /// The study: rl-zoo's settings — TPE with 10 start-up trials, multivariate; median pruner
+    /// with 10 start-up trials and a third of the evaluations as warm-up.
+    fn study(&self) -> anyhow::Result<Study> {
+        let storage = hpo::storage::open(self.storage.as_deref()).context("--storage")?;
+        let sampler = TpeSampler::new(TpeOptions {
+            n_startup_trials: 10,
+            multivariate: true,
+            seed: Some(self.seed),
+            ..TpeOptions::default()
+        });
+        let pruner = MedianPruner {
+            n_startup_trials: 10,
+            n_warmup_steps: (self.evals / 3) as i64,
+            ..MedianPruner::default()
+        };
+        Ok(Study::builder()
+            .name(self.study_name.clone())
+            .direction(Direction::Maximize)
+            .shared_storage(storage)
+            .sampler(sampler)
+            .pruner(pruner)
+            .load_if_exists(true)
+            .build()?)
+    }
+}
+
+/// One trial: a configuration sampled from the space, trained for the budget with evaluations
+/// reported to the trial; pruned when the pruner says so or training diverges (spec §6).
+fn trial(
+    args: &Args,
+    env: EnvConfig,
     base: &PpoConfig,
     min_batch_pow: i64,
-) -> Result<PpoConfig, TrialError> {
-    let mut c = base.clone();
-    c.batch_size = 1 << trial.suggest_int("batch_size_pow", min_batch_pow, 10)?;
-    c.n_steps = 1 << trial.suggest_int("n_steps_pow", 5, 12)?;
-    c.gamma = 1.0 - trial.suggest_float_log("one_minus_gamma", 1e-4, 0.03)?;
-    c.gae_lambda = 1.0 - trial.suggest_float_log("one_minus_gae_lambda", 1e-4, 0.1)?;
-    c.learning_rate =
-        ppo::config::Schedule::Constant(trial.suggest_float_log("learning_rate", 1e-5, 2e-3)?);
-    c.ent_coef = trial.suggest_float_log("ent_coef", 1e-8, 0.1)?;
-    c.clip_range = ppo::config::Schedule::Constant(
-        trial.suggest_categorical("clip_range", &[0.1, 0.2, 0.3, 0.4])?,
-    );
-    c.n_epochs = trial.suggest_categorical("n_epochs", &[1i64, 5, 10, 20])? as usize;
-    c.max_grad_norm = trial.suggest_float("max_grad_norm", 0.3, 2.0)?;
-    c.net_arch = match trial.suggest_categorical("net_arch", &["small", "medium"])? {
-        "small" => vec![64, 64],
-        _ => vec![256, 256],
-    };
-    c.activation_fn = match trial.suggest_categorical("activation_fn", &["tanh", "relu"])? {
-        "tanh" => Activation::Tanh,
-        _ => Activation::Relu,
-    };
-    c.distribution = match trial.suggest_categorical("distribution", &["beta", "gaussian"])? {
-        "beta" => DistributionKind::Beta,
-        _ => DistributionKind::Gaussian,
-    };
-    // Repair rather than prune: a minibatch larger than the rollout becomes the whole rollout.
-    if c.batch_size > c.rollout_size() {
-        c.batch_size = c.rollout_size();
-        trial.set_user_attr("batch_size_clamped_to", serde_json::json!(c.batch_size))?;
+    trial: &mut Trial,
+) -> Result<f64, TrialError> {
+    let config = ppo::search::sample(trial, base, min_batch_pow)?;
+    let seed = args.seed.wrapping_add(trial.number() as u64);
+    let envs = env.build_many(config.n_envs).map_err(TrialError::failed)?;
+    let mut trainer = Trainer::new(config, envs, seed).map_err(TrialError::failed)?;
+    let pruned = Cell::new(false);
+    let evaluator = Evaluator::new(move || env.build(), args.eval_episodes, args.seed);
+    let mut eval = EvalCallback::new(evaluator, EvalSchedule::evenly(args.budget, args.evals))
+        .on_result(|r| {
+            let prune = trial
+                .report(r.mean_return, r.index as i64)
+                .and_then(|()| trial.should_prune())
+                .map_err(|e| LearnError::callback("trial", e))?;
+            pruned.set(prune);
+            Ok(if prune {
+                Control::Stop
+            } else {
+                Control::Continue
+            })
+        });
+    match ppo::learn(&mut trainer, args.budget, &mut [&mut eval]) {
+        Err(LearnError::Train(TrainError::NonFinite { .. })) => Err(TrialError::Pruned),
+        Err(e) => Err(TrialError::failed(e)),
+        Ok(_) if pruned.get() => Err(TrialError::Pruned),
+        Ok(_) => eval
+            .last()
+            .map(|r| r.mean_return)
+            .ok_or_else(|| TrialError::failed("no evaluation ran")),
     }
-    // The resolved configuration travels with the trial, so the best one can be written back.
-    let json = serde_json::to_value(&c).map_err(TrialError::failed)?;
-    trial.set_user_attr("config", json)?;
-    Ok(c)
 }
 
 /// Runs the search and writes the best configuration.
 pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
-    if args.env != super::EnvName::Footstep2d {
-        bail!(
-            "--env {}: the search runs on footstep2d (the thesis tuned in 2D, §5.6)",
-            args.env.name()
-        );
-    }
-    if args.evals == 0 || args.budget == 0 || args.trials == 0 || args.jobs == 0 {
-        bail!("--trials, --jobs, --budget and --evals must all be at least 1");
-    }
-    if !args.min_batch_size.is_power_of_two() || !(4..=1024).contains(&args.min_batch_size) {
-        bail!(
-            "--min-batch-size {}: must be a power of two from 4 to 1024",
-            args.min_batch_size
-        );
-    }
-    let min_batch_pow = i64::from(args.min_batch_size.trailing_zeros());
-    let mut base = config::resolve(args.env, args.task.obstacles, None)?;
+    let min_batch_pow = args.checked()?;
+    let (mut base, env) = config::resolve(args.env(), None)?;
     base.n_timesteps = args.budget;
-    let storage: Arc<dyn hpo::Storage> = match &args.storage {
-        Some(path) => Arc::new(
-            JournalStorage::open(path)
-                .with_context(|| format!("cannot open {}", path.display()))?,
-        ),
-        None => Arc::new(InMemoryStorage::new()),
-    };
-    // rl-zoo's settings: TPE with 10 start-up trials, multivariate; median pruner with 10
-    // start-up trials and a third of the evaluations as warm-up.
-    let sampler = TpeSampler::new(TpeOptions {
-        n_startup_trials: 10,
-        multivariate: true,
-        seed: Some(args.seed),
-        ..TpeOptions::default()
-    });
-    let pruner = MedianPruner {
-        n_startup_trials: 10,
-        n_warmup_steps: (args.evals / 3) as i64,
-        ..MedianPruner::default()
-    };
-    let study = Study::builder()
-        .name(args.study_name.clone())
-        .direction(Direction::Maximize)
-        .shared_storage(storage)
-        .sampler(sampler)
-        .pruner(pruner)
-        .load_if_exists(true)
-        .build()?;
-    let task = args.task;
-    let make = move || task.footstep2d();
-    let objective = |trial: &mut Trial| -> Result<f64, TrialError> {
-        let config = sample(trial, &base, min_batch_pow)?;
-        let seed = args.seed.wrapping_add(trial.number() as u64);
-        let envs = (0..config.n_envs).map(|_| make()).collect();
-        let mut trainer = Trainer::new(config, envs, seed).map_err(TrialError::failed)?;
-        let mut value = f64::NAN;
-        for k in 1..=args.evals {
-            let until = args.budget * k as u64 / args.evals as u64;
-            while trainer.num_timesteps() < until {
-                match trainer.iterate() {
-                    Ok(_) => {}
-                    // SPEC §6: a NaN in training prunes the trial.
-                    Err(TrainError::NonFinite { .. }) => return Err(TrialError::Pruned),
-                    Err(e) => return Err(TrialError::failed(e)),
-                }
-            }
-            let mut policy = trainer.deterministic_policy();
-            let mut envs: Vec<Footstep2d> = (0..args.eval_episodes).map(|_| make()).collect();
-            let results = run_seeded(
-                &mut envs,
-                env::seeding::derive_seed(args.seed, 0xE7A1),
-                &mut policy,
-            )
-            .map_err(TrialError::failed)?;
-            value = Summary::new(&results).mean_return;
-            trial.report(value, k as i64 - 1)?;
-            if trial.should_prune()? {
-                return Err(TrialError::Pruned);
-            }
-        }
-        Ok(value)
-    };
+    let study = args.study()?;
     let bar = ProgressBar::new(args.trials as u64);
     bar.set_style(
         ProgressStyle::with_template(
@@ -194,7 +168,7 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
         .expect("valid template")
         .progress_chars("=> "),
     );
-    let progress = |s: &Study, _t: &hpo::FrozenTrial| {
+    let progress = |s: &Study, _: &hpo::FrozenTrial| {
         let trials = s.trials().unwrap_or_default();
         let pruned = trials
             .iter()
@@ -208,32 +182,10 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
         bar.inc(1);
         bar.set_message(format!("best {best}, pruned {pruned}"));
     };
+    let objective = |t: &mut Trial| trial(args, env, &base, min_batch_pow, t);
     study.optimize_with_callback(objective, args.trials, args.jobs, &progress)?;
     bar.finish_and_clear();
-
-    let mut trials = study.trials()?;
-    trials.sort_by(|a, b| {
-        b.value()
-            .unwrap_or(f64::NEG_INFINITY)
-            .total_cmp(&a.value().unwrap_or(f64::NEG_INFINITY))
-    });
-    writeln!(out, "| trial | state | value | parameters |")?;
-    writeln!(out, "|---|---|---|---|")?;
-    for t in trials.iter().take(10) {
-        let params: Vec<String> = t
-            .params
-            .keys()
-            .filter_map(|k| t.param(k).map(|v| format!("{k}={v}")))
-            .collect();
-        let value = t.value().map_or("-".into(), |v| format!("{v:.3}"));
-        writeln!(
-            out,
-            "| {} | {:?} | {value} | {} |",
-            t.number,
-            t.state,
-            params.join(", ")
-        )?;
-    }
+    write!(out, "{}", hpo::report::top_trials(&study.trials()?, 10))?;
     let Some(best) = study.best_trial()? else {
         bail!("no trial completed; nothing to write");
     };
@@ -246,8 +198,8 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
         .context("the best trial's configuration attribute")?
         .context("the best trial has no configuration attribute")?;
     // The budget was the search's, not a training length: keep the environment's.
-    best_config.n_timesteps = config::resolve(args.env, args.task.obstacles, None)?.n_timesteps;
-    env::files::write_atomic(&args.out, config::to_toml(&best_config).as_bytes())
+    best_config.n_timesteps = config::resolve(args.env(), None)?.0.n_timesteps;
+    env::files::write_atomic(&args.out, config::to_toml(&best_config, None).as_bytes())
         .with_context(|| format!("cannot write {}", args.out.display()))?;
     writeln!(
         out,

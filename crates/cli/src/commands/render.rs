@@ -1,18 +1,14 @@
 //! `cli render`: the top view of one episode of a scenario set as a PNG (thesis Figure 5.1),
 //! driven by a policy or the baseline, in the 2D model or the simulated robot.
 
-use super::eval::{ControllerKind, RunArgs, Setting};
+use super::eval::{ControllerKind, RunArgs};
 use crate::plot::episode::{EpisodeTrace, PlanOverlay, draw_episode};
-use anyhow::{Context, bail};
+use anyhow::bail;
 use baseline::{BaselineController, PlanView};
-use env::evaluation::{Controller, Percept, TaskState};
-use env::seeding::derive_seed;
-use env::{
-    Footstep2d, Footstep2dConfig, Footstep3d, Footstep3dConfig, Outcome, ScenarioEnv, ScenarioSet,
-};
+use env::evaluation::trace::trace_in;
+use env::evaluation::{Controller, Percept};
 use std::io::Write;
 use std::path::PathBuf;
-use walk::{Feet, Pose2};
 
 /// Options of `cli render`.
 #[derive(Debug, clap::Args)]
@@ -30,95 +26,6 @@ pub struct Args {
     /// The PNG to write.
     #[arg(long, default_value = "episode.png")]
     pub out: PathBuf,
-}
-
-/// A footstep environment whose feet and pose can be drawn.
-pub trait Drawable: ScenarioEnv {
-    /// Where the feet are now.
-    fn feet_now(&self) -> Feet;
-    /// The true navigation pose now.
-    fn pose_now(&self) -> Pose2;
-}
-
-impl Drawable for Footstep2d {
-    fn feet_now(&self) -> Feet {
-        *self.feet()
-    }
-    fn pose_now(&self) -> Pose2 {
-        self.pose()
-    }
-}
-
-impl Drawable for Footstep3d {
-    fn feet_now(&self) -> Feet {
-        self.feet()
-    }
-    fn pose_now(&self) -> Pose2 {
-        self.pose()
-    }
-}
-
-/// Runs scenario `index` of the set in `env` with `controller` (noise seeded as `cli eval`
-/// seeds that scenario) and records the feet and poses after every step.
-pub fn trace_episode<E: Drawable>(
-    env: &mut E,
-    set: &ScenarioSet,
-    index: usize,
-    seed: u64,
-    controller: &mut dyn Controller,
-) -> anyhow::Result<(Vec<Feet>, Vec<Pose2>, Outcome)> {
-    let scenario = set
-        .scenarios
-        .get(index)
-        .cloned()
-        .with_context(|| format!("scenario {index} is not in the set"))?;
-    let mut obs = vec![0.0; env.spec().observation.dim()];
-    let mut action = vec![0.0; env.spec().action.dim()];
-    env.reset_to(scenario, derive_seed(seed, index as u64), &mut obs)?;
-    let (mut feet, mut poses) = (vec![env.feet_now()], vec![env.pose_now()]);
-    loop {
-        let task = env.task();
-        let percept = Percept {
-            episode: index,
-            observation: &obs,
-            task: Some(TaskState {
-                pose_estimate: task.observed_pose(),
-                scenario: task.scenario(),
-                steps: task.steps(),
-            }),
-        };
-        controller.act(&[percept], &mut action);
-        let t = env.step(&action, &mut obs)?;
-        feet.push(env.feet_now());
-        poses.push(env.pose_now());
-        if let Some(outcome) = t.outcome {
-            return Ok((feet, poses, outcome));
-        }
-    }
-}
-
-/// [`trace_episode`] in the environment `setting` names, built as `cli eval` builds it.
-pub fn trace_in(
-    setting: &Setting<'_>,
-    set: &ScenarioSet,
-    index: usize,
-    controller: &mut dyn Controller,
-) -> anyhow::Result<(Vec<Feet>, Vec<Pose2>, Outcome)> {
-    match setting.env {
-        "footstep2d" => {
-            let mut config = Footstep2dConfig::new(setting.obstacles, setting.noise);
-            config.task.max_steps = setting.max_steps;
-            let mut env = Footstep2d::new(config);
-            trace_episode(&mut env, set, index, setting.seed, controller)
-        }
-        "footstep3d" => {
-            let mut config = Footstep3dConfig::new(setting.obstacles, setting.noise);
-            config.task.max_steps = setting.max_steps;
-            let mut env = Footstep3d::new(config)?;
-            trace_episode(&mut env, set, index, setting.seed, controller)
-        }
-        other => bail!("--env {other}: the footstep task runs in footstep2d or footstep3d"),
-    }
 }
 
 /// The baseline, keeping a copy of the plan it made at one step for the figure.
@@ -172,46 +79,34 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
             set.scenarios.len().saturating_sub(1)
         );
     }
-    let (mut policy, mut baseline) = (None, None);
-    let (obstacles, label, trained_in) = match run.controller {
-        ControllerKind::Policy => {
-            let (loaded, obstacles, label, trained_in) = run.load_policy()?;
-            policy = Some(loaded);
-            (obstacles, label, trained_in)
-        }
-        ControllerKind::Baseline => {
-            let (controller, obstacles) = run.baseline.controller(&set)?;
-            baseline = Some(RecordingBaseline {
-                baseline: controller,
-                at_step: args.plan_step,
-                overlay: None,
-            });
-            (obstacles, run.baseline.label(), "footstep2d".into())
-        }
+    let loaded = run.load(&set)?;
+    let mut recording = RecordingBaseline {
+        baseline: BaselineController::new(run.baseline.params()?, loaded.env.walk_params()),
+        at_step: args.plan_step,
+        overlay: None,
     };
-    let controller: &mut dyn Controller = match (&mut policy, &mut baseline) {
-        (Some(p), _) => p,
-        (_, Some(b)) => b,
-        (None, None) => unreachable!("one controller was built above"),
+    let (mut policy, baseline) = (
+        loaded.controller,
+        run.controller == ControllerKind::Baseline,
+    );
+    let controller: &mut dyn Controller = if baseline {
+        &mut recording
+    } else {
+        policy.as_mut()
     };
-    let setting = run.setting(&trained_in, obstacles);
-    let env_name = setting.env;
-    let (feet, poses, outcome) = trace_in(&setting, &set, args.index, controller)?;
-    let steps = poses.len() - 1;
-    let trace = EpisodeTrace {
-        scenario: set.scenarios[args.index].clone(),
-        feet,
-        poses,
-        outcome,
-        title: format!(
-            "{label} in {env_name}, scenario {} of {}: {} after {steps} steps",
-            args.index,
-            run.scenarios.display(),
-            outcome.name(),
-        ),
-        overlay: baseline.and_then(|b| b.overlay),
-    };
-    draw_episode(&trace, &args.out)?;
+    let trace = trace_in(&loaded.env, &set, args.index, run.seed, controller)?;
+    let (outcome, steps) = (trace.outcome, trace.steps());
+    let title = format!(
+        "{} in {}, scenario {} of {}: {} after {steps} steps",
+        loaded.label,
+        loaded.env.name,
+        args.index,
+        run.scenarios.display(),
+        outcome.name(),
+    );
+    let mut figure = EpisodeTrace::new(set.scenarios[args.index].clone(), trace, title);
+    figure.overlay = recording.overlay.filter(|_| baseline);
+    draw_episode(&figure, &args.out)?;
     writeln!(
         out,
         "scenario {}: {} after {steps} steps; figure in {}",

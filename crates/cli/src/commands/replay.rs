@@ -6,14 +6,11 @@
 
 use super::EnvName;
 use anyhow::{Context, anyhow, bail};
-use env::footstep::RewardTerms;
+use env::footstep::replay::{read_actions, replay};
 use env::footstep::task::TRAINING_MAX_STEPS;
-use env::{Footstep2d, Footstep2dConfig, Footstep3d, Footstep3dConfig};
-use env::{Outcome, Scenario, ScenarioEnv, ScenarioSet};
-use serde::Serialize;
+use env::{Env, ScenarioSet};
 use std::io::Write;
-use std::path::{Path, PathBuf};
-use walk::Pose2;
+use std::path::PathBuf;
 
 /// Options of `cli replay`.
 #[derive(Debug, clap::Args)]
@@ -45,76 +42,6 @@ pub struct Args {
     pub actions: PathBuf,
 }
 
-/// One printed line.
-#[derive(Serialize)]
-struct StepLine<'a> {
-    step: u32,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    action: Option<&'a [f32]>,
-    observation: &'a [f32],
-    pose: Pose2,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    reward_terms: Option<RewardTerms>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    reward: Option<f32>,
-    terminated: bool,
-    truncated: bool,
-    outcome: Option<Outcome>,
-}
-
-/// Reads the action rows of a CSV file, with errors naming the line and column.
-pub fn read_actions(path: &Path, dim: usize) -> anyhow::Result<Vec<Vec<f32>>> {
-    let mut reader = csv::ReaderBuilder::new()
-        .has_headers(false)
-        .comment(Some(b'#'))
-        .flexible(true)
-        .trim(csv::Trim::All)
-        .from_path(path)
-        .with_context(|| format!("cannot read actions from {}", path.display()))?;
-    let mut rows = Vec::new();
-    for record in reader.records() {
-        let record = record.with_context(|| format!("{}: malformed CSV", path.display()))?;
-        let line = record.position().map_or(0, |p| p.line());
-        if record.len() != dim {
-            bail!(
-                "{}: line {line}: expected {dim} values per row, found {}",
-                path.display(),
-                record.len()
-            );
-        }
-        let row = record
-            .iter()
-            .enumerate()
-            .map(|(col, field)| match field.parse::<f32>() {
-                Ok(v) if v.is_finite() => Ok(v),
-                Ok(_) => Err(anyhow!(
-                    "{}: line {line}, column {}: {field:?} is not a finite number",
-                    path.display(),
-                    col + 1
-                )),
-                Err(_) => Err(anyhow!(
-                    "{}: line {line}, column {}: {field:?} is not a number{}",
-                    path.display(),
-                    col + 1,
-                    if line == 1 {
-                        " (a header? start it with '#' to make it a comment)"
-                    } else {
-                        ""
-                    }
-                )),
-            })
-            .collect::<anyhow::Result<Vec<f32>>>()?;
-        rows.push(row);
-    }
-    if rows.is_empty() {
-        bail!(
-            "{}: no actions (one row of {dim} numbers per step)",
-            path.display()
-        );
-    }
-    Ok(rows)
-}
-
 /// Runs the replay.
 pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
     let set = ScenarioSet::load(&args.scenarios)?;
@@ -137,102 +64,31 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
             args.index
         );
     }
-    match args.env {
-        EnvName::Footstep2d => {
-            let mut config = Footstep2dConfig::new(args.task.obstacles, args.task.noise);
-            config.foot_collision = args.foot_collision;
-            config.task.max_steps = args.max_steps;
-            replay(args, Footstep2d::new(config), scenario, out)
-        }
-        EnvName::Footstep3d => {
-            if args.foot_collision {
-                eprintln!("note: footstep3d's walking engine always keeps the feet 0.12 m apart");
-            }
-            let mut config = Footstep3dConfig::new(args.task.obstacles, args.task.noise);
-            config.task.max_steps = args.max_steps;
-            replay(args, Footstep3d::new(config)?, scenario, out)
-        }
-        EnvName::Pendulum => bail!(
+    if args.foot_collision && args.env == EnvName::Footstep3d {
+        eprintln!("note: footstep3d's walking engine always keeps the feet 0.12 m apart");
+    }
+    let mut config = args.task.env(args.env).with_max_steps(args.max_steps);
+    if let Some(options) = &mut config.footstep2d {
+        options.foot_collision = args.foot_collision;
+    }
+    let env = config.build_footstep().with_context(|| {
+        format!(
             "--env {}: replay runs footstep environments (scenarios, reward terms)",
-            args.env.name()
-        ),
-    }
-}
-
-/// What replay reads from a footstep environment besides the `ScenarioEnv` protocol.
-trait Replayable: ScenarioEnv {
-    fn pose(&self) -> Pose2;
-    fn last_reward_terms(&self) -> RewardTerms;
-}
-
-impl Replayable for Footstep2d {
-    fn pose(&self) -> Pose2 {
-        Footstep2d::pose(self)
-    }
-    fn last_reward_terms(&self) -> RewardTerms {
-        *Footstep2d::last_reward_terms(self)
-    }
-}
-
-impl Replayable for Footstep3d {
-    fn pose(&self) -> Pose2 {
-        Footstep3d::pose(self)
-    }
-    fn last_reward_terms(&self) -> RewardTerms {
-        *Footstep3d::last_reward_terms(self)
-    }
-}
-
-/// Runs the episode in `env` and prints one line per step.
-fn replay<E: Replayable>(
-    args: &Args,
-    mut env: E,
-    scenario: Scenario,
-    out: &mut dyn Write,
-) -> anyhow::Result<()> {
+            args.env
+        )
+    })?;
+    let mut env = env;
     let actions = read_actions(&args.actions, env.spec().action.dim())?;
-    let mut obs = vec![0.0; env.spec().observation.dim()];
-    env.reset_to(scenario, args.seed, &mut obs)?;
-    let mut line = StepLine {
-        step: 0,
-        action: None,
-        observation: &obs,
-        pose: env.pose(),
-        reward_terms: None,
-        reward: None,
-        terminated: false,
-        truncated: false,
-        outcome: None,
-    };
-    serde_json::to_writer(&mut *out, &line)?;
-    writeln!(out)?;
-    for (i, action) in actions.iter().enumerate() {
-        let t = env
-            .step(action, &mut obs)
-            .with_context(|| format!("{}: action row {}", args.actions.display(), i + 1))?;
-        line = StepLine {
-            step: i as u32 + 1,
-            action: Some(action),
-            observation: &obs,
-            pose: env.pose(),
-            reward_terms: Some(env.last_reward_terms()),
-            reward: Some(t.reward),
-            terminated: t.terminated,
-            truncated: t.truncated,
-            outcome: t.outcome,
-        };
-        serde_json::to_writer(&mut *out, &line)?;
-        writeln!(out)?;
-        if t.done() {
-            if i + 1 < actions.len() {
-                eprintln!(
-                    "note: the episode ended at step {}; {} actions were not used",
-                    i + 1,
-                    actions.len() - i - 1
-                );
-            }
-            break;
-        }
+    let used = replay(&mut env, scenario, args.seed, &actions, &mut |step| {
+        serde_json::to_writer(&mut *out, step)?;
+        writeln!(out)
+    })
+    .with_context(|| args.actions.display().to_string())?;
+    if used < actions.len() {
+        eprintln!(
+            "note: the episode ended at step {used}; {} actions were not used",
+            actions.len() - used
+        );
     }
     Ok(())
 }

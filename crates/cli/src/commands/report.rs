@@ -1,30 +1,21 @@
 //! `cli report`: the thesis' evaluation (§6.2) in one command. Every approach (trained
 //! policies, the baseline) runs every scenario set it applies to, without and with noise; the
 //! tables (layout of Tables 6.1/6.2, with the thesis' figures), the per-episode CSV and the
-//! figures (6.3–6.5, 6.8) go to one directory.
-
-mod tables;
+//! figures (6.3–6.5, 6.8) go to one directory. The evaluation itself is
+//! `env::evaluation::suite`; this module builds its approaches, draws and lays out the files.
 
 use super::EnvName;
-use super::eval::{BaselineArgs, Setting, evaluate, load_footstep_policy};
-use super::render::trace_in;
-use super::train::policy_dir;
+use super::eval::BaselineArgs;
 use crate::plot::episode::{EpisodeTrace, draw_episode_grid};
 use crate::plot::goals::{GoalPanel, GoalResult, draw_goal_times};
 use crate::plot::learning::{RunCurves, draw_learning_curves};
 use anyhow::{Context, bail};
-use baseline::{BaselineController, BaselineParams};
-use env::ScenarioSet;
-use env::evaluation::{Controller, EpisodeResult, Summary};
+use env::evaluation::suite::{Approach, Evaluation, Suite, SuiteSet};
 use env::files::write_atomic;
 use env::footstep::task::EVALUATION_MAX_STEPS;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use ppo::saved::DeterministicPolicy;
-use serde::Serialize;
 use std::io::Write;
-use std::path::{Path, PathBuf};
-use tables::Row;
-use walk::WalkParams;
+use std::path::PathBuf;
 
 /// Which noise settings to run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -115,7 +106,7 @@ impl Args {
             }
         }
         if !self.envs.is_empty() {
-            let envs: Vec<&str> = self.envs.iter().map(|e| e.name()).collect();
+            let envs: Vec<&str> = self.envs.iter().map(|e| e.as_str()).collect();
             line += &format!(" --envs {}", envs.join(","));
         }
         line += &format!(
@@ -134,208 +125,28 @@ impl Args {
     }
 }
 
-/// A scenario set of the report.
-struct SetInfo {
-    path: PathBuf,
-    /// The file stem, used in figure names.
-    name: String,
-    set: ScenarioSet,
-    obstacles: bool,
-}
-
-/// What drives the robot.
-enum Driver {
-    Policy(Box<DeterministicPolicy>),
-    Baseline(Box<BaselineParams>),
-}
-
-/// One approach the report compares.
-struct Approach {
-    label: String,
-    /// How it came about, for the report's list of approaches.
-    description: String,
-    driver: Driver,
-    /// For a policy: whether it observes obstacles (it runs only sets that match).
-    obstacles: Option<bool>,
-    envs: Vec<&'static str>,
-    /// The training run's directory, if its logs are there (for the learning curves).
-    run_dir: Option<PathBuf>,
-}
-
-impl Approach {
-    fn applies_to(&self, set: &SetInfo) -> bool {
-        self.obstacles.is_none_or(|o| o == set.obstacles)
-    }
-
-    fn is_baseline(&self) -> bool {
-        matches!(self.driver, Driver::Baseline(_))
-    }
-
-    /// Runs `f` with this approach's controller (a fresh baseline each time).
-    fn with_controller<R>(&mut self, f: impl FnOnce(&mut dyn Controller) -> R) -> R {
-        match &mut self.driver {
-            Driver::Policy(policy) => f(policy.as_mut()),
-            Driver::Baseline(params) => f(&mut BaselineController::new(
-                **params,
-                WalkParams::default(),
-            )),
-        }
-    }
-}
-
-/// One evaluation of the report: an approach on a set in an environment, without or with noise.
-struct Evaluation {
-    approach: usize,
-    set: usize,
-    env: &'static str,
-    noise: bool,
-    results: Vec<EpisodeResult>,
-    summary: Summary,
-}
-
-/// A controller passed through, moving the progress bar as episodes end: every call sees
-/// one percept per episode still running.
-struct Counting<'a> {
-    inner: &'a mut dyn Controller,
-    bar: &'a ProgressBar,
-    /// Episodes of earlier evaluations.
-    before: usize,
-    /// Episodes of this one.
-    episodes: usize,
-}
-
-impl Controller for Counting<'_> {
-    fn act(&mut self, percepts: &[env::evaluation::Percept<'_>], actions: &mut [f32]) {
-        let finished = self.episodes.saturating_sub(percepts.len());
-        self.bar.set_position((self.before + finished) as u64);
-        self.inner.act(percepts, actions);
-    }
-}
-
-/// A row of `summary.json`.
-#[derive(Serialize)]
-struct SummaryRecord<'a> {
-    approach: &'a str,
-    env: &'a str,
-    scenarios: String,
-    obstacles: bool,
-    noise: bool,
-    summary: &'a Summary,
-}
-
-fn load_sets(paths: &[PathBuf]) -> anyhow::Result<Vec<SetInfo>> {
-    let mut sets: Vec<SetInfo> = Vec::new();
-    for path in paths {
-        let set = ScenarioSet::load(path)?;
-        let name = path
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .with_context(|| format!("--scenarios {}: not a file name", path.display()))?;
-        if sets.iter().any(|s| s.name == name) {
-            bail!(
-                "--scenarios: two sets are named {name}; figures are named after the sets, so \
-                 give them different file names"
-            );
-        }
-        let obstacles = set
-            .scenarios
-            .iter()
-            .any(|s| s.ball.is_some() || !s.obstacles.is_empty());
-        sets.push(SetInfo {
-            path: path.clone(),
-            name,
-            set,
-            obstacles,
-        });
-    }
-    Ok(sets)
-}
-
-/// The training run a policy directory belongs to, if its logs are there.
-fn run_dir_of(given: &Path, policy: &Path) -> Option<PathBuf> {
-    [given, policy.parent().unwrap_or(policy)]
-        .into_iter()
-        .find(|d| d.join("progress.csv").is_file())
-        .map(Path::to_path_buf)
-}
-
+/// The report's policies (their sets chosen by what they observe) and the baseline.
 fn load_approaches(args: &Args) -> anyhow::Result<Vec<Approach>> {
-    let forced: Vec<&'static str> = args.envs.iter().map(|e| e.name()).collect();
     if let Some(bad) = args.envs.iter().find(|e| **e == EnvName::Pendulum) {
-        bail!(
-            "--envs {}: the report runs the footstep task in footstep2d or footstep3d",
-            bad.name()
-        );
+        bail!("--envs {bad}: the report runs the footstep task in footstep2d or footstep3d");
     }
     let mut approaches = Vec::new();
     for path in &args.policies {
-        let dir = policy_dir(path)?;
-        let (policy, meta, obstacles) = load_footstep_policy(&dir)?;
-        // `load_footstep_policy` accepted only footstep policies: one of the two.
-        let trained_in = [EnvName::Footstep3d, EnvName::Footstep2d]
-            .map(EnvName::name)
-            .into_iter()
-            .find(|name| *name == meta.env.name)
-            .unwrap_or(EnvName::Footstep2d.name());
-        approaches.push(Approach {
-            label: dir.display().to_string(),
-            description: format!(
-                "{:?} policy, {:?} {:?}, trained {} steps{} in {}{}{}",
-                meta.spec.distribution,
-                meta.spec.activation,
-                meta.spec.net_arch,
-                meta.timesteps,
-                if meta.initial_timesteps > 0 {
-                    format!(
-                        " from a policy trained {} steps before ({} in all)",
-                        meta.initial_timesteps,
-                        meta.total_timesteps()
-                    )
-                } else {
-                    String::new()
-                },
-                meta.env.name,
-                if meta.env.obstacles {
-                    ", with obstacles"
-                } else {
-                    ""
-                },
-                if meta.env.noise { ", with noise" } else { "" },
-            )
-            .to_lowercase(),
-            driver: Driver::Policy(Box::new(policy)),
-            obstacles: Some(obstacles),
-            envs: if forced.is_empty() {
-                vec![trained_in]
-            } else {
-                forced.clone()
-            },
-            run_dir: run_dir_of(path, &dir),
-        });
+        approaches.push(ppo::saved::policy_approach(path, &args.envs)?);
     }
     if args.baseline {
-        let mut envs = forced.clone();
-        if envs.is_empty() {
-            for a in &approaches {
-                for e in &a.envs {
-                    if !envs.contains(e) {
-                        envs.push(e);
-                    }
-                }
+        // The baseline runs in every environment a policy runs in (footstep2d if none).
+        let mut envs = args.envs.clone();
+        for e in approaches.iter().flat_map(|a| a.envs.iter()) {
+            if !envs.contains(e) {
+                envs.push(*e);
             }
         }
         if envs.is_empty() {
-            envs.push(EnvName::Footstep2d.name());
+            envs.push(EnvName::Footstep2d);
         }
-        approaches.push(Approach {
-            label: args.baseline_args.label(),
-            description: "the navigation baseline (thesis §4): costmap, Theta*, carrot planner"
-                .into(),
-            driver: Driver::Baseline(Box::new(args.baseline_args.params()?)),
-            obstacles: None,
-            envs,
-            run_dir: None,
-        });
+        let (params, label) = (args.baseline_args.params()?, args.baseline_args.label());
+        approaches.push(baseline::BaselineController::approach(params, label, envs));
     }
     if approaches.is_empty() {
         bail!("nothing to report: give --policies, --baseline, or both");
@@ -343,12 +154,13 @@ fn load_approaches(args: &Args) -> anyhow::Result<Vec<Approach>> {
     Ok(approaches)
 }
 
-/// Writes the report and prints its tables.
-pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
+/// The suite of the command line, checked: every --paths index exists, every approach has
+/// a set to run.
+fn suite(args: &Args) -> anyhow::Result<Suite> {
     if args.max_steps == 0 {
         bail!("--max-steps 0: an episode needs at least one step");
     }
-    let sets = load_sets(&args.scenarios)?;
+    let sets = SuiteSet::load_all(&args.scenarios).context("--scenarios")?;
     for &index in &args.paths {
         if let Some(set) = sets.iter().find(|s| index >= s.set.scenarios.len()) {
             bail!(
@@ -359,107 +171,66 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
             );
         }
     }
-    let mut approaches = load_approaches(args)?;
+    let approaches = load_approaches(args)?;
     if let Some(a) = approaches
         .iter()
         .find(|a| !sets.iter().any(|s| a.applies_to(s)))
     {
+        let observes = a.obstacles == Some(true);
         bail!(
             "{}: {} obstacles, but no scenario set {} them",
             a.label,
-            if a.obstacles == Some(true) {
+            if observes {
                 "observes"
             } else {
                 "does not observe"
             },
-            if a.obstacles == Some(true) {
-                "has"
-            } else {
-                "is without"
-            },
+            if observes { "has" } else { "is without" },
         );
     }
+    Ok(Suite {
+        sets,
+        approaches,
+        noise: args.noise.settings().to_vec(),
+        seed: args.seed,
+        max_steps: args.max_steps,
+    })
+}
+
+/// Writes the report and prints its tables.
+pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
+    let mut suite = suite(args)?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
-
-    // Every (set, noise, approach, environment) the approaches apply to.
-    let mut jobs = Vec::new();
-    for (s, set) in sets.iter().enumerate() {
-        for &noise in args.noise.settings() {
-            for (a, approach) in approaches.iter().enumerate() {
-                if approach.applies_to(set) {
-                    jobs.extend(approach.envs.iter().map(|&env| (a, s, env, noise)));
-                }
-            }
-        }
-    }
-    let episodes: usize = jobs.iter().map(|j| sets[j.1].set.scenarios.len()).sum();
     let bar = if args.quiet {
         ProgressBar::hidden()
     } else {
-        ProgressBar::with_draw_target(Some(episodes as u64), ProgressDrawTarget::stderr())
+        ProgressBar::with_draw_target(Some(suite.episodes() as u64), ProgressDrawTarget::stderr())
     };
     bar.set_style(
         ProgressStyle::with_template("{bar:30} {pos}/{len} episodes, {elapsed}, ETA {eta} {msg}")
             .expect("the template is valid"),
     );
-    let mut evaluations = Vec::new();
-    let mut done = 0;
-    for (a, s, env, noise) in jobs {
-        let approach = &mut approaches[a];
-        let set = &sets[s];
-        bar.set_message(format!(
-            "{} on {}{} in {env}",
-            approach.label,
-            set.name,
-            if noise { " (noise)" } else { "" }
-        ));
-        let setting = Setting {
-            env,
-            obstacles: approach.obstacles.unwrap_or(set.obstacles),
-            noise,
-            seed: args.seed,
-            max_steps: args.max_steps,
-        };
-        let n = set.set.scenarios.len();
-        let results = approach
-            .with_controller(|c| {
-                let mut counting = Counting {
-                    inner: c,
-                    bar: &bar,
-                    before: done,
-                    episodes: n,
-                };
-                evaluate(&set.set, &setting, &mut counting)
-            })
-            .with_context(|| format!("{} on {}", approach.label, set.path.display()))?;
-        done += n;
-        bar.set_position(done as u64);
-        let summary = Summary::new(&results);
-        evaluations.push(Evaluation {
-            approach: a,
-            set: s,
-            env,
-            noise,
-            results,
-            summary,
-        });
-    }
+    let evaluations = suite.run(&mut |job| bar.set_message(job.to_string()), &mut |done| {
+        bar.set_position(done as u64)
+    })?;
     bar.finish_and_clear();
 
-    let mut figures = Vec::new();
-    let markdown = write_tables(args, &sets, &approaches, &evaluations)?;
-    write_episodes(args, &sets, &approaches, &evaluations)?;
-    figures.extend(draw_goals(args, &sets, &approaches, &evaluations)?);
-    figures.extend(draw_paths(args, &sets, &mut approaches, &evaluations)?);
-    figures.extend(draw_learning(args, &approaches)?);
-    let mut text = markdown;
+    let (tables, summary) = suite.tables(&evaluations);
+    write(&args.out.join("summary.json"), summary.as_bytes())?;
+    write(
+        &args.out.join("episodes.csv"),
+        &suite.episodes_csv(&evaluations),
+    )?;
+    let mut figures = draw_goals(args, &suite, &evaluations)?;
+    figures.extend(draw_paths(args, &mut suite, &evaluations)?);
+    figures.extend(draw_learning(args, &suite.approaches)?);
+    let mut text = header(args, &suite) + &tables;
     text += "## Figures\n\n";
     for (file, caption) in &figures {
         text += &format!("**{caption}**\n\n![{caption}]({file})\n\n");
     }
-    write_atomic(&args.out.join("report.md"), text.as_bytes())
-        .with_context(|| format!("cannot write {}", args.out.join("report.md").display()))?;
+    write(&args.out.join("report.md"), text.as_bytes())?;
     writeln!(
         out,
         "{} evaluations, {} figures; report in {}",
@@ -470,18 +241,18 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The report's text up to the figures, and `summary.json`.
-fn write_tables(
-    args: &Args,
-    sets: &[SetInfo],
-    approaches: &[Approach],
-    evaluations: &[Evaluation],
-) -> anyhow::Result<String> {
+/// Writes a file of the report atomically.
+fn write(path: &std::path::Path, bytes: &[u8]) -> anyhow::Result<()> {
+    write_atomic(path, bytes).with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// The report's text before the tables: how it was made, the approaches.
+fn header(args: &Args, suite: &Suite) -> String {
     let mut text = String::from("# Evaluation report\n\n");
     text += &format!(
         "Made by\n\n```\n{}\n```\n\nEpisodes end after {} double steps ({:.0} s of walking); the \
          policies act deterministically; noise is seeded per scenario from seed {} \
-         (thesis §6.2, SPEC §8). `episodes.csv` has every episode, `summary.json` these \
+         (thesis §6.2, spec §8). `episodes.csv` has every episode, `summary.json` these \
          tables.\n\n",
         args.command_line(),
         args.max_steps,
@@ -489,130 +260,35 @@ fn write_tables(
         args.seed
     );
     text += "Approaches:\n\n";
-    for a in approaches {
+    for a in &suite.approaches {
         text += &format!("- `{}`: {}\n", a.label, a.description);
     }
     text += "\nThe rows in italics are the thesis' own figures (Tables 6.1 and 6.2); its 3D \
              policy and baseline ran in Webots. *time / baseline* is the mean success time over \
              the baseline's in the same environment (for the thesis' rows, over its Webots \
              baseline's, as the thesis compares them).\n\n";
-    let mut records = Vec::new();
-    for (s, set) in sets.iter().enumerate() {
-        text += &format!(
-            "## {} obstacles: {} ({} scenarios, Table 6.{})\n\n",
-            if set.obstacles { "With" } else { "Without" },
-            set.path.display(),
-            set.set.scenarios.len(),
-            if set.obstacles { 2 } else { 1 }
-        );
-        for &noise in args.noise.settings() {
-            let mut rows: Vec<Row> = Vec::new();
-            for e in evaluations
-                .iter()
-                .filter(|e| e.set == s && e.noise == noise)
-            {
-                let approach = &approaches[e.approach];
-                rows.push(Row::measured(
-                    &approach.label,
-                    e.env,
-                    &e.summary,
-                    approach.is_baseline(),
-                ));
-                records.push(SummaryRecord {
-                    approach: &approach.label,
-                    env: e.env,
-                    scenarios: set.path.display().to_string(),
-                    obstacles: set.obstacles,
-                    noise,
-                    summary: &e.summary,
-                });
-            }
-            tables::compare_with_baseline(&mut rows);
-            rows.extend(tables::thesis_rows(set.obstacles, noise));
-            text += &format!(
-                "### {} noise\n\n{}\n",
-                if noise { "With" } else { "Without" },
-                tables::markdown(&rows, set.obstacles)
-            );
-        }
-    }
-    let json = serde_json::to_string_pretty(&records)?;
-    write_atomic(&args.out.join("summary.json"), json.as_bytes())
-        .with_context(|| format!("cannot write {}", args.out.join("summary.json").display()))?;
-    Ok(text)
-}
-
-/// `episodes.csv`: one row per episode of every evaluation.
-fn write_episodes(
-    args: &Args,
-    sets: &[SetInfo],
-    approaches: &[Approach],
-    evaluations: &[Evaluation],
-) -> anyhow::Result<()> {
-    let mut writer = csv::Writer::from_writer(Vec::new());
-    writer.write_record([
-        "approach",
-        "env",
-        "scenarios",
-        "obstacles",
-        "noise",
-        "scenario",
-        "goal_x",
-        "goal_y",
-        "goal_theta",
-        "outcome",
-        "steps",
-        "time",
-        "return",
-    ])?;
-    for e in evaluations {
-        let set = &sets[e.set];
-        for r in &e.results {
-            let goal = set.set.scenarios[r.scenario].goal;
-            writer.write_record([
-                approaches[e.approach].label.clone(),
-                e.env.into(),
-                set.path.display().to_string(),
-                set.obstacles.to_string(),
-                e.noise.to_string(),
-                r.scenario.to_string(),
-                format!("{:.4}", goal.x),
-                format!("{:.4}", goal.y),
-                format!("{:.4}", goal.theta),
-                r.outcome.name().into(),
-                r.steps.to_string(),
-                format!("{:.4}", r.time),
-                format!("{:.4}", r.episode_return),
-            ])?;
-        }
-    }
-    let bytes = writer
-        .into_inner()
-        .context("cannot assemble episodes.csv")?;
-    let path = args.out.join("episodes.csv");
-    write_atomic(&path, &bytes).with_context(|| format!("cannot write {}", path.display()))
+    text
 }
 
 /// The figure name's part for a set and noise setting: `set` or `set-noise`.
-fn kind_name(set: &SetInfo, noise: bool) -> String {
+fn kind_name(set: &SuiteSet, noise: bool) -> String {
     format!("{}{}", set.name, if noise { "-noise" } else { "" })
 }
 
 /// `goals-*.png`: per set and noise setting, the goals coloured by each approach's time.
 fn draw_goals(
     args: &Args,
-    sets: &[SetInfo],
-    approaches: &[Approach],
+    suite: &Suite,
     evaluations: &[Evaluation],
 ) -> anyhow::Result<Vec<(String, String)>> {
     let mut figures = Vec::new();
-    for (s, set) in sets.iter().enumerate() {
-        for &noise in args.noise.settings() {
+    for (s, set) in suite.sets.iter().enumerate() {
+        for &noise in &suite.noise {
             let panels: Vec<GoalPanel> = evaluations
                 .iter()
                 .filter(|e| e.set == s && e.noise == noise)
                 .map(|e| GoalPanel {
-                    title: format!("{} in {}", approaches[e.approach].label, e.env),
+                    title: format!("{} in {}", suite.approaches[e.approach].label, e.env),
                     goals: e
                         .results
                         .iter()
@@ -642,48 +318,37 @@ fn draw_goals(
 /// and with noise (rows).
 fn draw_paths(
     args: &Args,
-    sets: &[SetInfo],
-    approaches: &mut [Approach],
+    suite: &mut Suite,
     evaluations: &[Evaluation],
 ) -> anyhow::Result<Vec<(String, String)>> {
     let mut figures = Vec::new();
-    for (s, set) in sets.iter().enumerate() {
+    for s in 0..suite.sets.len() {
         for &index in &args.paths {
             let mut rows = Vec::new();
-            for &noise in args.noise.settings() {
+            for noise in suite.noise.clone() {
                 let mut row = Vec::new();
                 for e in evaluations
                     .iter()
                     .filter(|e| e.set == s && e.noise == noise)
                 {
-                    let approach = &mut approaches[e.approach];
-                    let setting = Setting {
-                        env: e.env,
-                        obstacles: approach.obstacles.unwrap_or(set.obstacles),
-                        noise,
-                        seed: args.seed,
-                        max_steps: args.max_steps,
-                    };
-                    let (feet, poses, outcome) =
-                        approach.with_controller(|c| trace_in(&setting, &set.set, index, c))?;
-                    let steps = poses.len() - 1;
-                    row.push(EpisodeTrace {
-                        scenario: set.set.scenarios[index].clone(),
-                        feet,
-                        poses,
-                        outcome,
-                        title: format!(
-                            "{} in {}{}: {} after {steps} steps",
-                            approach.label,
-                            e.env,
-                            if noise { ", noise" } else { "" },
-                            outcome.name()
-                        ),
-                        overlay: None,
-                    });
+                    let trace = suite.trace(e, index)?;
+                    let title = format!(
+                        "{} in {}{}: {} after {} steps",
+                        suite.approaches[e.approach].label,
+                        e.env,
+                        if noise { ", noise" } else { "" },
+                        trace.outcome.name(),
+                        trace.steps()
+                    );
+                    row.push(EpisodeTrace::new(
+                        suite.sets[s].set.scenarios[index].clone(),
+                        trace,
+                        title,
+                    ));
                 }
                 rows.push(row);
             }
+            let set = &suite.sets[s];
             let file = format!("paths-{}-{index}.png", set.name);
             let caption = format!(
                 "Paths to goal {index} of {} (rows: {})",

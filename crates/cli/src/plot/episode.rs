@@ -7,6 +7,8 @@ use env::Outcome;
 use env::footstep::Scenario;
 use env::footstep::rays::{NUM_RAYS, RAY_RANGE, cast_rays};
 use plotters::coord::Shift;
+use plotters::coord::cartesian::Cartesian2d;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use std::path::Path;
 use walk::{Feet, Pose2};
@@ -45,6 +47,20 @@ pub struct EpisodeTrace {
     pub title: String,
     /// A planner's costmap, path and carrot, if any.
     pub overlay: Option<PlanOverlay>,
+}
+
+impl EpisodeTrace {
+    /// The figure of a recorded episode of `scenario`, without a plan overlay.
+    pub fn new(scenario: Scenario, trace: env::evaluation::trace::Trace, title: String) -> Self {
+        EpisodeTrace {
+            scenario,
+            feet: trace.feet,
+            poses: trace.poses,
+            outcome: trace.outcome,
+            title,
+            overlay: None,
+        }
+    }
 }
 
 /// The corners of a rectangle `length` × `width` centred on `pose`, rotated with it.
@@ -151,6 +167,10 @@ pub fn draw_episode_grid(
     })
 }
 
+/// The chart an episode is drawn on: metres on both axes.
+type Chart<'a, 'b> =
+    ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
 /// Draws the episode into `area`, showing `shown`, with a title of `title_size` points.
 pub fn draw_episode_on(
     area: &DrawingArea<BitMapBackend<'_>, Shift>,
@@ -158,7 +178,7 @@ pub fn draw_episode_on(
     ((x0, x1), (y0, y1)): Region,
     title_size: u32,
 ) -> anyhow::Result<()> {
-    let mut chart = ChartBuilder::on(area)
+    let mut chart: Chart<'_, '_> = ChartBuilder::on(area)
         .margin(10)
         .caption(&trace.title, (FONT, title_size))
         .x_label_area_size(30)
@@ -176,6 +196,17 @@ pub fn draw_episode_on(
         .draw()
         .map_err(plot_error)?;
 
+    draw_costmap(&mut chart, trace)?;
+    draw_scene(&mut chart, &trace.scenario)?;
+    draw_rays(&mut chart, trace)?;
+    draw_feet_and_poses(&mut chart, trace)?;
+    draw_goal(&mut chart, trace)?;
+    draw_plan(&mut chart, trace)?;
+    draw_scale_and_legend(&mut chart, x0, y0)
+}
+
+/// The planner's costmap under everything else.
+fn draw_costmap(chart: &mut Chart<'_, '_>, trace: &EpisodeTrace) -> anyhow::Result<()> {
     if let Some(overlay) = &trace.overlay {
         chart
             .draw_series(
@@ -193,8 +224,11 @@ pub fn draw_episode_on(
             )
             .map_err(plot_error)?;
     }
+    Ok(())
+}
 
-    let scenario = &trace.scenario;
+/// The obstacles and the ball.
+fn draw_scene(chart: &mut Chart<'_, '_>, scenario: &Scenario) -> anyhow::Result<()> {
     let circle = |c: &env::footstep::scenario::Circle, color: RGBColor| {
         Polygon::new(
             (0..48)
@@ -222,9 +256,13 @@ pub fn draw_episode_on(
                 .map(|c| circle(c, RGBColor(255, 165, 0))),
         )
         .map_err(plot_error)?;
+    Ok(())
+}
 
-    // Rays from the last pose, up to where they hit (or their range), if there is
-    // anything to see.
+/// The rays from the last pose, up to where they hit (or their range), if there is anything
+/// to see.
+fn draw_rays(chart: &mut Chart<'_, '_>, trace: &EpisodeTrace) -> anyhow::Result<()> {
+    let scenario = &trace.scenario;
     if let Some(last) = trace
         .poses
         .last()
@@ -253,7 +291,11 @@ pub fn draw_episode_on(
             }))
             .map_err(plot_error)?;
     }
+    Ok(())
+}
 
+/// Every footstep of both feet, and the navigation pose after every step.
+fn draw_feet_and_poses(chart: &mut Chart<'_, '_>, trace: &EpisodeTrace) -> anyhow::Result<()> {
     for (feet, color) in [(true, LEFT), (false, RIGHT)] {
         chart
             .draw_series(trace.feet.iter().map(|f| {
@@ -273,6 +315,12 @@ pub fn draw_episode_on(
             ])
             .map_err(plot_error)?;
     }
+    Ok(())
+}
+
+/// The goal, green if it was reached.
+fn draw_goal(chart: &mut Chart<'_, '_>, trace: &EpisodeTrace) -> anyhow::Result<()> {
+    let scenario = &trace.scenario;
     let goal_color = if trace.outcome == Outcome::Success {
         REACHED
     } else {
@@ -287,8 +335,11 @@ pub fn draw_episode_on(
         .map_err(plot_error)?
         .label(format!("goal ({:?})", trace.outcome).to_lowercase())
         .legend(move |(x, y)| Rectangle::new([(x, y - 2), (x + 15, y + 2)], goal_color.filled()));
+    Ok(())
+}
 
-    // The planner's path and carrot on top of the footsteps.
+/// The planner's path and carrot on top of the footsteps.
+fn draw_plan(chart: &mut Chart<'_, '_>, trace: &EpisodeTrace) -> anyhow::Result<()> {
     if let Some(overlay) = &trace.overlay {
         chart
             .draw_series(std::iter::once(PathElement::new(
@@ -306,8 +357,15 @@ pub fn draw_episode_on(
                 .legend(|(x, y)| Circle::new((x + 7, y), 5, CARROT.filled()));
         }
     }
+    Ok(())
+}
 
-    // The 1 m scale bar in the lower left corner.
+/// The 1 m scale bar in the lower left corner, and the legend.
+fn draw_scale_and_legend<'a, 'b: 'a>(
+    chart: &mut Chart<'a, 'b>,
+    x0: f64,
+    y0: f64,
+) -> anyhow::Result<()> {
     let (bx, by) = (x0 + 0.15, y0 + 0.15);
     chart
         .draw_series([

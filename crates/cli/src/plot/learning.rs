@@ -2,20 +2,10 @@
 //! deterministic evaluations (from `evaluations.csv`) over environment steps (Figure 6.8).
 
 use super::{FONT, plot_error, save_png};
-use anyhow::Context;
 use plotters::prelude::*;
+use ppo::RunDir;
+use ppo::run_dir::CurvePoint;
 use std::path::Path;
-
-/// One point of a learning curve.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct CurvePoint {
-    /// Environment steps so far.
-    pub steps: f64,
-    /// Mean episode return.
-    pub mean_return: f64,
-    /// Success rate.
-    pub success: f64,
-}
 
 /// A run's learning curves.
 #[derive(Clone, Debug, PartialEq)]
@@ -28,66 +18,14 @@ pub struct RunCurves {
     pub evaluation: Vec<CurvePoint>,
 }
 
-/// Reads the columns `steps`, `return` and `success` of a CSV log into points; rows whose
-/// return is not a number (no episode finished yet) are left out.
-fn read_points(path: &Path, columns: [&str; 3]) -> anyhow::Result<Vec<CurvePoint>> {
-    let mut reader =
-        csv::Reader::from_path(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let headers = reader.headers()?.clone();
-    let index = |name: &str| {
-        headers
-            .iter()
-            .position(|h| h == name)
-            .with_context(|| format!("{}: no column {name}", path.display()))
-    };
-    let idx = [index(columns[0])?, index(columns[1])?, index(columns[2])?];
-    let mut points = Vec::new();
-    for (row, record) in reader.records().enumerate() {
-        let record = record.with_context(|| format!("{}: row {}", path.display(), row + 2))?;
-        let value = |i: usize| -> anyhow::Result<f64> {
-            let text = record.get(idx[i]).unwrap_or("");
-            text.parse().with_context(|| {
-                format!(
-                    "{}: row {}, {}: {text:?}",
-                    path.display(),
-                    row + 2,
-                    columns[i]
-                )
-            })
-        };
-        let point = CurvePoint {
-            steps: value(0)?,
-            mean_return: value(1)?,
-            success: value(2)?,
-        };
-        if point.mean_return.is_finite() {
-            points.push(point);
-        }
-    }
-    Ok(points)
-}
-
 impl RunCurves {
     /// Reads a run directory's `progress.csv` and `evaluations.csv`.
     pub fn read(run: &Path, label: &str) -> anyhow::Result<RunCurves> {
+        let run = RunDir::new(run);
         Ok(RunCurves {
             label: label.into(),
-            training: read_points(
-                &run.join("progress.csv"),
-                [
-                    "time/total_timesteps",
-                    "rollout/ep_rew_mean",
-                    "rollout/success_rate",
-                ],
-            )?,
-            evaluation: read_points(
-                &run.join("evaluations.csv"),
-                [
-                    "time/total_timesteps",
-                    "eval/mean_reward",
-                    "eval/success_rate",
-                ],
-            )?,
+            training: run.training_curve().map_err(anyhow::Error::msg)?,
+            evaluation: run.evaluation_curve().map_err(anyhow::Error::msg)?,
         })
     }
 }

@@ -2,6 +2,7 @@
 //! termination, shared by every robot model that walks it.
 
 pub mod rays;
+pub mod replay;
 pub mod scenario;
 pub mod scenario_set;
 pub mod task;

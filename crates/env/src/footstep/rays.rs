@@ -1,4 +1,4 @@
-//! The laser-scan-like obstacle measurement (SPEC §3 item 5, thesis §5.2).
+//! The laser-scan-like obstacle measurement (spec §3 item 5, thesis §5.2).
 //!
 //! 36 rays from the robot centre at 0°, 10°, …, 350° relative to its heading; each measures the
 //! distance to the first circle it hits, or [`RAY_RANGE`] if it hits none within that range.

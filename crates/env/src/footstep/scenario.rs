@@ -1,4 +1,4 @@
-//! Scenarios of the footstep task: a goal pose, robot obstacles and a ball (SPEC §2, thesis §5.1).
+//! Scenarios of the footstep task: a goal pose, robot obstacles and a ball (spec §2, thesis §5.1).
 
 use crate::seeding::EnvRng;
 use rand::RngExt;
@@ -6,11 +6,11 @@ use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 use walk::{Pose2, wrap_angle};
 
-/// Radius of the robot for collisions and obstacle placement [m] (SPEC §2).
+/// Radius of the robot for collisions and obstacle placement [m] (spec §2).
 pub const ROBOT_RADIUS: f64 = 0.1;
-/// Radius of the KidSize ball [m] (SPEC §2).
+/// Radius of the KidSize ball [m] (spec §2).
 pub const BALL_RADIUS: f64 = 0.07;
-/// Distance of the ball's centre ahead of the goal pose [m] (SPEC §2).
+/// Distance of the ball's centre ahead of the goal pose [m] (spec §2).
 pub const BALL_AHEAD: f64 = 0.2;
 /// Standard deviation of the goal position per axis [m] (thesis §5.1).
 pub const GOAL_POSITION_SIGMA: f64 = 1.0;
@@ -80,7 +80,7 @@ impl Scenario {
         }
     }
 
-    /// The ball of a goal: radius 0.07, 0.2 ahead along the goal heading (SPEC §2).
+    /// The ball of a goal: radius 0.07, 0.2 ahead along the goal heading (spec §2).
     pub fn ball_for(goal: &Pose2) -> Circle {
         let p = goal.compose(&Pose2::new(BALL_AHEAD, 0.0, 0.0));
         Circle {
@@ -95,7 +95,7 @@ impl Scenario {
         self.obstacles.iter().chain(self.ball.as_ref())
     }
 
-    /// Samples a scenario (SPEC §2, thesis §5.1): goal x, y ~ N(0, 1), θ ~ N(0, 1.5) wrapped;
+    /// Samples a scenario (spec §2, thesis §5.1): goal x, y ~ N(0, 1), θ ~ N(0, 1.5) wrapped;
     /// with obstacles, three robot obstacles around the start and three around the goal, each
     /// resampled while the start or the goal lies within its radius plus the robot radius, and
     /// the ball ahead of the goal. A goal whose ball would touch the robot at the start is

@@ -1,4 +1,4 @@
-//! Scenario sets: the fixed list of episodes an evaluation runs, as a JSON file (SPEC §8).
+//! Scenario sets: the fixed list of episodes an evaluation runs, as a JSON file (spec §8).
 //!
 //! The format, version 1:
 //!
@@ -93,6 +93,13 @@ pub enum ScenarioSetError {
 }
 
 impl ScenarioSet {
+    /// Whether any scenario has obstacles or a ball (a set for Table 6.2, not 6.1).
+    pub fn has_obstacles(&self) -> bool {
+        self.scenarios
+            .iter()
+            .any(|s| s.ball.is_some() || !s.obstacles.is_empty())
+    }
+
     /// `n` scenarios from `seed`; scenario `i` is sampled from stream `i` of the seed.
     pub fn generate(n: usize, seed: u64, obstacles: bool) -> Self {
         ScenarioSet {

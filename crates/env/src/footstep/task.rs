@@ -1,5 +1,5 @@
 //! The footstep task shared by the 2D and the 3D environment: observation, reward, termination
-//! and localization noise (SPEC §2–§4, thesis §5.1, §5.2, §5.5, §6.1).
+//! and localization noise (spec §2–§4, thesis §5.1, §5.2, §5.5, §6.1).
 //!
 //! The robot model (geometric feet in 2D, the simulated robot in 3D) moves the robot and tells
 //! the task its new navigation pose; the task does the rest, so both environments score and
@@ -14,31 +14,31 @@ use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 use walk::{Pose2, wrap_angle};
 
-/// Dimension of one action: two footsteps of (x, y, θ) (SPEC §1).
+/// Dimension of one action: two footsteps of (x, y, θ) (spec §1).
 pub const ACTION_DIM: usize = 6;
-/// Observation values without obstacles (SPEC §3).
+/// Observation values without obstacles (spec §3).
 pub const BASE_OBSERVATION_DIM: usize = 17;
-/// Observation values with obstacles: the base plus 36 rays (SPEC §3).
+/// Observation values with obstacles: the base plus 36 rays (spec §3).
 pub const OBSTACLE_OBSERVATION_DIM: usize = BASE_OBSERVATION_DIM + NUM_RAYS;
-/// Episode length in training, after which an episode is truncated (SPEC §2).
+/// Episode length in training, after which an episode is truncated (spec §2).
 pub const TRAINING_MAX_STEPS: u32 = 100;
-/// Episode length in evaluation: 100 s of walking at T = 0.5093 s per double step (SPEC §8).
+/// Episode length in evaluation: 100 s of walking at T = 0.5093 s per double step (spec §8).
 pub const EVALUATION_MAX_STEPS: u32 = 196;
 /// Duration of one environment step, a double step: 1 / 1.9633 Hz, the walking engine's
-/// cycle frequency in the 2022 Wolfgang simulator set (SPEC §1) [s].
+/// cycle frequency in the 2022 Wolfgang simulator set (spec §1) [s].
 pub const DOUBLE_STEP_PERIOD: f64 = 1.0 / 1.9633;
-/// The success bonus counts the steps left of this horizon (SPEC §4).
+/// The success bonus counts the steps left of this horizon (spec §4).
 pub const SUCCESS_BONUS_HORIZON: u32 = 100;
-/// Success: closer than this to the goal position [m] (SPEC §2)…
+/// Success: closer than this to the goal position [m] (spec §2)…
 pub const SUCCESS_DISTANCE: f64 = 0.05;
-/// …and closer than this to the goal heading [rad] (10°, SPEC §2).
+/// …and closer than this to the goal heading [rad] (10°, spec §2).
 pub const SUCCESS_ANGLE: f64 = 10.0 * std::f64::consts::PI / 180.0;
-/// Standard deviations of the localization noise (x, y, θ) in the robot frame (SPEC §3, §6.1).
+/// Standard deviations of the localization noise (x, y, θ) in the robot frame (spec §3, thesis §6.1).
 pub const NOISE_SIGMA: [f64; 3] = [0.05, 0.03, 0.07];
-/// Within this distance of the goal the orientation reward is 1 (SPEC §4) [m].
+/// Within this distance of the goal the orientation reward is 1 (spec §4) [m].
 pub const ORIENTATION_REWARD_RADIUS: f64 = 0.1;
 
-/// The weights of the reward terms (SPEC §4, thesis §5.5).
+/// The weights of the reward terms (spec §4, thesis §5.5).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RewardWeights {
     /// s_d, distance.
@@ -124,7 +124,7 @@ impl TaskConfig {
         }
     }
 
-    /// What each observation value is, in order (SPEC §3), for exports and logs.
+    /// What each observation value is, in order (spec §3), for exports and logs.
     pub fn observation_labels(&self) -> Vec<String> {
         let mut labels: Vec<String> = [
             "tanh(goal distance)",
@@ -178,7 +178,7 @@ pub struct StepEvents {
     pub collision: bool,
 }
 
-/// Distance d, relative heading α and bearing β of the goal seen from `pose` (SPEC §3).
+/// Distance d, relative heading α and bearing β of the goal seen from `pose` (spec §3).
 pub fn goal_geometry(pose: &Pose2, goal: &Pose2) -> (f64, f64, f64) {
     let (dx, dy) = (goal.x - pose.x, goal.y - pose.y);
     let d = (dx * dx + dy * dy).sqrt();
@@ -289,7 +289,7 @@ impl FootstepTask {
         let collided = events.collision
             || (self.config.collision_terminates && d_obs.min(d_ball) < ROBOT_RADIUS);
         let reached = d < SUCCESS_DISTANCE && alpha.abs() < SUCCESS_ANGLE;
-        // SPEC §2: a fall or a collision is checked before success.
+        // spec §2: a fall or a collision is checked before success.
         let outcome = if events.fell {
             Some(Outcome::Fall)
         } else if collided {
@@ -309,7 +309,7 @@ impl FootstepTask {
         Transition::new(self.last_terms.total as f32, outcome)
     }
 
-    /// The reward of SPEC §4 (thesis §5.5).
+    /// The reward of spec §4 (thesis §5.5).
     fn reward(
         &self,
         d: f64,
@@ -361,7 +361,7 @@ impl FootstepTask {
     }
 
     /// The pose the robot believes it has: with noise, `pose ∘ (n_x, n_y, n_θ)` with
-    /// n ~ N(0, σ) drawn anew each call, in the robot frame (SPEC §3, thesis §6.1).
+    /// n ~ N(0, σ) drawn anew each call, in the robot frame (spec §3, thesis §6.1).
     fn sample_observed_pose(&mut self, pose: &Pose2) -> Pose2 {
         if !self.config.noise {
             return *pose;
@@ -371,7 +371,7 @@ impl FootstepTask {
         pose.compose(&Pose2::new(n[0], n[1], n[2]))
     }
 
-    /// Writes the observation of SPEC §3 for the robot at `pose` (the true pose).
+    /// Writes the observation of spec §3 for the robot at `pose` (the true pose).
     fn observe(&mut self, pose: &Pose2, obs: &mut [f32]) {
         let seen = self.sample_observed_pose(pose);
         self.observed = seen;
@@ -411,262 +411,4 @@ impl FootstepTask {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::footstep::scenario::Circle;
-    use std::f64::consts::{FRAC_PI_2, PI};
-
-    const EPS: f64 = 1e-12;
-
-    fn task(obstacles: bool, scenario: Scenario) -> (FootstepTask, Vec<f32>) {
-        let config = TaskConfig::new(obstacles, false);
-        let mut task = FootstepTask::new(config);
-        let mut obs = vec![0.0; config.observation_dim()];
-        task.begin(scenario, &Pose2::IDENTITY, &mut obs);
-        (task, obs)
-    }
-
-    const A: [f64; 6] = [0.5, -0.2, 0.1, 1.0, 0.0, -0.4];
-
-    #[test]
-    fn every_reward_term_matches_the_hand_computed_value() {
-        // Goal 1 m ahead with heading 90°: d = 1, α = π/2, β = 0.
-        let (mut task, mut obs) = task(false, Scenario::open(Pose2::new(1.0, 0.0, FRAC_PI_2)));
-        let t = task.step(&Pose2::IDENTITY, &A, StepEvents::default(), &mut obs);
-        let r = *task.last_reward_terms();
-        assert!((r.distance - (-0.5f64).exp()).abs() < EPS);
-        assert!((r.angle - (-5.0f64).exp() * (-FRAC_PI_2).exp()).abs() < EPS);
-        assert!((r.orientation - 1.0).abs() < EPS);
-        assert_eq!(r.obstacle, 1.0); // no robot obstacles
-        let rc = A.iter().map(|a| (-3.0 * a.abs()).exp()).sum::<f64>() / 6.0;
-        assert!((r.continuity - rc).abs() < EPS);
-        assert_eq!(r.bonus, 0.0);
-        let total = 0.3 * r.distance + 0.3 * r.angle + 0.2 * r.orientation + 0.2 * rc;
-        assert!((r.total - total).abs() < EPS);
-        assert_eq!(t.reward, total as f32);
-        assert_eq!(t.outcome, None);
-        // Second step: continuity compares with the first action; bearing β = −90° now.
-        let pose = Pose2::new(1.0, 1.0, 0.0);
-        task.step(&pose, &[0.5; 6], StepEvents::default(), &mut obs);
-        let r = *task.last_reward_terms();
-        let rc = A
-            .iter()
-            .map(|a| (-3.0 * (0.5 - a).abs()).exp())
-            .sum::<f64>()
-            / 6.0;
-        assert!((r.continuity - rc).abs() < EPS);
-        assert!((r.orientation - (-FRAC_PI_2).exp()).abs() < EPS);
-    }
-
-    #[test]
-    fn orientation_reward_is_one_near_the_goal() {
-        let (mut task, mut obs) = task(false, Scenario::open(Pose2::new(0.0, 0.09, 0.0)));
-        task.step(&Pose2::IDENTITY, &[0.0; 6], StepEvents::default(), &mut obs);
-        assert_eq!(task.last_reward_terms().orientation, 1.0); // β = 90° but d = 0.09 < 0.1
-    }
-
-    #[test]
-    fn obstacle_reward_uses_the_nearest_robot_obstacle_and_ignores_the_ball() {
-        let scenario = Scenario {
-            goal: Pose2::new(2.0, 0.0, 0.0),
-            obstacles: vec![
-                Circle {
-                    x: 0.0,
-                    y: 0.6,
-                    radius: 0.2,
-                },
-                Circle {
-                    x: -0.5,
-                    y: 0.0,
-                    radius: 0.2,
-                },
-            ],
-            ball: Some(Circle {
-                x: 0.0,
-                y: -0.25,
-                radius: 0.07,
-            }),
-        };
-        let (mut task, mut obs) = task(true, scenario);
-        let t = task.step(&Pose2::IDENTITY, &[0.0; 6], StepEvents::default(), &mut obs);
-        let r = *task.last_reward_terms();
-        assert!((r.obstacle - (-0.0015f64 / 0.09).exp()).abs() < EPS); // d_obs = 0.3, not the ball's 0.18
-        let w = RewardWeights::WITH_OBSTACLES;
-        let total = w.distance * r.distance
-            + w.angle * r.angle
-            + w.orientation * r.orientation
-            + w.obstacle * r.obstacle
-            + w.continuity * r.continuity;
-        assert!((r.total - total).abs() < EPS);
-        assert_eq!(t.outcome, None); // the ball is 0.18 away: no collision
-    }
-
-    #[test]
-    fn success_needs_distance_and_angle_and_pays_the_remaining_steps() {
-        let goal = Pose2::new(1.0, 0.0, 0.0);
-        let (mut task, mut obs) = task(false, Scenario::open(goal));
-        // Close but turned 11°: not yet.
-        let t = task.step(
-            &Pose2::new(0.97, 0.0, 11f64.to_radians()),
-            &[0.0; 6],
-            StepEvents::default(),
-            &mut obs,
-        );
-        assert_eq!(t.outcome, None);
-        // 0.049 away and turned 9°: success at step 2, bonus 100 − 2.
-        let t = task.step(
-            &Pose2::new(1.0, 0.049, -9f64.to_radians()),
-            &[0.0; 6],
-            StepEvents::default(),
-            &mut obs,
-        );
-        assert_eq!(t.outcome, Some(Outcome::Success));
-        assert!(t.terminated && !t.truncated);
-        let r = task.last_reward_terms();
-        assert_eq!(r.bonus, 98.0);
-        assert!((f64::from(t.reward) - r.total).abs() < 1e-4 && r.total > 98.0);
-    }
-
-    #[test]
-    fn collision_is_checked_before_success_and_timeout_truncates() {
-        let goal = Pose2::new(1.0, 0.0, 0.0);
-        let scenario = Scenario {
-            obstacles: vec![Circle {
-                x: 1.25,
-                y: 0.0,
-                radius: 0.16,
-            }],
-            ..Scenario::open(goal)
-        };
-        let (mut task, mut obs) = task(true, scenario);
-        let t = task.step(
-            &Pose2::new(1.0, 0.0, 0.0),
-            &[0.0; 6],
-            StepEvents::default(),
-            &mut obs,
-        );
-        assert_eq!(t.outcome, Some(Outcome::Collision)); // 0.09 from the surface, and at the goal
-        assert!(t.terminated && task.last_reward_terms().bonus == 0.0);
-
-        let (mut task, mut obs) = self::task(false, Scenario::open(goal));
-        for i in 1..=TRAINING_MAX_STEPS {
-            let t = task.step(&Pose2::IDENTITY, &[0.0; 6], StepEvents::default(), &mut obs);
-            assert_eq!(
-                t.outcome,
-                (i == TRAINING_MAX_STEPS).then_some(Outcome::Timeout)
-            );
-            assert_eq!(
-                (t.terminated, t.truncated),
-                (false, i == TRAINING_MAX_STEPS)
-            );
-        }
-        let t = task.step(
-            &Pose2::IDENTITY,
-            &[0.0; 6],
-            StepEvents {
-                fell: true,
-                ..StepEvents::default()
-            },
-            &mut obs,
-        );
-        assert_eq!(t.outcome, Some(Outcome::Fall));
-    }
-
-    #[test]
-    fn observation_layout_for_a_known_pose() {
-        let scenario = Scenario {
-            goal: Pose2::new(1.0, 1.0, PI),
-            obstacles: vec![Circle {
-                x: 0.0,
-                y: 2.0,
-                radius: 0.5,
-            }],
-            ball: None,
-        };
-        let (mut task, mut obs) = task(true, scenario);
-        assert_eq!(obs.len(), 53);
-        assert!(obs[5..17].iter().all(|&v| v == 0.0)); // no history at the start
-        task.step(
-            &Pose2::new(1.0, 0.0, FRAC_PI_2),
-            &A,
-            StepEvents::default(),
-            &mut obs,
-        );
-        let second = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6];
-        // Robot at (1, 0) facing +y: the goal is 1 m straight ahead (β = 0), α = π/2.
-        task.step(
-            &Pose2::new(1.0, 0.0, FRAC_PI_2),
-            &second,
-            StepEvents::default(),
-            &mut obs,
-        );
-        let expect_head = [1f64.tanh(), 1.0, 0.0, 0.0, 1.0];
-        for (o, e) in obs[..5].iter().zip(expect_head) {
-            assert!((f64::from(*o) - e).abs() < 1e-7, "{:?}", &obs[..5]);
-        }
-        assert_eq!(obs[5..11], second.map(|v| v as f32));
-        assert_eq!(obs[11..17], A.map(|v| v as f32));
-        // Ray 0 looks along +y from (1, 0) and passes the circle at (0, 2) r 0.5 1 m off: a miss.
-        // Ray 3 (30° left, world 120°) passes 0.134 m from its centre: a hit at t − √(r² − 0.134²).
-        let (cx, cy) = (-1.0f64, 2.0f64);
-        let (sin, cos) = (FRAC_PI_2 + 30f64.to_radians()).sin_cos();
-        let t = cx * cos + cy * sin;
-        let disc = 0.25 - (cx * cx + cy * cy - t * t);
-        assert!(disc > 0.0);
-        let expect = t - disc.sqrt();
-        assert!(
-            (f64::from(obs[17 + 3]) - expect.tanh()).abs() < 1e-6,
-            "{} {}",
-            obs[20],
-            expect.tanh()
-        );
-        assert_eq!(obs[17], 5f64.tanh() as f32);
-    }
-
-    #[test]
-    fn noise_is_gaussian_in_the_robot_frame_and_leaves_the_reward_alone() {
-        let mut config = TaskConfig::new(false, true);
-        config.max_steps = u32::MAX;
-        let mut task = FootstepTask::new(config);
-        task.reseed(3);
-        let pose = Pose2::new(1.0, -2.0, FRAC_PI_2);
-        let n = 40_000;
-        let (mut sum, mut sq) = ([0.0f64; 3], [0.0f64; 3]);
-        for _ in 0..n {
-            let local = pose.to_local(&task.sample_observed_pose(&pose));
-            for (k, v) in [local.x, local.y, local.theta].into_iter().enumerate() {
-                sum[k] += v;
-                sq[k] += v * v;
-            }
-        }
-        for k in 0..3 {
-            let mean = sum[k] / n as f64;
-            let sd = (sq[k] / n as f64 - mean * mean).sqrt();
-            assert!(
-                mean.abs() < 3.0 * NOISE_SIGMA[k] / (n as f64).sqrt() * 1.5,
-                "mean {k}: {mean}"
-            );
-            assert!((sd / NOISE_SIGMA[k] - 1.0).abs() < 0.02, "sd {k}: {sd}");
-        }
-        // Heading π/2: the robot's x noise (σ 0.05) shows up along the world's y axis.
-        let world_dy: Vec<f64> = (0..n)
-            .map(|_| task.sample_observed_pose(&pose).y - pose.y)
-            .collect();
-        let sd_y = (world_dy.iter().map(|v| v * v).sum::<f64>() / n as f64).sqrt();
-        assert!((sd_y / 0.05 - 1.0).abs() < 0.03, "{sd_y}");
-
-        let mut obs = vec![0.0; 17];
-        task.begin(
-            Scenario::open(Pose2::new(1.0, 0.0, 0.0)),
-            &Pose2::IDENTITY,
-            &mut obs,
-        );
-        let (mut clean, mut clean_obs) =
-            self::task(false, Scenario::open(Pose2::new(1.0, 0.0, 0.0)));
-        task.step(&Pose2::IDENTITY, &A, StepEvents::default(), &mut obs);
-        clean.step(&Pose2::IDENTITY, &A, StepEvents::default(), &mut clean_obs);
-        assert_eq!(task.last_reward_terms(), clean.last_reward_terms());
-        assert_ne!(obs[..5], clean_obs[..5]);
-        assert_eq!(obs[5..], clean_obs[5..]);
-    }
-}
+mod tests;

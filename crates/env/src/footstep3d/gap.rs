@@ -68,6 +68,35 @@ pub struct GapReport {
     pub clamped: GapRow,
 }
 
+impl GapReport {
+    /// The measurement as text: a line on what was measured, then a markdown table of each
+    /// model's errors.
+    pub fn markdown(&self) -> String {
+        let mut text = format!(
+            "2D model vs simulated feet: {} single steps of random actions ({} double steps fell and are left out)\n\n\
+             | model | error | mean | std | max abs |\n|---|---|---|---|---|\n",
+            self.single_steps, self.falls
+        );
+        for (model, row) in [
+            ("footstep2d", &self.footstep2d),
+            ("with 0.12 m clamp", &self.clamped),
+        ] {
+            for (name, s, unit) in [
+                ("forward", &row.forward, "m"),
+                ("lateral", &row.lateral, "m"),
+                ("position", &row.position, "m"),
+                ("yaw", &row.yaw, "rad"),
+            ] {
+                text += &format!(
+                    "| {model} | {name} [{unit}] | {:.4} | {:.4} | {:.4} |\n",
+                    s.mean, s.std, s.max_abs
+                );
+            }
+        }
+        text
+    }
+}
+
 /// Samples `double_steps` random actions, uniform in [−1, 1]⁶, in a `Footstep3d` without
 /// obstacles (episodes restart on any end) and compares each single step with the 2D model.
 pub fn measure(double_steps: usize, seed: u64) -> Result<GapReport, EnvError> {

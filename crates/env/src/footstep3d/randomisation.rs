@@ -14,6 +14,7 @@ pub type Range = [f64; 2];
 
 /// Which simulation parameters vary from episode to episode. `None` keeps the default.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct DomainRandomisation {
     /// Ground friction coefficient (default 0.5, the HLVS turf).
     pub friction: Option<Range>,
@@ -53,13 +54,23 @@ impl DomainRandomisation {
             && !(0.0..=1.0).contains(&p.probability)
         {
             return Err(EnvError::Config(format!(
-                "randomisation.pushes.probability = {}: must be in [0, 1]",
+                "env.footstep3d.randomisation.pushes.probability = {}: must be in [0, 1]",
                 p.probability
             )));
         }
         let fields = [
-            ("randomisation.friction", self.friction, 0.0, 10.0),
-            ("randomisation.extra_mass_kg", self.extra_mass_kg, 0.0, 10.0),
+            (
+                "env.footstep3d.randomisation.friction",
+                self.friction,
+                0.0,
+                10.0,
+            ),
+            (
+                "env.footstep3d.randomisation.extra_mass_kg",
+                self.extra_mass_kg,
+                0.0,
+                10.0,
+            ),
             (
                 "randomisation.servo_gain_scale",
                 self.servo_gain_scale,
@@ -94,10 +105,10 @@ impl DomainRandomisation {
             || self.pushes.is_some()
     }
 
-    /// The simulation settings of one episode: the defaults with the randomised fields drawn.
+    /// The simulation settings of one episode: `base` with the randomised fields drawn.
     /// Draws nothing when nothing varies.
-    pub fn sample(&self, rng: &mut EnvRng) -> WorldConfig {
-        let mut config = WorldConfig::default();
+    pub fn sample(&self, base: &WorldConfig, rng: &mut EnvRng) -> WorldConfig {
+        let mut config = base.clone();
         let mut draw = |range: Range| {
             if range[0] == range[1] {
                 range[0]
@@ -149,7 +160,10 @@ mod tests {
         let mut rng = rng_for_seed(1);
         let none = DomainRandomisation::default();
         assert!(!none.enabled());
-        assert_eq!(none.sample(&mut rng), WorldConfig::default());
+        assert_eq!(
+            none.sample(&WorldConfig::default(), &mut rng),
+            WorldConfig::default()
+        );
         let some = DomainRandomisation {
             friction: Some([0.3, 0.7]),
             extra_mass_kg: Some([1.0, 1.0]),
@@ -176,7 +190,7 @@ mod tests {
         let base = WorldConfig::default();
         let mut frictions = Vec::new();
         for _ in 0..200 {
-            let c = some.sample(&mut rng);
+            let c = some.sample(&WorldConfig::default(), &mut rng);
             assert!((0.3..0.7).contains(&c.ground_friction));
             assert_eq!(c.model.extra_mass_kg, 1.0);
             let (
@@ -210,7 +224,7 @@ mod tests {
         };
         let e = bad.validate().unwrap_err().to_string();
         assert!(
-            e.contains("randomisation.friction") && e.contains("0.7"),
+            e.contains("env.footstep3d.randomisation.friction") && e.contains("0.7"),
             "{e}"
         );
         let bad = DomainRandomisation {

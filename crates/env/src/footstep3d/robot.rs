@@ -13,7 +13,7 @@ use physics::{Sensors, WorldConfig, WorldSnapshot};
 use serde::{Deserialize, Serialize};
 use walk::{Feet, Foot, Footstep, Pose2, WalkError, WalkParams, Walker};
 
-/// Fused roll or pitch beyond this ends an episode as a fall [rad] (thesis §5.1.2, SPEC §2).
+/// Fused roll or pitch beyond this ends an episode as a fall [rad] (thesis §5.1.2, spec §2).
 ///
 /// 0.8 rad (46°): walking never comes near it (the trunk walks pitched forward by 0.106 rad; in
 /// the walking tests the fused angles stay within about ±0.3 rad), and with an open-loop engine
@@ -181,7 +181,7 @@ impl SimRobot {
     }
 
     /// Walks one double step: the left foot takes `left`, then the right foot takes `right`
-    /// (SPEC §1 footsteps). The first double step after a reset also holds the engine's start
+    /// (spec §1 footsteps). The first double step after a reset also holds the engine's start
     /// movement (half a period shifting the trunk over the right foot). Stops early when the
     /// robot falls.
     pub fn double_step(

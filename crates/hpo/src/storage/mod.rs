@@ -20,6 +20,14 @@ pub use replay::{Committed, JournalOp, Replay, StudyRecord, TrialTemplate};
 use crate::error::Result;
 use crate::frozen::{Direction, FrozenTrial};
 
+/// The journal at `path`, or a fresh in-memory storage without one.
+pub fn open(path: Option<&std::path::Path>) -> Result<Arc<dyn Storage>> {
+    Ok(match path {
+        Some(path) => Arc::new(JournalStorage::open(path)?),
+        None => Arc::new(InMemoryStorage::new()),
+    })
+}
+
 /// A store of studies and trials, safe to share between threads.
 pub trait Storage: Send + Sync {
     /// Catches up with other writers, checks `op` against the current state and, if accepted,

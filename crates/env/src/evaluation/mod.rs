@@ -1,25 +1,44 @@
-//! Evaluation over a scenario set (SPEC §8, thesis §6.2): every scenario run once with a
+//! Evaluation over a scenario set (spec §8, thesis §6.2): every scenario run once with a
 //! deterministic controller, outcomes counted, success times summarised as in Tables 6.1/6.2.
 //!
 //! Episodes run side by side so that a controller sees all active observations as one batch
 //! (one forward pass of a policy per step instead of one per episode).
+//!
+//! - [`suite`]: the whole evaluation of the thesis (sets × noise × approaches × environments)
+//!   and its tables ([`tables`], with the thesis' own figures);
+//! - [`trace`]: one episode recorded step by step, for figures.
+
+pub mod suite;
+pub mod tables;
+pub mod trace;
 
 use crate::api::{Env, EnvError, Outcome};
-use crate::footstep::task::DOUBLE_STEP_PERIOD;
+use crate::config::{EnvConfig, FootstepEnv};
+use crate::footstep::task::{DOUBLE_STEP_PERIOD, RewardTerms};
 use crate::footstep::{FootstepTask, Scenario};
 use crate::seeding::derive_seed;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-use walk::Pose2;
+use walk::{Feet, Pose2};
 
-/// An environment of the footstep task that can start an episode in a given scenario.
+/// What every environment of the footstep task shares, 2D or 3D: starting an episode in a
+/// given scenario, and the state that evaluation, rendering and replay read.
 pub trait ScenarioEnv: Env {
     /// Starts an episode in `scenario`, with `seed` for the noise; writes the first observation.
     fn reset_to(&mut self, scenario: Scenario, seed: u64, obs: &mut [f32]) -> Result<(), EnvError>;
 
     /// The task state: scenario, steps, the pose behind the last observation.
     fn task(&self) -> &FootstepTask;
+
+    /// The robot's true navigation pose now.
+    fn pose(&self) -> Pose2;
+
+    /// Where the feet are now.
+    fn feet(&self) -> Feet;
+
+    /// The terms of the last step's reward.
+    fn last_reward_terms(&self) -> RewardTerms;
 }
 
 /// What a controller is told about one episode besides its observation: the state a robot
@@ -88,6 +107,20 @@ pub fn run_scenarios<E: ScenarioEnv>(
         },
         controller,
     )
+}
+
+/// Runs every scenario once in its own environment built from `env` (see [`run_scenarios`]):
+/// the evaluation of a controller on a scenario set in a given environment.
+pub fn run_set(
+    env: &EnvConfig,
+    scenarios: &[Scenario],
+    seed: u64,
+    controller: &mut dyn Controller,
+) -> Result<Vec<EpisodeResult>, EnvError> {
+    let mut envs = (0..scenarios.len())
+        .map(|_| env.build_footstep())
+        .collect::<Result<Vec<FootstepEnv>, _>>()?;
+    run_scenarios(&mut envs, scenarios, seed, controller)
 }
 
 /// Runs one episode in each environment, environment `i` reset with `derive_seed(seed, i)`

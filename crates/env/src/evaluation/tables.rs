@@ -1,7 +1,7 @@
 //! The report's result tables in the layout of the thesis' Tables 6.1 and 6.2, with the
 //! thesis' own figures as extra rows for comparison.
 
-use env::evaluation::{Summary, mean_std_cell};
+use super::{Summary, mean_std_cell};
 
 /// One row of a results table.
 #[derive(Clone, Debug, PartialEq)]

@@ -1,0 +1,449 @@
+//! The environment as a value: which environment, with every option it has.
+//!
+//! An [`EnvConfig`] is what a user writes as the `[env]` table of a training TOML, what a run
+//! directory's `config.toml` and a policy's `policy.json` record, and what resume, eval,
+//! render and report read back. It builds one environment ([`EnvConfig::build`],
+//! [`EnvConfig::build_footstep`]) or many, and knows the observation's labels. Unknown keys and
+//! out-of-range values are errors that name the key.
+//!
+//! ```toml
+//! [env]
+//! name = "footstep3d"        # footstep2d (default), footstep3d or pendulum
+//! obstacles = true           # footstep task: obstacles and 36 rays (spec §2, §3)
+//! noise = false              # footstep task: localization noise (spec §7)
+//! max_steps = 100            # episode truncation
+//! [env.footstep3d]
+//! terminate_on_ball_contact = false
+//! [env.footstep3d.physics]
+//! dt = 0.008
+//! ground_friction = 0.5
+//! [env.footstep3d.randomisation]
+//! friction = [0.35, 0.65]
+//! pushes = { probability = 0.1, impulse_ns = [1.0, 3.0] }
+//! ```
+
+use crate::api::{Env, EnvError, EnvSpec, Transition};
+use crate::evaluation::ScenarioEnv;
+use crate::footstep::task::{RewardTerms, TRAINING_MAX_STEPS, TaskConfig};
+use crate::footstep::{FootstepTask, Scenario};
+use crate::footstep2d::{Footstep2d, Footstep2dConfig, Footstep2dOptions};
+use crate::footstep3d::{Footstep3d, Footstep3dConfig, Footstep3dOptions};
+use crate::pendulum::{PENDULUM_OBSERVATION_LABELS, Pendulum};
+use serde::{Deserialize, Serialize};
+use walk::{Feet, Pose2, WalkParams};
+
+/// The environments there are.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "lowercase")]
+pub enum EnvName {
+    /// The fast geometric footstep model (thesis §5.1.1).
+    #[default]
+    Footstep2d,
+    /// The walking engine driving the simulated Wolfgang-OP (thesis §5.1.2); same spaces as
+    /// footstep2d.
+    Footstep3d,
+    /// Gymnasium's Pendulum-v1, to check a learner on a task with known results.
+    Pendulum,
+}
+
+impl EnvName {
+    /// The name as configurations and the command line spell it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            EnvName::Footstep2d => "footstep2d",
+            EnvName::Footstep3d => "footstep3d",
+            EnvName::Pendulum => "pendulum",
+        }
+    }
+
+    /// Whether this is an environment of the footstep task (scenarios, obstacles, noise).
+    pub fn is_footstep(self) -> bool {
+        self != EnvName::Pendulum
+    }
+}
+
+impl std::fmt::Display for EnvName {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::str::FromStr for EnvName {
+    type Err = EnvError;
+
+    fn from_str(s: &str) -> Result<Self, EnvError> {
+        [EnvName::Footstep2d, EnvName::Footstep3d, EnvName::Pendulum]
+            .into_iter()
+            .find(|e| e.as_str() == s)
+            .ok_or_else(|| {
+                EnvError::Config(format!(
+                    "env.name = {s:?}: must be footstep2d, footstep3d or pendulum"
+                ))
+            })
+    }
+}
+
+fn training_max_steps() -> u32 {
+    TRAINING_MAX_STEPS
+}
+
+/// Which environment, with all its options (the `[env]` table).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnvConfig {
+    /// The environment.
+    #[serde(default)]
+    pub name: EnvName,
+    /// Footstep task: obstacles in the scenarios, 36 rays in the observation (spec §2, §3).
+    #[serde(default)]
+    pub obstacles: bool,
+    /// Footstep task: localization noise on the observed pose (spec §7).
+    #[serde(default)]
+    pub noise: bool,
+    /// Steps after which an episode is truncated (footstep task; default 100, the training
+    /// limit; evaluation uses 196, i.e. 100 s of walking).
+    #[serde(default = "training_max_steps")]
+    pub max_steps: u32,
+    /// Options of footstep2d (only with `name = "footstep2d"`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub footstep2d: Option<Footstep2dOptions>,
+    /// Options of footstep3d (only with `name = "footstep3d"`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub footstep3d: Option<Footstep3dOptions>,
+}
+
+impl Default for EnvConfig {
+    /// footstep2d with every option at its default, its options table not filled in yet (see
+    /// [`EnvConfig::resolved`]).
+    fn default() -> Self {
+        EnvConfig {
+            name: EnvName::Footstep2d,
+            obstacles: false,
+            noise: false,
+            max_steps: TRAINING_MAX_STEPS,
+            footstep2d: None,
+            footstep3d: None,
+        }
+    }
+}
+
+/// The longest episode a configuration may ask for.
+pub const MAX_EPISODE_STEPS: u32 = 100_000;
+
+impl EnvConfig {
+    /// `name` with the given task options and every other option at its default.
+    pub fn new(name: EnvName, obstacles: bool, noise: bool) -> Self {
+        EnvConfig {
+            name,
+            obstacles,
+            noise,
+            ..EnvConfig::default()
+        }
+        .resolved()
+    }
+
+    /// The same configuration with the options table of its environment filled in (defaults
+    /// where not given), so that a recorded configuration shows every option.
+    pub fn resolved(mut self) -> Self {
+        match self.name {
+            EnvName::Footstep2d => {
+                self.footstep2d.get_or_insert_with(Default::default);
+            }
+            EnvName::Footstep3d => {
+                self.footstep3d.get_or_insert_with(Default::default);
+            }
+            EnvName::Pendulum => {}
+        }
+        self
+    }
+
+    /// Checks that the options fit the environment and lie in their ranges; the error names
+    /// the key, its value and what is allowed.
+    pub fn validate(&self) -> Result<(), EnvError> {
+        let misplaced = |table: &str| {
+            Err(EnvError::Config(format!(
+                "env.{table}: options of {table}, but env.name = {:?}",
+                self.name.as_str()
+            )))
+        };
+        if self.footstep2d.is_some() && self.name != EnvName::Footstep2d {
+            return misplaced("footstep2d");
+        }
+        if self.footstep3d.is_some() && self.name != EnvName::Footstep3d {
+            return misplaced("footstep3d");
+        }
+        if self.name == EnvName::Pendulum && (self.obstacles || self.noise) {
+            return Err(EnvError::Config(
+                "env.obstacles and env.noise are options of the footstep environments, not of pendulum".into(),
+            ));
+        }
+        if !(1..=MAX_EPISODE_STEPS).contains(&self.max_steps) {
+            return Err(EnvError::Config(format!(
+                "env.max_steps = {}: must be in 1..={MAX_EPISODE_STEPS}",
+                self.max_steps
+            )));
+        }
+        if let Some(options) = &self.footstep3d {
+            options.validate()?;
+        }
+        Ok(())
+    }
+
+    /// The footstep task's options of this configuration.
+    pub fn task(&self) -> TaskConfig {
+        let mut task = TaskConfig::new(self.obstacles, self.noise);
+        task.max_steps = self.max_steps;
+        task
+    }
+
+    /// The same environment with another episode limit (evaluation runs 196 steps).
+    pub fn with_max_steps(mut self, max_steps: u32) -> Self {
+        self.max_steps = max_steps;
+        self
+    }
+
+    /// The 2D environment's configuration.
+    pub fn footstep2d_config(&self) -> Footstep2dConfig {
+        Footstep2dConfig {
+            task: self.task(),
+            options: self.footstep2d.unwrap_or_default(),
+        }
+    }
+
+    /// The 3D environment's configuration (obstacles are bodies there: collisions do not end
+    /// an episode, spec §2).
+    pub fn footstep3d_config(&self) -> Footstep3dConfig {
+        let mut task = self.task();
+        task.collision_terminates = false;
+        Footstep3dConfig {
+            task,
+            options: self.footstep3d.unwrap_or_default(),
+        }
+    }
+
+    /// Builds one environment.
+    pub fn build(&self) -> Result<AnyEnv, EnvError> {
+        self.validate()?;
+        Ok(match self.name {
+            EnvName::Pendulum => AnyEnv::Pendulum(Pendulum::new()),
+            _ => AnyEnv::Footstep(self.build_footstep()?),
+        })
+    }
+
+    /// Builds `n` environments (one per `VecEnv` slot or per scenario).
+    pub fn build_many(&self, n: usize) -> Result<Vec<AnyEnv>, EnvError> {
+        (0..n).map(|_| self.build()).collect()
+    }
+
+    /// Builds one environment of the footstep task; an error for pendulum.
+    pub fn build_footstep(&self) -> Result<FootstepEnv, EnvError> {
+        self.validate()?;
+        match self.name {
+            EnvName::Footstep2d => Ok(FootstepEnv::D2(Footstep2d::new(self.footstep2d_config()))),
+            EnvName::Footstep3d => Ok(FootstepEnv::D3(Box::new(Footstep3d::new(
+                self.footstep3d_config(),
+            )?))),
+            EnvName::Pendulum => Err(EnvError::Config(
+                "env.name = \"pendulum\": this needs an environment of the footstep task (footstep2d or footstep3d)".into(),
+            )),
+        }
+    }
+
+    /// The walking parameters the environment's feet follow: its footstep limits (the scale
+    /// of an action, spec §1) and the walking engine's velocity rule, for controllers that
+    /// command footsteps or velocities (the baseline). Both models use the 2022 Wolfgang
+    /// parameters.
+    pub fn walk_params(&self) -> WalkParams {
+        WalkParams::default()
+    }
+
+    /// What each observation value is, in order.
+    pub fn observation_labels(&self) -> Vec<String> {
+        match self.name {
+            EnvName::Pendulum => PENDULUM_OBSERVATION_LABELS.map(String::from).to_vec(),
+            _ => self.task().observation_labels(),
+        }
+    }
+
+    /// A short name for run directories: `footstep2d`, `footstep2d-obstacles-noise`, ….
+    pub fn slug(&self) -> String {
+        let mut name = self.name.as_str().to_string();
+        if self.obstacles {
+            name += "-obstacles";
+        }
+        if self.noise {
+            name += "-noise";
+        }
+        name
+    }
+
+    /// The environment and its task options in words: `footstep2d with obstacles and noise`.
+    pub fn describe(&self) -> String {
+        let options = match (self.obstacles, self.noise) {
+            (true, true) => " with obstacles and noise",
+            (true, false) => " with obstacles",
+            (false, true) => " with noise",
+            (false, false) => "",
+        };
+        format!("{}{options}", self.name)
+    }
+}
+
+/// An environment of the footstep task, 2D or 3D: what evaluation, rendering and replay use.
+// Environments are built once and live in a `Vec` for a whole run: their size does not matter.
+#[allow(clippy::large_enum_variant)]
+pub enum FootstepEnv {
+    /// The geometric model.
+    D2(Footstep2d),
+    /// The simulated robot.
+    D3(Box<Footstep3d>),
+}
+
+/// Any environment an [`EnvConfig`] builds: what training uses.
+#[allow(clippy::large_enum_variant)]
+pub enum AnyEnv {
+    /// footstep2d or footstep3d.
+    Footstep(FootstepEnv),
+    /// Pendulum-v1.
+    Pendulum(Pendulum),
+}
+
+impl FootstepEnv {
+    fn inner(&self) -> &dyn ScenarioEnv {
+        match self {
+            FootstepEnv::D2(e) => e,
+            FootstepEnv::D3(e) => e.as_ref(),
+        }
+    }
+
+    fn inner_mut(&mut self) -> &mut dyn ScenarioEnv {
+        match self {
+            FootstepEnv::D2(e) => e,
+            FootstepEnv::D3(e) => e.as_mut(),
+        }
+    }
+}
+
+impl Env for FootstepEnv {
+    fn spec(&self) -> &EnvSpec {
+        self.inner().spec()
+    }
+    fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<(), EnvError> {
+        self.inner_mut().reset(seed, obs)
+    }
+    fn step(&mut self, action: &[f32], obs: &mut [f32]) -> Result<Transition, EnvError> {
+        self.inner_mut().step(action, obs)
+    }
+    fn save_state(&self) -> Option<serde_json::Value> {
+        self.inner().save_state()
+    }
+    fn load_state(&mut self, state: serde_json::Value) -> Result<(), EnvError> {
+        self.inner_mut().load_state(state)
+    }
+}
+
+impl ScenarioEnv for FootstepEnv {
+    fn reset_to(&mut self, scenario: Scenario, seed: u64, obs: &mut [f32]) -> Result<(), EnvError> {
+        self.inner_mut().reset_to(scenario, seed, obs)
+    }
+    fn task(&self) -> &FootstepTask {
+        self.inner().task()
+    }
+    fn pose(&self) -> Pose2 {
+        self.inner().pose()
+    }
+    fn feet(&self) -> Feet {
+        self.inner().feet()
+    }
+    fn last_reward_terms(&self) -> RewardTerms {
+        self.inner().last_reward_terms()
+    }
+}
+
+impl Env for AnyEnv {
+    fn spec(&self) -> &EnvSpec {
+        match self {
+            AnyEnv::Footstep(e) => e.spec(),
+            AnyEnv::Pendulum(e) => e.spec(),
+        }
+    }
+    fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<(), EnvError> {
+        match self {
+            AnyEnv::Footstep(e) => e.reset(seed, obs),
+            AnyEnv::Pendulum(e) => e.reset(seed, obs),
+        }
+    }
+    fn step(&mut self, action: &[f32], obs: &mut [f32]) -> Result<Transition, EnvError> {
+        match self {
+            AnyEnv::Footstep(e) => e.step(action, obs),
+            AnyEnv::Pendulum(e) => e.step(action, obs),
+        }
+    }
+    fn save_state(&self) -> Option<serde_json::Value> {
+        match self {
+            AnyEnv::Footstep(e) => e.save_state(),
+            AnyEnv::Pendulum(e) => e.save_state(),
+        }
+    }
+    fn load_state(&mut self, state: serde_json::Value) -> Result<(), EnvError> {
+        match self {
+            AnyEnv::Footstep(e) => e.load_state(state),
+            AnyEnv::Pendulum(e) => e.load_state(state),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_policy_description_of_before_the_typed_config_still_reads() {
+        let old = r#"{"name": "footstep2d", "obstacles": true, "noise": false}"#;
+        let config: EnvConfig = serde_json::from_str(old).unwrap();
+        assert_eq!(
+            config.resolved(),
+            EnvConfig::new(EnvName::Footstep2d, true, false)
+        );
+    }
+
+    #[test]
+    fn unknown_and_misplaced_keys_and_bad_ranges_are_named() {
+        let err = toml::from_str::<EnvConfig>("name = \"footstep3d\"\nfricton = 1.0")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("fricton"), "{err}");
+        let cases = [
+            (
+                "name = \"footstep2d\"\n[footstep3d]\nterminate_on_ball_contact = true",
+                "env.footstep3d",
+            ),
+            (
+                "name = \"footstep3d\"\n[footstep3d.physics]\ndt = 0.5",
+                "dt = 0.5",
+            ),
+            (
+                "name = \"footstep3d\"\n[footstep3d.randomisation]\nfriction = [0.9, 0.1]",
+                "randomisation.friction",
+            ),
+            ("max_steps = 0", "env.max_steps = 0"),
+            ("name = \"pendulum\"\nnoise = true", "pendulum"),
+        ];
+        for (text, named) in cases {
+            let config: EnvConfig = toml::from_str(text).unwrap();
+            let err = config.validate().unwrap_err().to_string();
+            assert!(err.contains(named), "{text}: {err}");
+        }
+    }
+
+    #[test]
+    fn a_resolved_configuration_round_trips_through_toml() {
+        let mut config = EnvConfig::new(EnvName::Footstep3d, true, true);
+        let options = config.footstep3d.as_mut().unwrap();
+        options.physics.ground_friction = 0.8;
+        options.randomisation.extra_mass_kg = Some([0.0, 1.4]);
+        let text = toml::to_string(&config).unwrap();
+        assert_eq!(toml::from_str::<EnvConfig>(&text).unwrap(), config);
+    }
+}

@@ -1,0 +1,111 @@
+//! The options of the simulated robot beyond the task's (`[env.footstep3d]`): how the episode
+//! ends on ball contact, the physics settings, and their per-episode randomisation.
+
+use super::randomisation::DomainRandomisation;
+use crate::api::EnvError;
+use physics::WorldConfig;
+use serde::{Deserialize, Serialize};
+
+/// The 3D environment's own options.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Footstep3dOptions {
+    /// Touching the ball ends the episode as a collision (thesis §6.2.2); off by default.
+    #[serde(default)]
+    pub terminate_on_ball_contact: bool,
+    /// The simulation settings of every episode (before randomisation).
+    #[serde(default)]
+    pub physics: PhysicsOptions,
+    /// Per-episode randomisation of the simulation (thesis §9); all off by default.
+    #[serde(default)]
+    pub randomisation: DomainRandomisation,
+}
+
+impl Footstep3dOptions {
+    /// Checks every option's range; the error names the key.
+    pub fn validate(&self) -> Result<(), EnvError> {
+        self.physics.validate()?;
+        self.randomisation.validate()
+    }
+}
+
+/// The physics settings a user may change (`[env.footstep3d.physics]`); the defaults are
+/// [`WorldConfig::default`]'s.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PhysicsOptions {
+    /// Physics time step [s] (default 0.008, the reference Webots world's).
+    pub dt: f64,
+    /// rapier solver iterations (TGS substeps) per step (default 2).
+    pub solver_iterations: usize,
+    /// rapier PGS iterations per substep (default 4).
+    pub pgs_iterations: usize,
+    /// Ground friction coefficient (default 0.5, the turf).
+    pub ground_friction: f64,
+    /// Mass added to the robot, spread over its links in proportion to their mass [kg]
+    /// (default 0: the URDF's 6.1 kg; the real robot carries about 1.4 kg more).
+    pub extra_mass_kg: f64,
+    /// Factor on the servo gains (default 1).
+    pub servo_gain_scale: f64,
+}
+
+impl Default for PhysicsOptions {
+    fn default() -> Self {
+        let world = WorldConfig::default();
+        PhysicsOptions {
+            dt: world.dt,
+            solver_iterations: world.solver_iterations,
+            pgs_iterations: world.pgs_iterations,
+            ground_friction: world.ground_friction,
+            extra_mass_kg: world.model.extra_mass_kg,
+            servo_gain_scale: 1.0,
+        }
+    }
+}
+
+impl PhysicsOptions {
+    /// Checks every value against its allowed range.
+    pub fn validate(&self) -> Result<(), EnvError> {
+        let reals = [
+            ("dt", self.dt, 1e-4, 0.05),
+            ("ground_friction", self.ground_friction, 0.0, 10.0),
+            ("extra_mass_kg", self.extra_mass_kg, 0.0, 10.0),
+            ("servo_gain_scale", self.servo_gain_scale, 0.01, 10.0),
+        ];
+        for (key, value, low, high) in reals {
+            if !(value.is_finite() && (low..=high).contains(&value)) {
+                return Err(EnvError::Config(format!(
+                    "env.footstep3d.physics.{key} = {value}: must be in [{low}, {high}]"
+                )));
+            }
+        }
+        let counts = [
+            ("solver_iterations", self.solver_iterations),
+            ("pgs_iterations", self.pgs_iterations),
+        ];
+        for (key, value) in counts {
+            if !(1..=64).contains(&value) {
+                return Err(EnvError::Config(format!(
+                    "env.footstep3d.physics.{key} = {value}: must be in 1..=64"
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// The world settings these options give.
+    pub fn world_config(&self) -> WorldConfig {
+        let mut world = WorldConfig {
+            dt: self.dt,
+            solver_iterations: self.solver_iterations,
+            pgs_iterations: self.pgs_iterations,
+            ground_friction: self.ground_friction,
+            ..WorldConfig::default()
+        };
+        world.model.extra_mass_kg = self.extra_mass_kg;
+        if self.servo_gain_scale != 1.0 {
+            world.servo = world.servo.with_gains_scaled(self.servo_gain_scale);
+        }
+        world
+    }
+}

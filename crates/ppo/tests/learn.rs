@@ -1,0 +1,141 @@
+//! `ppo::learn` with its callbacks: what each writes, when evaluations run, and how a run
+//! stops.
+
+use env::{EnvConfig, EnvName};
+use ppo::learn::{Callback, Control, Stop};
+use ppo::{
+    CheckpointCallback, EvalCallback, EvalSchedule, Evaluator, IterationLog, LearnError, PpoConfig,
+    ProgressLog, RunDir, StopFlag, Trainer,
+};
+use std::cell::RefCell;
+use std::time::Duration;
+
+fn small() -> (PpoConfig, EnvConfig) {
+    let config = PpoConfig {
+        n_envs: 2,
+        n_steps: 64,
+        batch_size: 64,
+        n_epochs: 1,
+        ..Default::default()
+    };
+    (config, EnvConfig::new(EnvName::Footstep2d, false, false))
+}
+
+fn trainer(config: &PpoConfig, env: &EnvConfig) -> Trainer<env::AnyEnv> {
+    Trainer::new(config.clone(), env.build_many(config.n_envs).unwrap(), 1).unwrap()
+}
+
+#[test]
+fn a_run_logs_every_iteration_evaluates_on_schedule_and_checkpoints_at_the_end() {
+    let (config, env) = small();
+    let dir = tempfile::tempdir().unwrap();
+    let run = RunDir::new(dir.path());
+    let mut trainer = trainer(&config, &env);
+    let mut progress = ProgressLog::open(&run.progress()).unwrap();
+    let evaluator = Evaluator::new(move || env.build(), 3, 0);
+    let seen = RefCell::new(Vec::new());
+    let mut eval = EvalCallback::new(evaluator, EvalSchedule::Every(256))
+        .save_best(&run.best(), env)
+        .log_to(&run.evaluations())
+        .unwrap()
+        .on_result(|r| {
+            seen.borrow_mut().push((r.index, r.timesteps));
+            Ok(Control::Continue)
+        });
+    // An hour between periodic checkpoints: only the one at the end is written.
+    let mut checkpoint = CheckpointCallback::new(&run.checkpoint(), env, Duration::from_secs(3600));
+    let learned = ppo::learn(
+        &mut trainer,
+        640,
+        &mut [&mut progress, &mut eval, &mut checkpoint],
+    )
+    .unwrap();
+    drop(eval);
+    assert_eq!(learned.stop, Stop::Budget);
+    assert_eq!(trainer.num_timesteps(), 640);
+    // 5 iterations of 128 steps: a row each; evaluations after 256 and 512 steps and at the
+    // end of the budget.
+    let rows = std::fs::read_to_string(run.progress()).unwrap();
+    assert_eq!(rows.lines().count(), 1 + 5, "{rows}");
+    assert_eq!(*seen.borrow(), [(0, 256), (1, 512), (2, 640)]);
+    let evals = std::fs::read_to_string(run.evaluations()).unwrap();
+    assert_eq!(evals.lines().count(), 1 + 3, "{evals}");
+    assert!(run.best().join(ppo::saved::META_FILE).is_file());
+    let (saved, saved_env) = ppo::checkpoint::saved_run(&run.checkpoint()).unwrap();
+    assert_eq!((saved, saved_env), (trainer.config().clone(), env));
+    let resumed = Trainer::resume_run(&run.checkpoint()).unwrap().0;
+    assert_eq!(resumed.num_timesteps(), 640);
+}
+
+/// Stops the run after `after` iterations.
+struct StopAfter {
+    after: u64,
+    ended: Option<Stop>,
+}
+
+impl<E: env::Env> Callback<E> for StopAfter {
+    fn on_iteration(
+        &mut self,
+        _: &Trainer<E>,
+        log: &IterationLog,
+        _: u64,
+    ) -> Result<Control, LearnError> {
+        Ok(if log.iteration >= self.after {
+            Control::Stop
+        } else {
+            Control::Continue
+        })
+    }
+
+    fn on_end(&mut self, _: &Trainer<E>, stop: Stop) -> Result<(), LearnError> {
+        self.ended = Some(stop);
+        Ok(())
+    }
+}
+
+#[test]
+fn a_callback_or_a_raised_flag_stops_the_run_and_every_on_end_runs() {
+    let (config, env) = small();
+    let mut trainer = trainer(&config, &env);
+    let mut stop = StopAfter {
+        after: 2,
+        ended: None,
+    };
+    let learned = ppo::learn(&mut trainer, 100_000, &mut [&mut stop]).unwrap();
+    assert_eq!(
+        (learned.stop, stop.ended),
+        (Stop::Requested, Some(Stop::Requested))
+    );
+    assert_eq!((trainer.num_timesteps(), learned.last.iteration), (256, 2));
+
+    let flag = StopFlag::default();
+    flag.0.store(true, std::sync::atomic::Ordering::SeqCst);
+    let mut raised = flag.clone();
+    let learned = ppo::learn(&mut trainer, 100_000, &mut [&mut raised]).unwrap();
+    assert_eq!(
+        (learned.stop, trainer.num_timesteps()),
+        (Stop::Requested, 384)
+    );
+}
+
+#[test]
+fn evenly_spread_evaluations_report_their_index_and_one_can_stop_the_run() {
+    let (config, env) = small();
+    let mut trainer = trainer(&config, &env);
+    let evaluator = Evaluator::new(move || env.build(), 2, 0);
+    let seen = RefCell::new(Vec::new());
+    let mut eval = EvalCallback::new(evaluator, EvalSchedule::evenly(1024, 4)).on_result(|r| {
+        seen.borrow_mut().push((r.index, r.timesteps));
+        // A pruner's answer after the second report.
+        Ok(if r.index == 1 {
+            Control::Stop
+        } else {
+            Control::Continue
+        })
+    });
+    let learned = ppo::learn(&mut trainer, 1024, &mut [&mut eval]).unwrap();
+    drop(eval);
+    assert_eq!(learned.stop, Stop::Requested);
+    assert_eq!(*seen.borrow(), [(0, 256), (1, 512)]);
+    assert_eq!(trainer.num_timesteps(), 512);
+}
