@@ -3,7 +3,8 @@
 //! and no unsolvability check, so an unsolvable query expands the start's whole region. The
 //! tests hold the fast search in `planner.rs` to exactly this one's paths and expansion counts.
 
-use super::{Algorithm, NEIGHBOURS, PlannerParams};
+use super::grid::NEIGHBOURS;
+use super::{Algorithm, PlannerParams};
 use crate::costmap::{Cell, Costmap, MAX_NON_OBSTACLE};
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
