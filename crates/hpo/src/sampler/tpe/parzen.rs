@@ -75,21 +75,6 @@ impl ParzenEstimator {
         obs_weights: &[f64],
         opts: &ParzenOptions,
     ) -> Self {
-        Self::with_order_hints(observations, space, obs_weights, opts, Vec::new())
-    }
-
-    /// As [`ParzenEstimator::new`], given for some parameters a candidate for the order of
-    /// their observations' centres (`hints[p]`, as a sampler may keep across suggestions).
-    /// A hint is checked, and if it is not that order the centres are sorted, so the result is
-    /// the same either way.
-    pub(crate) fn with_order_hints(
-        observations: &[Vec<f64>],
-        space: &[&Distribution],
-        obs_weights: &[f64],
-        opts: &ParzenOptions,
-        mut hints: Vec<Option<Vec<usize>>>,
-    ) -> Self {
-        hints.resize(space.len(), None);
         let n = obs_weights.len();
         // Without observations only the prior is left, whatever the options say.
         let prior = opts.consider_prior || n == 0;
@@ -106,10 +91,9 @@ impl ParzenEstimator {
         let (kernels, by_centre): (Vec<Kernels>, Vec<Option<ByCentre>>) = space
             .iter()
             .zip(observations)
-            .zip(hints)
-            .map(|((d, obs), hint)| match d.numeric_space() {
+            .map(|(d, obs)| match d.numeric_space() {
                 Some(s) => {
-                    let (kernels, by_centre) = numeric_kernels(s, obs, hint, prior, opts);
+                    let (kernels, by_centre) = numeric_kernels(s, obs, prior, opts);
                     (kernels, Some(by_centre))
                 }
                 None => {
@@ -205,21 +189,6 @@ fn sorted_order(values: &[f64]) -> Vec<usize> {
     keyed.into_iter().map(|(_, i)| i).collect()
 }
 
-/// Whether `order` is what [`sorted_order`] gives for `values`: as long, and strictly
-/// ascending in (value, index), which also makes it a permutation (an index repeated would
-/// repeat its pair).
-fn is_sorted_order(values: &[f64], order: &[usize]) -> bool {
-    order.len() == values.len()
-        && order.iter().all(|&i| i < values.len())
-        && order
-            .windows(2)
-            .all(|w| match values[w[0]].total_cmp(&values[w[1]]) {
-                std::cmp::Ordering::Less => true,
-                std::cmp::Ordering::Equal => w[0] < w[1],
-                std::cmp::Ordering::Greater => false,
-            })
-}
-
 /// A numeric parameter's kernels of observations in the order of their centres (the prior, if
 /// any, not among them), as the one-parameter evaluation walks them.
 #[derive(Debug, Clone, PartialEq)]
@@ -234,12 +203,10 @@ pub(super) struct ByCentre {
     pub(super) log_mass: Vec<f64>,
 }
 
-/// The kernels of a numeric parameter, and the same kernels (but the prior) by centre; `hint`:
-/// perhaps the order of the centres.
+/// The kernels of a numeric parameter, and the same kernels (but the prior) by centre.
 fn numeric_kernels(
     space: NumericSpace,
     obs: &[f64],
-    hint: Option<Vec<usize>>,
     prior: bool,
     opts: &ParzenOptions,
 ) -> (Kernels, ByCentre) {
@@ -247,10 +214,7 @@ fn numeric_kernels(
     let log_mass_of = |m: f64, s: f64| truncnorm::log_gauss_mass((lo - m) / s, (hi - m) / s);
     let mut mu: Vec<f64> = obs.iter().map(|&v| space.transform(v)).collect();
     let n = mu.len();
-    let order = match hint {
-        Some(order) if is_sorted_order(&mu, &order) => order,
-        _ => sorted_order(&mu),
-    };
+    let order = sorted_order(&mu);
     let mut sigma = vec![0.0; n];
     let mut log_mass = vec![0.0; n];
     // Room for the prior, which the one-parameter evaluation appends.
@@ -509,38 +473,8 @@ mod tests {
             .collect()
     }
 
-    /// A hint is taken only if it is exactly the sorted order; a wrong one, a repeated index,
-    /// ties out of index order or a short one are refused, and the estimator comes out the
-    /// same with a good hint, a bad one or none.
-    #[test]
-    fn order_hints_are_checked() {
-        let v = [0.5, 0.1, 0.5, -0.0, 0.0];
-        let good = sorted_order(&v);
-        assert_eq!(good, vec![3, 4, 1, 0, 2]);
-        assert!(is_sorted_order(&v, &good));
-        for bad in [
-            vec![3, 4, 1, 2, 0],
-            vec![4, 3, 1, 0, 2],
-            vec![3, 4, 1, 0, 0],
-            vec![3, 4, 1, 0],
-            vec![3, 4, 1, 0, 7],
-        ] {
-            assert!(!is_sorted_order(&v, &bad), "{bad:?}");
-        }
-        let d = Distribution::Float(FloatDistribution::new("x", -1.0, 1.0, false, None).unwrap());
-        let obs = vec![v.to_vec()];
-        let w = vec![1.0; v.len()];
-        let opts = ParzenOptions::default();
-        let plain = ParzenEstimator::new(&obs, &[&d], &w, &opts);
-        for hint in [good, vec![0, 1, 2, 3, 4]] {
-            let hinted =
-                ParzenEstimator::with_order_hints(&obs, &[&d], &w, &opts, vec![Some(hint)]);
-            assert_eq!(hinted, plain);
-        }
-    }
-
-    /// The fast evaluation (kernels laid out per parameter, far ones left out unseen, its own
-    /// exp and summation order) agrees with the plain one to 1e-12 (relative, absolute below
+    /// The fast evaluation (kernels laid out per parameter, far ones left out unseen, another
+    /// summation order) agrees with the plain one to 1e-12 (relative, absolute below
     /// 1), alone and jointly (all parameters, only stepped ones, none stepped), for small and
     /// large histories, clustered observations, without the prior and without the magic clip
     /// (bandwidths down to 1e-12 of the range), at points drawn from the estimator and across
