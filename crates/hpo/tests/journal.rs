@@ -375,3 +375,68 @@ fn a_stale_lock_is_broken_after_the_grace_period() {
     assert_eq!(s.trials(0).unwrap().len(), 1);
     assert!(!dir.path().join("locked.log.lock").exists());
 }
+
+/// The committed footstep2d search (`docs/hpo/footstep2d-study.log`, 30 trials of `cli hpo`)
+/// replays to the study its best configuration came from, and TPE, multivariate as `cli hpo`
+/// runs it and independent, suggests a next trial from that history inside every distribution.
+#[test]
+fn the_committed_footstep2d_study_replays_and_tpe_continues_it() {
+    use hpo::sampler::Context;
+    use hpo::sampler::tpe::TpeOptions;
+    use hpo::{FrozenTrial, ParamValue, Sampler};
+
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("study.log");
+    let committed =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../docs/hpo/footstep2d-study.log");
+    std::fs::copy(&committed, &path).unwrap();
+    let study = Study::builder()
+        .name("footstep2d-s3")
+        .direction(Direction::Maximize)
+        .storage(JournalStorage::open(&path).unwrap())
+        .sampler(RandomSampler::new(1))
+        .load_if_exists(true)
+        .build()
+        .unwrap();
+    let trials = study.trials().unwrap();
+    let count = |s: TrialState| trials.iter().filter(|t| t.state == s).count();
+    assert_eq!(trials.len(), 30);
+    assert_eq!(
+        (count(TrialState::Complete), count(TrialState::Pruned)),
+        (24, 6)
+    );
+    let best = study.best_trial().unwrap().unwrap();
+    // docs/hpo/footstep2d-best.toml
+    assert_eq!(best.number, 22);
+    assert_eq!(
+        best.param("learning_rate"),
+        Some(ParamValue::Float(0.0011703980978303218))
+    );
+
+    let space = trials[0].distributions.clone();
+    assert_eq!(space.len(), 12);
+    let mut history = trials.clone();
+    let me = FrozenTrial::new(30, 30, TrialState::Running);
+    history.push(Arc::new(me.clone()));
+    let ctx = Context {
+        direction: Direction::Maximize,
+        trials: &history,
+    };
+    for multivariate in [true, false] {
+        let tpe = TpeSampler::new(TpeOptions {
+            multivariate,
+            seed: Some(3),
+            ..TpeOptions::default()
+        });
+        let relative_space = tpe.infer_relative_search_space(&ctx, &me);
+        let relative = tpe.sample_relative(&ctx, &me, &relative_space).unwrap();
+        assert_eq!(relative.len(), if multivariate { 12 } else { 0 });
+        for (name, d) in &space {
+            let v = match relative.get(name) {
+                Some(&v) => v,
+                None => tpe.sample_independent(&ctx, &me, name, d).unwrap(),
+            };
+            assert!(d.contains(v), "{name} = {v} outside {d:?}");
+        }
+    }
+}
