@@ -245,12 +245,12 @@ fn a_tiny_search_writes_a_configuration_train_accepts() {
     assert!(out.contains("configuration written to"), "{out}");
     let journal_lines = std::fs::read_to_string(&journal).unwrap();
     assert!(journal_lines.lines().count() > 4, "{journal_lines}");
-    let footstep2d = cli::config::EnvChoice::default();
-    let (config, _) = cli::config::resolve(footstep2d, Some(&best)).unwrap();
+    let footstep2d = ppo::defaults::EnvChoice::default();
+    let (config, _) = ppo::defaults::resolve(footstep2d, Some(&best)).unwrap();
     config.validate().unwrap();
     assert!(config.batch_size <= config.rollout_size());
     assert!(config.batch_size >= 64, "{}", config.batch_size);
     // The search's budget is not a training length: the best file keeps the default.
-    let (default, _) = cli::config::resolve(footstep2d, None).unwrap();
+    let (default, _) = ppo::defaults::resolve(footstep2d, None).unwrap();
     assert_eq!(config.n_timesteps, default.n_timesteps);
 }

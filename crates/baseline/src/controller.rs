@@ -5,7 +5,7 @@
 //! it builds the costmaps once (the obstacles do not move), then every environment step:
 //! chooses the target of the approach strategy (§4.4), replans the global path from the pose
 //! estimate, asks the carrot planner for a velocity (§4.3) and turns the velocity into the two
-//! single steps with the walking engine's velocity rule (SPEC §7): the left foot's step, then the
+//! single steps with the walking engine's velocity rule (spec §7): the left foot's step, then the
 //! right foot's, each normalised by the step limits to the action in [−1, 1]. Episodes are
 //! planned in parallel; each depends only on its own percepts, so results are deterministic.
 

@@ -1,4 +1,4 @@
-//! The classical navigation baseline (thesis §4, SPEC §7): the Bit-Bots' navigation2 setup of
+//! The classical navigation baseline (thesis §4, spec §7): the Bit-Bots' navigation2 setup of
 //! 2022 rebuilt natively, the yardstick the learned footstep policy is measured against.
 //!
 //! - [`costmap`]: the grid with its obstacle and inflation layers (§4.1), from a scenario's

@@ -5,7 +5,6 @@
 //! run commands in-process. Each subcommand lives in its own module under [`commands`].
 
 pub mod commands;
-pub mod config;
 pub mod plot;
 
 use clap::{Parser, Subcommand};

@@ -1,4 +1,4 @@
-//! Native, Optuna-like hyperparameter search (SPEC §6, thesis §5.6: the thesis tuned PPO with
+//! Native, Optuna-like hyperparameter search (spec §6, thesis §5.6: the thesis tuned PPO with
 //! Optuna's TPE); it knows nothing of what it tunes.
 //!
 //! A [`Study`] optimises one objective. It hands the objective [`Trial`]s, which *suggest*

@@ -14,15 +14,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let steps: u64 = args.next().map_or(Ok(200_000), |s| s.parse())?;
     let run = RunDir::new(args.next().unwrap_or_else(|| "runs/example".into()));
 
-    // The environment as a value, and the thesis' hyperparameters for it (spec §5).
+    // The environment as a value, and the tuned hyperparameters for it (`cli train`'s).
     let env = EnvConfig::new(EnvName::Footstep2d, false, false);
     let config = PpoConfig {
-        n_envs: 8,
-        n_steps: 512,
-        batch_size: 512,
-        gamma: 0.95,
-        net_arch: vec![256, 256],
-        ..PpoConfig::default()
+        n_timesteps: steps,
+        ..ppo::defaults::tuned(&env)
     };
     let mut trainer = Trainer::new(config.clone(), env.build_many(config.n_envs)?, 0)?;
 

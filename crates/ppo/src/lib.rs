@@ -10,6 +10,8 @@
 //! - [`saved`]: policy directories (weights + description) and the deterministic controller.
 //! - [`checkpoint`]: whole-directory checkpoints a killed run resumes from.
 //! - [`export`]: the deterministic actor as safetensors + JSON for robot-side programs.
+//! - [`defaults`]: the tuned hyperparameters per environment and training files with an
+//!   `[env]` table.
 //! - [`search`]: rl-zoo's PPO search space as a table, and a trial's configuration from it.
 //! - [`grad_clip`]: global gradient-norm clipping; [`init`]: orthogonal initialisation.
 //! - [`bench`]: a timed training run and its evaluation (`cli bench train`).
@@ -19,6 +21,7 @@ pub mod buffer;
 pub mod callbacks;
 pub mod checkpoint;
 pub mod config;
+pub mod defaults;
 pub mod distribution;
 pub mod export;
 pub mod grad_clip;

@@ -13,7 +13,7 @@
 //! trunk phase and swing) → `Walking` … → `StopStep` (the flying foot steps back to its
 //! resting pose) → `StopMovement` (the trunk returns to the standing pose) → `Idle`.
 //!
-//! Commands: footstep mode takes a queue of footsteps (SPEC §1: the offset from the flying
+//! Commands: footstep mode takes a queue of footsteps (spec §1: the offset from the flying
 //! foot's resting pose in the support foot's frame), velocity mode turns a velocity into one
 //! footstep per step ([`crate::velocity`]). A step is planned lazily, when the first update
 //! after the previous step's end arrives, so a caller that stops exactly at a step's end (see
@@ -193,7 +193,7 @@ impl WalkEngine {
         &self.params
     }
 
-    /// The footstep model in use (`d_s` and the separation clamp of SPEC §1).
+    /// The footstep model in use (`d_s` and the separation clamp of spec §1).
     pub fn geometry(&self) -> &FootstepGeometry {
         &self.geometry
     }
@@ -224,7 +224,7 @@ impl WalkEngine {
     }
 
     /// Both feet in the world frame where the current step leaves them: the support foot
-    /// and the flying foot's target (the 2D footprints of SPEC §1).
+    /// and the flying foot's target (the 2D footprints of spec §1).
     pub fn planned_feet(&self) -> Feet {
         let flying = self.support_in_world.compose(&self.next);
         let mut feet = Feet {
@@ -247,7 +247,7 @@ impl WalkEngine {
         }
     }
 
-    /// Footstep mode: queues a footstep for `foot` (SPEC §1: an offset from its resting pose
+    /// Footstep mode: queues a footstep for `foot` (spec §1: an offset from its resting pose
     /// in the support foot's frame). Feet must alternate; a standing robot starts walking
     /// with the first queued foot. When the queue runs dry the robot stops.
     pub fn push_footstep(&mut self, foot: Foot, step: Footstep) -> Result<(), EngineError> {
@@ -378,7 +378,7 @@ impl WalkEngine {
         }
         let first = match self.mode {
             Mode::Footsteps => self.queue.front().map_or(Foot::Left, |(f, _)| *f),
-            // SPEC §1: the left foot steps first.
+            // spec §1: the left foot steps first.
             Mode::Velocity(_) => Foot::Left,
         };
         // The start movement's support is the foot that steps first.

@@ -1,4 +1,4 @@
-//! The footstep model (SPEC §1; thesis §5.1, §5.4 and Fig. 5.6).
+//! The footstep model (spec §1; thesis §5.1, §5.4 and Fig. 5.6).
 //!
 //! A footstep is an offset (x, y, θ) of the flying foot from its *resting pose*, expressed in
 //! the support foot's frame. The resting pose sits beside the support foot at the standing foot
@@ -103,7 +103,7 @@ impl Feet {
         }
     }
 
-    /// The robot's navigation pose in 2D: the mean of the two foot poses (SPEC §1).
+    /// The robot's navigation pose in 2D: the mean of the two foot poses (spec §1).
     pub fn navigation_pose(&self) -> Pose2 {
         Pose2::mean(&self.left, &self.right)
     }
@@ -125,7 +125,7 @@ impl FootstepGeometry {
     /// `foot_distance` of the 2022 Wolfgang simulator walking parameters [m].
     pub const DEFAULT_FOOT_DISTANCE: f64 = 0.1799;
     /// Smallest lateral distance between the feet that keeps the soles apart:
-    /// the sole width 0.106 m plus a margin (SPEC §1) [m].
+    /// the sole width 0.106 m plus a margin (spec §1) [m].
     pub const MIN_FOOT_SEPARATION: f64 = 0.12;
 
     /// The flying foot's resting pose: beside the support foot at `d_s` (Fig. 5.6).
@@ -162,7 +162,7 @@ impl FootstepGeometry {
         next
     }
 
-    /// One environment step (SPEC §1): the left foot takes `action[0..3]`, then the right foot
+    /// One environment step (spec §1): the left foot takes `action[0..3]`, then the right foot
     /// takes `action[3..6]`, each component already clipped to [−1, 1].
     pub fn double_step(&self, feet: &Feet, action: &[f64; 6]) -> Feet {
         let first = self.scale([action[0], action[1], action[2]]);

@@ -1,7 +1,7 @@
 //! Walking geometry for the Wolfgang-OP: planar poses, footsteps and the walking engine.
 //!
 //! - [`pose`]: [`Pose2`], the planar pose with composition and the circular mean, and [`wrap_angle`].
-//! - [`footstep`]: the footstep model of SPEC §1 (thesis §5.1, §5.4, Fig. 5.6): which foot flies,
+//! - [`footstep`]: the footstep model of spec §1 (thesis §5.1, §5.4, Fig. 5.6): which foot flies,
 //!   its resting pose beside the support foot, how a scaled action places it, and the double step
 //!   that one environment step performs.
 //! - [`spline`]: C² piecewise quintic splines through knots with position, velocity and

@@ -32,7 +32,7 @@ pub struct WalkParams {
     pub freq: f64,
     /// Fraction of each single step spent with both feet on the ground, in [0, 1).
     pub double_support_ratio: f64,
-    /// Lateral distance between the feet at rest, `d_s` (SPEC §1).
+    /// Lateral distance between the feet at rest, `d_s` (spec §1).
     pub foot_distance: f64,
     /// Height of the flying foot's apex above the ground.
     pub foot_rise: f64,
@@ -88,13 +88,13 @@ pub struct WalkParams {
     pub yaw_speed_multiplier: f64,
     /// Velocity mode: the largest single step in each component (thesis §5.4).
     pub step_limits: StepLimits,
-    /// The flying foot never lands laterally closer than this to the support foot (SPEC §1).
+    /// The flying foot never lands laterally closer than this to the support foot (spec §1).
     pub min_foot_separation: f64,
 }
 
 impl Default for WalkParams {
     /// The 2022 Wolfgang-OP simulator set (`walking_wolfgang_simulator.yaml`), with
-    /// `foot_distance` rounded to SPEC §1's 0.1799 (the file has 0.179900277671633) so that
+    /// `foot_distance` rounded to spec §1's 0.1799 (the file has 0.179900277671633) so that
     /// the 2D and 3D environments share one footstep model.
     fn default() -> Self {
         WalkParams {

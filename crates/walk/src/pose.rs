@@ -51,7 +51,7 @@ impl Pose2 {
     }
 
     /// `self ∘ local`: the pose `local`, given in this pose's frame, expressed in this pose's
-    /// parent frame (SPEC §1).
+    /// parent frame (spec §1).
     pub fn compose(&self, local: &Pose2) -> Pose2 {
         let (s, c) = self.theta.sin_cos();
         Pose2 {

@@ -102,7 +102,7 @@ fn flying_foot_lands_exactly_on_the_commanded_footstep() {
     let geometry = *e.geometry();
     for (foot, step) in steps {
         let out = run_until_landed(&mut e, foot);
-        // Relative to the support foot: exactly the SPEC §1 placement, flat on the ground.
+        // Relative to the support foot: exactly the spec §1 placement, flat on the ground.
         let want = geometry.place(&Pose2::IDENTITY, foot, &step);
         assert_pose_eq(&flat(&out.support_to_flying), &want, 1e-12, "landing");
     }

@@ -120,7 +120,7 @@ fn bench_train(args: &TrainArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         "| backend | steps | wall s | steps/s | rollout s | update s | steps to {LEARNED_SUCCESS} training success | s to it | eval success | eval time [s] |"
     )?;
     writeln!(out, "|---|---|---|---|---|---|---|---|---|---|")?;
-    let choice = crate::config::EnvChoice {
+    let choice = ppo::defaults::EnvChoice {
         name: Some(super::EnvName::Footstep2d),
         obstacles: args.task.obstacles,
         noise: args.task.noise,
@@ -131,7 +131,7 @@ fn bench_train(args: &TrainArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         args.task.obstacles,
     );
     for &backend in &args.backends {
-        let (mut config, env) = crate::config::resolve(choice, None)?;
+        let (mut config, env) = ppo::defaults::resolve(choice, None).map_err(anyhow::Error::msg)?;
         config.backend = backend;
         let r = ppo::bench::training(config, &env, args.steps, args.seed, LEARNED_SUCCESS, &set)?;
         let (to_steps, to_secs) = r.learned.map_or(("never".into(), "–".into()), |(s, t)| {

@@ -3,11 +3,11 @@
 //! settings those of spec §6.
 
 use super::EnvName;
-use crate::config::{self, EnvChoice};
 use anyhow::{Context, bail};
 use env::EnvConfig;
 use hpo::{Direction, MedianPruner, Study, TpeOptions, TpeSampler, Trial, TrialError, TrialState};
 use indicatif::{ProgressBar, ProgressStyle};
+use ppo::defaults::{self, EnvChoice};
 use ppo::{
     Control, EvalCallback, EvalSchedule, Evaluator, LearnError, PpoConfig, TrainError, Trainer,
 };
@@ -157,7 +157,7 @@ fn trial(
 /// Runs the search and writes the best configuration.
 pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
     let min_batch_pow = args.checked()?;
-    let (mut base, env) = config::resolve(args.env(), None)?;
+    let (mut base, env) = defaults::resolve(args.env(), None).map_err(anyhow::Error::msg)?;
     base.n_timesteps = args.budget;
     let study = args.study()?;
     let bar = ProgressBar::new(args.trials as u64);
@@ -198,8 +198,8 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
         .context("the best trial's configuration attribute")?
         .context("the best trial has no configuration attribute")?;
     // The budget was the search's, not a training length: keep the environment's.
-    best_config.n_timesteps = config::resolve(args.env(), None)?.0.n_timesteps;
-    env::files::write_atomic(&args.out, config::to_toml(&best_config, None).as_bytes())
+    best_config.n_timesteps = defaults::tuned(&env).n_timesteps;
+    env::files::write_atomic(&args.out, defaults::to_toml(&best_config, None).as_bytes())
         .with_context(|| format!("cannot write {}", args.out.display()))?;
     writeln!(
         out,

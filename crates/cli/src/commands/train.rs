@@ -6,12 +6,12 @@
 //! `learning-curve.png` (return and success rate over steps, redrawn when training stops).
 
 use super::EnvName;
-use crate::config::{self, EnvChoice};
 use crate::plot::learning::{RunCurves, draw_learning_curves};
 use anyhow::{Context, anyhow, bail};
 use env::{AnyEnv, EnvConfig};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use ppo::checkpoint::saved_run;
+use ppo::defaults::{self, EnvChoice};
 use ppo::learn::{Callback, Control, LearnError, Stop};
 use ppo::saved::save_policy;
 use ppo::{
@@ -43,7 +43,7 @@ pub struct Args {
     /// Hyperparameters as TOML with stable-baselines3 / rl-zoo keys (learning_rate, n_steps,
     /// batch_size, n_epochs, gamma, gae_lambda, clip_range, ent_coef, vf_coef, max_grad_norm,
     /// target_kl, n_envs, normalize, net_arch, activation_fn, distribution, …); keys left out
-    /// keep the environment's tuned defaults (`crates/cli/configs/`). An `[env]` table sets
+    /// keep the environment's tuned defaults (`crates/ppo/configs/`). An `[env]` table sets
     /// the environment and every option it has (name, obstacles, noise, max_steps, and
     /// `[env.footstep3d]` ball contact, `physics` and `randomisation`; see `docs/usage.md`).
     #[arg(long)]
@@ -168,7 +168,8 @@ fn start(args: &Args) -> anyhow::Result<(Trainer<AnyEnv>, EnvConfig, RunDir)> {
         obstacles: args.task.obstacles,
         noise: args.task.noise,
     };
-    let (mut config, env) = config::resolve(choice, args.config.as_deref())?;
+    let (mut config, env) =
+        defaults::resolve(choice, args.config.as_deref()).map_err(anyhow::Error::msg)?;
     let run = match &args.out {
         Some(dir) => RunDir::new(dir),
         None => RunDir::first_free(&env.slug()),
@@ -213,7 +214,7 @@ fn start(args: &Args) -> anyhow::Result<(Trainer<AnyEnv>, EnvConfig, RunDir)> {
         .with_context(|| format!("cannot create {}", run.root.display()))?;
     env::files::write_atomic(
         &run.config(),
-        config::to_toml(trainer.config(), Some(&env)).as_bytes(),
+        defaults::to_toml(trainer.config(), Some(&env)).as_bytes(),
     )
     .with_context(|| format!("cannot write {}", run.config().display()))?;
     Ok((trainer, env, run))
