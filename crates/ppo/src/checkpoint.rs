@@ -125,6 +125,7 @@ impl<E: Env> Trainer<E> {
     pub fn resume(dir: &Path, envs: Vec<E>) -> Result<Self, CheckpointError> {
         let (dir, state) = read_state(dir)?;
         let dir = dir.as_path();
+        state.config.validate().map_err(TrainError::from)?;
         let device = state.config.backend.device().autodiff();
         let (policy, meta) = load_policy(dir, &device)?;
         let spec = envs
@@ -199,6 +200,7 @@ impl<E: Env> Trainer<E> {
         seed: u64,
         dir: &Path,
     ) -> Result<Self, CheckpointError> {
+        config.validate().map_err(TrainError::from)?;
         let (model, meta) = load_policy(dir, &config.backend.device())?;
         let spec = envs
             .first()

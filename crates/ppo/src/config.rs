@@ -69,17 +69,26 @@ impl<'de> Deserialize<'de> for Schedule {
 pub enum Backend {
     /// burn's pure-Rust SIMD backend (the faster one here).
     Flex,
-    /// burn's ndarray backend.
+    /// burn's ndarray backend (only in builds with the `ndarray` feature).
     Ndarray,
 }
 
 impl Backend {
-    /// The device for inference.
+    /// Whether this build has the backend (ndarray needs the `ndarray` feature).
+    pub fn available(self) -> bool {
+        self == Backend::Flex || cfg!(feature = "ndarray")
+    }
+
+    /// The device for inference. A backend this build does not have is refused by
+    /// [`PpoConfig::validate`]; asking for its device anyway panics.
     #[allow(deprecated)] // burn 0.22 deprecates ndarray in favour of flex; we keep it selectable
     pub fn device(self) -> burn::tensor::Device {
         match self {
             Backend::Flex => burn::tensor::Device::flex(),
+            #[cfg(feature = "ndarray")]
             Backend::Ndarray => burn::tensor::Device::ndarray(),
+            #[cfg(not(feature = "ndarray"))]
+            Backend::Ndarray => panic!("this build has no ndarray backend (feature `ndarray`)"),
         }
     }
 }
@@ -184,6 +193,13 @@ impl PpoConfig {
                 rule: rule.to_string(),
             })
         };
+        if !self.backend.available() {
+            return err(
+                "backend",
+                &"ndarray",
+                "needs a build with the ndarray feature (e.g. `cargo run -p cli --features ndarray -- train`); flex is the default",
+            );
+        }
         let positive = |s: &Schedule| s.initial() > 0.0 && s.initial().is_finite();
         if !positive(&self.learning_rate) {
             return err(
@@ -350,5 +366,22 @@ mod tests {
             .key,
             "target_kl"
         );
+    }
+
+    #[test]
+    fn a_backend_the_build_lacks_is_refused_by_name() {
+        let config = PpoConfig {
+            backend: Backend::Ndarray,
+            ..PpoConfig::default()
+        };
+        if cfg!(feature = "ndarray") {
+            config.validate().unwrap();
+        } else {
+            let err = config.validate().unwrap_err().to_string();
+            assert!(
+                err.contains("backend") && err.contains("ndarray feature"),
+                "{err}"
+            );
+        }
     }
 }

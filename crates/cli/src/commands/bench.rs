@@ -95,13 +95,9 @@ pub struct TrainArgs {
     /// Environment steps per measurement.
     #[arg(long, default_value_t = 1_000_000)]
     pub steps: u64,
-    /// Tensor backends to measure, one training each.
-    #[arg(
-        long,
-        value_enum,
-        value_delimiter = ',',
-        default_value = "flex,ndarray"
-    )]
+    /// Tensor backends to measure, one training each (ndarray needs a build with the
+    /// `ndarray` feature).
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "flex")]
     pub backends: Vec<ppo::config::Backend>,
     /// Seed of the trainings.
     #[arg(long, default_value_t = 0)]
