@@ -129,3 +129,51 @@ fn bad_scenario_files_actions_and_arguments_are_refused_clearly() {
     );
     assert!(!ok && err.contains("invalid value 'footstep9d'"), "{err}");
 }
+
+#[test]
+fn a_far_goal_and_an_empty_set_are_refused_and_a_far_but_bounded_goal_runs_in_bounded_memory() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let set = |name: &str, scenarios: &str| {
+        let text = format!(
+            r#"{{"format": "footstep-rl scenarios", "version": 1, "scenarios": [{scenarios}]}}"#
+        );
+        std::fs::write(d.join(name), text).unwrap();
+    };
+    set("far.json", r#"{"goal": {"x": 1e9, "y": 0, "theta": 0}}"#);
+    set("empty.json", "");
+    set("edge.json", r#"{"goal": {"x": 64, "y": 64, "theta": 0}}"#);
+    for (file, expect) in [
+        (
+            "far.json",
+            "far.json: scenario 0, field goal.x: 1000000000 m is beyond the 64 m",
+        ),
+        (
+            "empty.json",
+            "empty.json: field scenarios: the set has no scenarios",
+        ),
+    ] {
+        let args = ["eval", "--controller", "baseline", "--scenarios", file];
+        assert_refused(d, &args, expect);
+    }
+    // The farthest goal a set may hold, driven by the baseline for the full 100 s, under an
+    // address-space limit of 1 GiB: it times out instead of growing its buffers.
+    let out = Command::new("sh")
+        .arg("-c")
+        .arg(format!(
+            "ulimit -v 1048576 && exec {} eval --controller baseline --scenarios edge.json",
+            env!("CARGO_BIN_EXE_cli")
+        ))
+        .current_dir(d)
+        .output()
+        .unwrap();
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert!(out.status.success(), "{stdout}\n{stderr}");
+    assert!(
+        stdout.contains("| 1 | 0.000 | 1.000 |"),
+        "one episode, timed out: {stdout}"
+    );
+}

@@ -23,6 +23,15 @@ pub const OBSTACLE_OFFSET_SIGMA: f64 = 0.5;
 /// Range of robot obstacle radii [m] (thesis §5.1).
 pub const OBSTACLE_RADIUS_RANGE: (f64, f64) = (0.1, 0.3);
 
+/// How far from the start (per axis) a scenario's goal, obstacles and ball may lie [m]: farther
+/// than an evaluation episode of 100 s can walk (196 double steps of at most 2 × 0.156 m, 61 m).
+/// Loading refuses more, so no scenario file can make a planner's buffers grow without bound.
+pub const MAX_COORDINATE: f64 = 64.0;
+/// The largest radius of a robot obstacle or the ball a scenario may have [m].
+pub const MAX_RADIUS: f64 = 5.0;
+/// The most robot obstacles a scenario may have (a generated one has 6).
+pub const MAX_OBSTACLES: usize = 64;
+
 /// A circular (cylindrical) obstacle in the ground plane.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -138,6 +147,24 @@ impl Scenario {
             if !v.is_finite() {
                 return problem(name.into(), format!("{v} is not a finite number"));
             }
+            if name != "goal.theta" && v.abs() > MAX_COORDINATE {
+                return problem(
+                    name.into(),
+                    format!(
+                        "{v} m is beyond the {MAX_COORDINATE} m a scenario may reach from the start \
+                         (a 100 s episode walks at most 61 m)"
+                    ),
+                );
+            }
+        }
+        if self.obstacles.len() > MAX_OBSTACLES {
+            return problem(
+                "obstacles".into(),
+                format!(
+                    "{} obstacles: a scenario may have at most {MAX_OBSTACLES}",
+                    self.obstacles.len()
+                ),
+            );
         }
         let named = self
             .obstacles
@@ -154,11 +181,19 @@ impl Scenario {
                     );
                 }
             }
-            if c.radius <= 0.0 {
+            if c.radius <= 0.0 || c.radius > MAX_RADIUS {
                 return problem(
                     format!("{name}.radius"),
-                    format!("{} must be > 0", c.radius),
+                    format!("{} must be in (0, {MAX_RADIUS}] m", c.radius),
                 );
+            }
+            for (part, v) in [("x", c.x), ("y", c.y)] {
+                if v.abs() > MAX_COORDINATE {
+                    return problem(
+                        format!("{name}.{part}"),
+                        format!("{v} m is beyond the {MAX_COORDINATE} m a scenario may reach"),
+                    );
+                }
             }
             for (site, p) in [("start", Self::START), ("goal", self.goal)] {
                 let gap = c.surface_distance(p.x, p.y);

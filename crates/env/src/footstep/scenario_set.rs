@@ -166,6 +166,12 @@ impl ScenarioSet {
                 ),
             ));
         }
+        if items.is_empty() {
+            return Err(malformed(
+                "field scenarios: ".into(),
+                "the set has no scenarios (an evaluation needs at least one)".into(),
+            ));
+        }
         for (index, item) in items.into_iter().enumerate() {
             let mut scenario: Scenario = serde_path_to_error::deserialize(item).map_err(|e| {
                 malformed(
@@ -292,5 +298,55 @@ mod tests {
                 .to_string()
                 .contains("expected a JSON object")
         );
+    }
+
+    #[test]
+    fn far_goals_big_or_many_obstacles_and_empty_sets_are_refused_by_name() {
+        let set = |scenarios: &str| {
+            format!(
+                r#"{{"format": "footstep-rl scenarios", "version": 1, "scenarios": [{scenarios}]}}"#
+            )
+        };
+        let cases = [
+            (
+                set(r#"{"goal": {"x": 1e9, "y": 0, "theta": 0}}"#),
+                "scenario 0, field goal.x: 1000000000 m is beyond",
+            ),
+            (
+                set(r#"{"goal": {"x": 1, "y": -1e308, "theta": 0}}"#),
+                "field goal.y",
+            ),
+            (
+                set(
+                    r#"{"goal": {"x": 1, "y": 0, "theta": 0}, "obstacles": [{"x": 3, "y": 80, "radius": 0.2}]}"#,
+                ),
+                "field obstacles[0].y",
+            ),
+            (
+                set(
+                    r#"{"goal": {"x": 1, "y": 0, "theta": 0}, "ball": {"x": 9, "y": 9, "radius": 50}}"#,
+                ),
+                "field ball.radius: 50 must be in (0, 5] m",
+            ),
+            (set(""), "field scenarios: the set has no scenarios"),
+        ];
+        for (text, named) in &cases {
+            let msg = parse(text).unwrap_err().to_string();
+            assert!(msg.contains(named), "{msg}");
+        }
+        let many: Vec<String> = (0..65)
+            .map(|i| format!(r#"{{"x": {}, "y": 5, "radius": 0.1}}"#, f64::from(i) * 0.3))
+            .collect();
+        let text = set(&format!(
+            r#"{{"goal": {{"x": 1, "y": 0, "theta": 0}}, "obstacles": [{}]}}"#,
+            many.join(",")
+        ));
+        let msg = parse(&text).unwrap_err().to_string();
+        assert!(
+            msg.contains("65 obstacles: a scenario may have at most 64"),
+            "{msg}"
+        );
+        // At the bound a goal still loads.
+        parse(&set(r#"{"goal": {"x": 64, "y": -64, "theta": 0}}"#)).unwrap();
     }
 }
