@@ -69,21 +69,6 @@ impl std::fmt::Display for EnvName {
     }
 }
 
-impl std::str::FromStr for EnvName {
-    type Err = EnvError;
-
-    fn from_str(s: &str) -> Result<Self, EnvError> {
-        [EnvName::Footstep2d, EnvName::Footstep3d, EnvName::Pendulum]
-            .into_iter()
-            .find(|e| e.as_str() == s)
-            .ok_or_else(|| {
-                EnvError::Config(format!(
-                    "env.name = {s:?}: must be footstep2d, footstep3d or pendulum"
-                ))
-            })
-    }
-}
-
 fn training_max_steps() -> u32 {
     TRAINING_MAX_STEPS
 }

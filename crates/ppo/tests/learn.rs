@@ -139,3 +139,20 @@ fn evenly_spread_evaluations_report_their_index_and_one_can_stop_the_run() {
     assert_eq!(*seen.borrow(), [(0, 256), (1, 512)]);
     assert_eq!(trainer.num_timesteps(), 512);
 }
+
+#[test]
+fn a_success_target_stops_the_run_once_the_training_episodes_reach_it() {
+    let (config, env) = small();
+    let mut trainer = trainer(&config, &env);
+    // Any finished episode counts: no episode of 100 steps ends in the first 64-step
+    // rollout, so the target is met after the second.
+    let mut target = ppo::SuccessTarget {
+        target: 0.0,
+        stop: true,
+        reached: None,
+    };
+    let learned = ppo::learn(&mut trainer, 100_000, &mut [&mut target]).unwrap();
+    assert_eq!(learned.stop, Stop::Requested);
+    assert_eq!(target.reached.map(|r| r.0), Some(256));
+    assert_eq!(trainer.num_timesteps(), 256);
+}

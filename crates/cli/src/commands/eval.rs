@@ -7,7 +7,7 @@ use baseline::{BaselineController, BaselineParams, Preset};
 use env::evaluation::{Controller, Summary, run_set, write_episodes_csv};
 use env::footstep::task::EVALUATION_MAX_STEPS;
 use env::{EnvConfig, ScenarioSet};
-pub use ppo::saved::load_footstep_policy;
+use ppo::saved::load_footstep_policy;
 use std::io::Write;
 use std::path::PathBuf;
 
