@@ -148,11 +148,8 @@ fn check_export(dir: &Path, env: &str, extra: &[&str], config: &str) {
     assert!(said.contains("exported"), "{said}");
 
     let exported = Exported::load(&export);
-    let (policy, meta) = ppo::saved::DeterministicPolicy::load(
-        &run.join("final"),
-        ppo::config::Backend::Flex.device(),
-    )
-    .unwrap();
+    let (policy, meta) =
+        ppo::saved::Policy::load(&run.join("final"), &ppo::config::Backend::Flex.device()).unwrap();
     let dim = meta.spec.obs_dim;
     assert_eq!(exported.json["observation"]["dim"], dim);
     assert_eq!(

@@ -11,7 +11,7 @@ use clap::Parser;
 use env::evaluation::{Summary, run_scenarios, run_seeded};
 use env::footstep::task::EVALUATION_MAX_STEPS;
 use env::{Footstep2d, Footstep2dConfig, Pendulum, ScenarioSet};
-use ppo::saved::DeterministicPolicy;
+use ppo::saved::Policy;
 use std::path::Path;
 use std::time::Instant;
 
@@ -33,12 +33,12 @@ fn train(args: &[&str], run: &Path) {
 
 /// The run's best evaluated policy (kept by the periodic evaluation, like stable-baselines3's
 /// `EvalCallback`).
-fn policy(run: &Path) -> DeterministicPolicy {
+fn policy(run: &Path) -> Policy {
     load(&run.join("best"))
 }
 
-fn load(policy_dir: &Path) -> DeterministicPolicy {
-    DeterministicPolicy::load(policy_dir, ppo::config::Backend::Flex.device())
+fn load(policy_dir: &Path) -> Policy {
+    Policy::load(policy_dir, &ppo::config::Backend::Flex.device())
         .unwrap()
         .0
 }

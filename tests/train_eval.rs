@@ -167,7 +167,7 @@ fn train_writes_a_run_that_eval_and_resume_accept() {
     // On observations where the parent's deterministic actions vary, the child's equal them.
     let actions = |policy: &std::path::Path| -> Vec<f32> {
         let device = ppo::config::Backend::Flex.device();
-        let (policy, _) = ppo::saved::DeterministicPolicy::load(policy, device).unwrap();
+        let (policy, _) = ppo::saved::Policy::load(policy, &device).unwrap();
         let obs: Vec<f32> = (0..32 * 17)
             .map(|i| ((i * 37 % 101) as f32 / 50.0) - 1.0)
             .collect();

@@ -5,7 +5,7 @@
 use env::evaluation::{Summary, run_set};
 use env::footstep::task::EVALUATION_MAX_STEPS;
 use env::{EnvConfig, EnvName, ScenarioSet};
-use ppo::saved::{DeterministicPolicy, save_policy};
+use ppo::saved::Policy;
 use ppo::{CheckpointCallback, EvalCallback, EvalSchedule, Evaluator, PpoConfig, RunDir, Trainer};
 use std::time::Duration;
 
@@ -35,15 +35,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         });
     let mut checkpoint = CheckpointCallback::new(&run.checkpoint(), env, Duration::from_secs(30));
     ppo::learn(&mut trainer, steps, &mut [&mut eval, &mut checkpoint])?;
-    save_policy(
-        &run.final_policy(),
-        trainer.policy(),
-        &trainer.policy_meta(&env),
-    )?;
+    trainer.save_policy(&run.final_policy(), &env)?;
 
     // The final policy on 100 scenarios of the evaluation set, with the 100 s limit (spec §8).
     let set = ScenarioSet::generate(100, 2022, false);
-    let (mut policy, _) = DeterministicPolicy::load(&run.final_policy(), config.backend.device())?;
+    let (mut policy, _) = Policy::load(&run.final_policy(), &config.backend.device())?;
     let results = run_set(
         &env.with_max_steps(EVALUATION_MAX_STEPS),
         &set.scenarios,

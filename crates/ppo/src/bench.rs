@@ -72,13 +72,8 @@ pub fn training(
     learn(&mut trainer, steps, &mut [&mut times, &mut learned])?;
     let wall = trainer.elapsed();
     let eval_env = env.with_max_steps(EVALUATION_MAX_STEPS);
-    let results = run_set(
-        &eval_env,
-        &set.scenarios,
-        0,
-        &mut trainer.deterministic_policy(),
-    )
-    .map_err(crate::TrainError::from)?;
+    let results = run_set(&eval_env, &set.scenarios, 0, &mut trainer.policy())
+        .map_err(crate::TrainError::from)?;
     Ok(TrainingBench {
         steps: trainer.num_timesteps(),
         wall,

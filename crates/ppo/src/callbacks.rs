@@ -5,7 +5,6 @@
 
 use crate::learn::{Callback, Control, LearnError, Stop};
 use crate::run_dir::CsvLog;
-use crate::saved::save_policy;
 use crate::trainer::{IterationLog, Trainer};
 use env::evaluation::run_seeded;
 use env::{Env, EnvConfig, EnvError, Summary};
@@ -129,7 +128,7 @@ impl<V: Env> Evaluator<V> {
 
     /// Mean return and success rate of `trainer`'s deterministic policy.
     pub fn evaluate<E: Env>(&self, trainer: &Trainer<E>) -> Result<(f64, f64), EnvError> {
-        let mut policy = trainer.deterministic_policy();
+        let mut policy = trainer.policy();
         let mut envs = (0..self.episodes)
             .map(|_| (self.make)())
             .collect::<Result<Vec<V>, _>>()?;
@@ -278,7 +277,8 @@ impl<E: Env, V: Env> Callback<E> for EvalCallback<'_, V> {
         if mean_return > self.best {
             self.best = mean_return;
             if let Some((dir, env)) = &self.best_dir {
-                save_policy(dir, trainer.policy(), &trainer.policy_meta(env))
+                trainer
+                    .save_policy(dir, env)
                     .map_err(|e| LearnError::callback("saving the best policy", e))?;
             }
         }

@@ -11,7 +11,7 @@
 
 use crate::config::PpoConfig;
 use crate::normalize::ObsNormalizer;
-use crate::saved::{FORMAT, PolicyIoError, PolicyMeta, load_policy, save_policy};
+use crate::saved::{FORMAT, Policy, PolicyIoError, PolicyMeta};
 use crate::trainer::{TrainError, Trainer};
 use burn::optim::AdamConfig;
 use env::{AnyEnv, Env, EnvConfig, EpisodeInfo, VecEnv, VecEnvState};
@@ -80,6 +80,12 @@ impl<E: Env> Trainer<E> {
         }
     }
 
+    /// Saves the current policy into the policy directory `dir`, described as trained in
+    /// `env`.
+    pub fn save_policy(&self, dir: &Path, env: &EnvConfig) -> Result<(), PolicyIoError> {
+        self.policy().save(dir, &self.policy_meta(env))
+    }
+
     /// Writes a checkpoint to `dir`, replacing any previous one there as a whole.
     pub fn save_checkpoint(&self, dir: &Path, env: &EnvConfig) -> Result<(), CheckpointError> {
         let tmp = dir.with_extension("tmp");
@@ -87,7 +93,7 @@ impl<E: Env> Trainer<E> {
         if tmp.exists() {
             std::fs::remove_dir_all(&tmp).map_err(io_error(&tmp))?;
         }
-        save_policy(&tmp, &self.policy, &self.policy_meta(env))?;
+        self.save_policy(&tmp, env)?;
         let optimizer = tmp.join(OPTIMIZER_FILE);
         let bytes = self.optim.into_bytes().map_err(|e| PolicyIoError::Format {
             path: optimizer.clone(),
@@ -127,7 +133,8 @@ impl<E: Env> Trainer<E> {
         let dir = dir.as_path();
         state.config.validate().map_err(TrainError::from)?;
         let device = state.config.backend.device().autodiff();
-        let (policy, meta) = load_policy(dir, &device)?;
+        let (policy, meta) = Policy::load(dir, &device)?;
+        let policy = policy.into_model();
         let spec = envs
             .first()
             .ok_or(env::EnvError::NoEnvironments)
@@ -201,7 +208,8 @@ impl<E: Env> Trainer<E> {
         dir: &Path,
     ) -> Result<Self, CheckpointError> {
         config.validate().map_err(TrainError::from)?;
-        let (model, meta) = load_policy(dir, &config.backend.device())?;
+        let (policy, meta) = Policy::load(dir, &config.backend.device())?;
+        let model = policy.into_model();
         let spec = envs
             .first()
             .ok_or(env::EnvError::NoEnvironments)

@@ -126,7 +126,7 @@ pub struct ActionDescription {
 
 /// Writes the deterministic part of `model` into `out` (created if needed), each file
 /// atomically; `labels` names the observation values and must have one label per value.
-pub fn export_policy(
+pub(crate) fn export(
     model: &ActorCritic,
     meta: &PolicyMeta,
     labels: Vec<String>,

@@ -3,6 +3,7 @@
 //! environment it was trained on). Evaluation, `--init-from` and export read these.
 
 use crate::distribution::to_vec;
+use crate::export::ExportedPolicy;
 use crate::normalize::ObsNormalizer;
 use crate::policy::{ActorCritic, PolicySpec};
 use burn::module::Module;
@@ -87,7 +88,7 @@ pub fn policy_approach(
         path: path.to_path_buf(),
         source,
     })?;
-    let (policy, meta, obstacles) = load_footstep_policy(&dir)?;
+    let (policy, meta, obstacles) = Policy::load_footstep(&dir)?;
     Ok(env::evaluation::suite::Approach {
         label: dir.display().to_string(),
         description: meta.describe(),
@@ -124,30 +125,6 @@ pub enum PolicyIoError {
     },
 }
 
-/// Writes `model` and `meta` into `dir` (created if needed); each file is written atomically.
-pub fn save_policy(
-    dir: &Path,
-    model: &ActorCritic,
-    meta: &PolicyMeta,
-) -> Result<(), PolicyIoError> {
-    let io = |path: PathBuf| move |source| PolicyIoError::Io { path, source };
-    std::fs::create_dir_all(dir).map_err(io(dir.to_path_buf()))?;
-    let weights = dir.join(WEIGHTS_FILE);
-    let bytes = model
-        .clone()
-        .into_record()
-        .into_bytes()
-        .map_err(|e| PolicyIoError::Format {
-            path: weights.clone(),
-            message: e.to_string(),
-        })?;
-    env::files::write_atomic(&weights, &bytes).map_err(io(weights.clone()))?;
-    let meta_path = dir.join(META_FILE);
-    let json = serde_json::to_vec_pretty(meta).expect("policy metadata always serialises");
-    env::files::write_atomic(&meta_path, &json).map_err(io(meta_path))?;
-    Ok(())
-}
-
 /// Reads and checks a policy directory's description (`policy.json`), without its weights.
 pub fn load_meta(dir: &Path) -> Result<PolicyMeta, PolicyIoError> {
     let meta_path = dir.join(META_FILE);
@@ -171,88 +148,132 @@ pub fn load_meta(dir: &Path) -> Result<PolicyMeta, PolicyIoError> {
     Ok(meta)
 }
 
-/// Reads a policy directory onto `device`.
-pub fn load_policy(
-    dir: &Path,
-    device: &Device,
-) -> Result<(ActorCritic, PolicyMeta), PolicyIoError> {
-    let meta = load_meta(dir)?;
-    let weights = dir.join(WEIGHTS_FILE);
-    let bytes = std::fs::read(&weights).map_err(|source| PolicyIoError::Io {
-        path: weights.clone(),
-        source,
-    })?;
-    let record =
-        ModuleRecord::from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes)).map_err(|e| {
-            PolicyIoError::Format {
-                path: weights.clone(),
-                message: e.to_string(),
-            }
-        })?;
-    let model = ActorCritic::new(meta.spec.clone(), 0, device)
-        .try_load_record(record)
-        .map_err(|e| PolicyIoError::Format {
-            path: weights,
-            message: format!("weights do not fit {META_FILE}: {e}"),
-        })?;
-    Ok((model, meta))
-}
-
-/// Loads a policy of the footstep task for deterministic control (on the default backend),
-/// with its description and whether it observes obstacles (53 values) or not (17).
-pub fn load_footstep_policy(
-    dir: &Path,
-) -> Result<(DeterministicPolicy, PolicyMeta, bool), PolicyIoError> {
-    use env::footstep::task::{BASE_OBSERVATION_DIM, OBSTACLE_OBSERVATION_DIM};
-    let (policy, meta) = DeterministicPolicy::load(dir, crate::config::Backend::Flex.device())?;
-    let format = |message: String| PolicyIoError::Format {
-        path: dir.to_path_buf(),
-        message,
-    };
-    if !meta.env.name.is_footstep() {
-        return Err(format(format!(
-            "trained on {}; footstep scenario sets need a footstep policy",
-            meta.env.name
-        )));
-    }
-    let obstacles = match meta.spec.obs_dim {
-        BASE_OBSERVATION_DIM => false,
-        OBSTACLE_OBSERVATION_DIM => true,
-        d => {
-            return Err(format(format!(
-                "the policy takes {d} observations; the footstep task gives 17 or 53"
-            )));
-        }
-    };
-    Ok((policy, meta, obstacles))
-}
-
-/// A policy acting deterministically (Beta mode or Gaussian mean) on raw observations:
-/// normalises them as in training and maps actions to the environment's box.
+/// A policy that acts: the actor-critic networks with their action distribution (in the
+/// [`PolicySpec`]) and the observation normaliser, on one device. Training produces it
+/// ([`crate::Trainer::policy`]), a policy directory holds it, export writes it out, and it
+/// drives environments deterministically (Beta mode or Gaussian mean) as an
+/// [`env::Controller`].
 #[derive(Clone)]
-pub struct DeterministicPolicy {
+pub struct Policy {
     model: ActorCritic,
     normalizer: Option<ObsNormalizer>,
     device: Device,
 }
 
-impl DeterministicPolicy {
-    /// Wraps a model (moved to `device`) and its normaliser.
+impl Policy {
+    /// A model (moved to `device`) and its normaliser.
     pub fn new(model: ActorCritic, normalizer: Option<ObsNormalizer>, device: Device) -> Self {
-        DeterministicPolicy {
+        Policy {
             model: model.to_device(&device),
             normalizer,
             device,
         }
     }
 
-    /// Loads a policy directory for inference.
-    pub fn load(dir: &Path, device: Device) -> Result<(Self, PolicyMeta), PolicyIoError> {
-        let (model, meta) = load_policy(dir, &device)?;
-        Ok((
-            DeterministicPolicy::new(model, meta.normalizer.clone(), device),
-            meta,
-        ))
+    /// Reads a policy directory onto `device`, with its description.
+    pub fn load(dir: &Path, device: &Device) -> Result<(Self, PolicyMeta), PolicyIoError> {
+        let meta = load_meta(dir)?;
+        let weights = dir.join(WEIGHTS_FILE);
+        let bytes = std::fs::read(&weights).map_err(|source| PolicyIoError::Io {
+            path: weights.clone(),
+            source,
+        })?;
+        let record =
+            ModuleRecord::from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes)).map_err(|e| {
+                PolicyIoError::Format {
+                    path: weights.clone(),
+                    message: e.to_string(),
+                }
+            })?;
+        let model = ActorCritic::new(meta.spec.clone(), 0, device)
+            .try_load_record(record)
+            .map_err(|e| PolicyIoError::Format {
+                path: weights,
+                message: format!("weights do not fit {META_FILE}: {e}"),
+            })?;
+        let policy = Policy {
+            model,
+            normalizer: meta.normalizer.clone(),
+            device: device.clone(),
+        };
+        Ok((policy, meta))
+    }
+
+    /// Loads a policy of the footstep task for deterministic control (on the default
+    /// backend), with its description and whether it observes obstacles (53 values) or not
+    /// (17).
+    pub fn load_footstep(dir: &Path) -> Result<(Self, PolicyMeta, bool), PolicyIoError> {
+        use env::footstep::task::{BASE_OBSERVATION_DIM, OBSTACLE_OBSERVATION_DIM};
+        let (policy, meta) = Policy::load(dir, &crate::config::Backend::Flex.device())?;
+        let format = |message: String| PolicyIoError::Format {
+            path: dir.to_path_buf(),
+            message,
+        };
+        if !meta.env.name.is_footstep() {
+            return Err(format(format!(
+                "trained on {}; footstep scenario sets need a footstep policy",
+                meta.env.name
+            )));
+        }
+        let obstacles = match meta.spec.obs_dim {
+            BASE_OBSERVATION_DIM => false,
+            OBSTACLE_OBSERVATION_DIM => true,
+            d => {
+                return Err(format(format!(
+                    "the policy takes {d} observations; the footstep task gives 17 or 53"
+                )));
+            }
+        };
+        Ok((policy, meta, obstacles))
+    }
+
+    /// Writes the policy into `dir` (created if needed) with its description `meta`, whose
+    /// shape and normaliser must be this policy's; each file is written atomically.
+    pub fn save(&self, dir: &Path, meta: &PolicyMeta) -> Result<(), PolicyIoError> {
+        let io = |path: PathBuf| move |source| PolicyIoError::Io { path, source };
+        if meta.spec != *self.spec() || meta.normalizer != self.normalizer {
+            return Err(PolicyIoError::Format {
+                path: dir.join(META_FILE),
+                message: "the description's shape or normaliser is not the policy's".into(),
+            });
+        }
+        std::fs::create_dir_all(dir).map_err(io(dir.to_path_buf()))?;
+        let weights = dir.join(WEIGHTS_FILE);
+        let bytes =
+            self.model
+                .clone()
+                .into_record()
+                .into_bytes()
+                .map_err(|e| PolicyIoError::Format {
+                    path: weights.clone(),
+                    message: e.to_string(),
+                })?;
+        env::files::write_atomic(&weights, &bytes).map_err(io(weights.clone()))?;
+        let meta_path = dir.join(META_FILE);
+        let json = serde_json::to_vec_pretty(meta).expect("policy metadata always serialises");
+        env::files::write_atomic(&meta_path, &json).map_err(io(meta_path))?;
+        Ok(())
+    }
+
+    /// Writes the deterministic part for robot-side programs into `out` (see
+    /// [`crate::export`]), its observation labelled from `meta`'s environment.
+    pub fn export(&self, meta: &PolicyMeta, out: &Path) -> Result<ExportedPolicy, PolicyIoError> {
+        crate::export::export(&self.model, meta, meta.env.observation_labels(), out)
+    }
+
+    /// The networks.
+    pub fn model(&self) -> &ActorCritic {
+        &self.model
+    }
+
+    /// The networks, to train on.
+    pub fn into_model(self) -> ActorCritic {
+        self.model
+    }
+
+    /// The observation normaliser, if the policy was trained with one.
+    pub fn normalizer(&self) -> Option<&ObsNormalizer> {
+        self.normalizer.as_ref()
     }
 
     /// The policy's shape.
@@ -273,7 +294,7 @@ impl DeterministicPolicy {
     }
 }
 
-impl env::Controller for DeterministicPolicy {
+impl env::Controller for Policy {
     fn act(&mut self, percepts: &[env::Percept<'_>], actions: &mut [f32]) {
         let obs: Vec<f32> = percepts
             .iter()

@@ -195,13 +195,14 @@ impl<E: Env> Trainer<E> {
     }
 
     /// The current policy (on the training device).
-    pub fn policy(&self) -> &ActorCritic {
+    pub fn model(&self) -> &ActorCritic {
         &self.policy
     }
 
-    /// The current policy as a deterministic controller for evaluation.
-    pub fn deterministic_policy(&self) -> crate::saved::DeterministicPolicy {
-        crate::saved::DeterministicPolicy::new(
+    /// The current policy (networks and normaliser, off the autodiff graph), to act, save or
+    /// export.
+    pub fn policy(&self) -> crate::saved::Policy {
+        crate::saved::Policy::new(
             self.policy.valid(),
             self.normalizer.clone(),
             self.config.backend.device(),

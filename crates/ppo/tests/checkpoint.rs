@@ -38,8 +38,8 @@ fn a_resumed_trainer_acts_exactly_like_the_saved_one() {
         .map(|i| ((i * 31) % 17) as f32 * 0.1 - 0.8)
         .collect();
     assert_eq!(
-        resumed.deterministic_policy().actions(&obs),
-        trainer.deterministic_policy().actions(&obs)
+        resumed.policy().actions(&obs),
+        trainer.policy().actions(&obs)
     );
 
     // A checkpoint for other environments is refused with the reason.
@@ -96,8 +96,8 @@ fn assert_resume_is_bit_identical<E: env::Env>(
         .collect();
     assert_eq!(resumed_logs, logs[2..]);
     assert_eq!(
-        resumed.policy().actor().dense_layers(),
-        straight.policy().actor().dense_layers()
+        resumed.model().actor().dense_layers(),
+        straight.model().actor().dense_layers()
     );
     assert_eq!(resumed.normalizer(), straight.normalizer());
 }

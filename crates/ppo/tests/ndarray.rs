@@ -4,7 +4,7 @@
 
 use env::{EnvConfig, EnvName};
 use ppo::config::Backend;
-use ppo::saved::{DeterministicPolicy, save_policy};
+use ppo::saved::Policy;
 use ppo::{PpoConfig, Trainer};
 
 #[test]
@@ -25,12 +25,12 @@ fn the_ndarray_backend_trains_and_acts_as_flex_does() {
         "{log:?}"
     );
     let dir = tempfile::tempdir().unwrap();
-    save_policy(dir.path(), trainer.policy(), &trainer.policy_meta(&env)).unwrap();
+    trainer.save_policy(dir.path(), &env).unwrap();
     let obs: Vec<f32> = (0..17 * 4)
         .map(|i| ((i * 7) % 11) as f32 * 0.15 - 0.7)
         .collect();
     let act = |backend: Backend| {
-        let (policy, _) = DeterministicPolicy::load(dir.path(), backend.device()).unwrap();
+        let (policy, _) = Policy::load(dir.path(), &backend.device()).unwrap();
         policy.actions(&obs)
     };
     let (flex, ndarray) = (act(Backend::Flex), act(Backend::Ndarray));

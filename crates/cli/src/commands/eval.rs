@@ -7,7 +7,7 @@ use baseline::{BaselineController, BaselineParams, Preset};
 use env::evaluation::{Controller, Summary, run_set, write_episodes_csv};
 use env::footstep::task::EVALUATION_MAX_STEPS;
 use env::{EnvConfig, ScenarioSet};
-use ppo::saved::load_footstep_policy;
+use ppo::saved::Policy;
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -112,7 +112,7 @@ impl RunArgs {
                         .as_ref()
                         .context("--controller policy needs --policy")?;
                     let dir = ppo::policy_dir(path)?;
-                    let (policy, meta, obstacles) = load_footstep_policy(&dir)?;
+                    let (policy, meta, obstacles) = Policy::load_footstep(&dir)?;
                     (
                         Box::new(policy),
                         dir.display().to_string(),

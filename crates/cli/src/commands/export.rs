@@ -1,9 +1,9 @@
 //! `cli export`: a trained policy as safetensors weights plus a JSON description that a
 //! robot-side program in any language can run (see `ppo::export` for the format).
 
-use ppo::export::{EXPORT_META_FILE, EXPORT_WEIGHTS_FILE, export_policy};
+use ppo::export::{EXPORT_META_FILE, EXPORT_WEIGHTS_FILE};
 use ppo::policy_dir;
-use ppo::saved::load_policy;
+use ppo::saved::Policy;
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -21,9 +21,8 @@ pub struct Args {
 /// Exports and says where the files went.
 pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
     let dir = policy_dir(&args.policy)?;
-    let (model, meta) = load_policy(&dir, &ppo::config::Backend::Flex.device())?;
-    let labels = meta.env.observation_labels();
-    let exported = export_policy(&model, &meta, labels, &args.out)?;
+    let (policy, meta) = Policy::load(&dir, &ppo::config::Backend::Flex.device())?;
+    let exported = policy.export(&meta, &args.out)?;
     writeln!(
         out,
         "exported {} ({} policy, {} observations -> {} actions, {} layers) to {}/{{{EXPORT_WEIGHTS_FILE},{EXPORT_META_FILE}}}",

@@ -13,7 +13,6 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use ppo::checkpoint::saved_run;
 use ppo::defaults::{self, EnvChoice};
 use ppo::learn::{Callback, Control, LearnError, Stop};
-use ppo::saved::save_policy;
 use ppo::{
     CheckpointCallback, EvalCallback, EvalSchedule, Evaluator, IterationLog, ProgressLog, RunDir,
     StopFlag, Trainer,
@@ -144,11 +143,7 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
         )?;
         return Ok(());
     }
-    save_policy(
-        &run.final_policy(),
-        trainer.policy(),
-        &trainer.policy_meta(&env),
-    )?;
+    trainer.save_policy(&run.final_policy(), &env)?;
     writeln!(
         out,
         "trained {} steps in {:.1} s ({:.0} steps/s); {}; policy in {}",
