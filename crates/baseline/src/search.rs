@@ -9,8 +9,11 @@
 use crate::{Algorithm, BaselineController, BaselineParams};
 use env::evaluation::run_set;
 use env::{EnvConfig, EnvError, ScenarioSet, Summary};
-use hpo::{Param, Range, Trial, Value};
-use serde_json::{Map, Value as Json};
+use hpo::{
+    Direction, Param, Range, Storage, Study, TpeOptions, TpeSampler, Trial, TrialError, Value,
+};
+use serde_json::{Map, Value as Json, json};
+use std::sync::Arc;
 
 /// A searched parameter: its range, and how it is read from and written to the parameters.
 struct Knob {
@@ -203,6 +206,90 @@ pub fn score(params: BaselineParams, runs: &[Run], seed: u64) -> Result<(f64, Ve
         successes.push(summary.success_rate());
     }
     Ok((value, successes))
+}
+
+/// A tuning of the baseline (`cli tune-baseline`): TPE over [`space`] from `base`, each
+/// trial's value its [`score`] on `runs`.
+pub struct Tuning {
+    /// The starting parameters (the study's first trial) and the values of what is not searched.
+    pub base: BaselineParams,
+    /// What every trial runs.
+    pub runs: Vec<Run>,
+    /// Seed of the sampler and of the noise.
+    pub seed: u64,
+}
+
+/// The best trial of a tuning: its number, value, parameters (as TOML) and success per run.
+pub struct Best {
+    /// The trial's number.
+    pub number: usize,
+    /// Its score.
+    pub value: f64,
+    /// Its parameters, as a file `BaselineParams::load` reads.
+    pub toml: String,
+    /// Its success rate in each run.
+    pub successes: Vec<f64>,
+}
+
+impl Tuning {
+    /// The study in `storage` (resumed if it holds `name`): TPE with 10 start-up trials,
+    /// multivariate, seeded, maximising; a new study's first trial is `base`.
+    pub fn study(&self, name: &str, storage: Arc<dyn Storage>) -> hpo::Result<Study> {
+        let sampler = TpeSampler::new(TpeOptions {
+            n_startup_trials: 10,
+            multivariate: true,
+            seed: Some(self.seed),
+            ..TpeOptions::default()
+        });
+        let study = Study::builder()
+            .name(name.to_string())
+            .direction(Direction::Maximize)
+            .shared_storage(storage)
+            .sampler(sampler)
+            .load_if_exists(true)
+            .build()?;
+        if study.trials()?.is_empty() {
+            study.enqueue_trial(fixed(&self.base))?;
+        }
+        Ok(study)
+    }
+
+    /// One trial: sampled parameters, scored; each run's success and the parameters are
+    /// recorded as the trial's attributes.
+    pub fn trial(&self, trial: &mut Trial) -> Result<f64, TrialError> {
+        let params = sample(trial, &self.base)?;
+        params.validate().map_err(TrialError::failed)?;
+        let (value, successes) =
+            score(params, &self.runs, self.seed).map_err(TrialError::failed)?;
+        for (k, success) in successes.iter().enumerate() {
+            trial.set_user_attr(&format!("run{k}.success"), json!(success))?;
+        }
+        trial.set_user_attr("params", json!(params.to_toml()))?;
+        Ok(value)
+    }
+
+    /// The best trial so far, `None` if none completed.
+    pub fn best(&self, study: &Study) -> Result<Option<Best>, String> {
+        let Some(best) = study.best_trial().map_err(|e| e.to_string())? else {
+            return Ok(None);
+        };
+        let toml = best
+            .user_attrs
+            .get("params")
+            .and_then(Json::as_str)
+            .ok_or("the best trial has no parameters attribute")?
+            .to_string();
+        let successes = (0..self.runs.len())
+            .filter_map(|k| best.user_attrs.get(&format!("run{k}.success")))
+            .map(|v| v.as_f64().unwrap_or(f64::NAN))
+            .collect();
+        Ok(Some(Best {
+            number: best.number,
+            value: best.value().unwrap_or(f64::NAN),
+            toml,
+            successes,
+        }))
+    }
 }
 
 #[cfg(test)]

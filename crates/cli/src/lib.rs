@@ -40,6 +40,9 @@ pub enum Command {
     Report(commands::report::Args),
     /// Search PPO hyperparameters with TPE and median pruning (rl-zoo's search space).
     Hpo(commands::hpo::Args),
+    /// Walk a list of footsteps or a velocity with the walking engine: the planned trunk and
+    /// feet as a figure; with --physics the simulated robot over it and the gap per step.
+    Walk(commands::walk::Args),
     /// Tune the navigation baseline's parameters with TPE on training scenario sets.
     TuneBaseline(commands::tune_baseline::Args),
     /// Measure speed (physics real-time factor, footstep3d steps/s, default training) and
@@ -61,6 +64,7 @@ pub fn run(cli: Cli, out: &mut dyn Write) -> anyhow::Result<()> {
         Command::Render(args) => commands::render::run(&args, out),
         Command::Report(args) => commands::report::run(&args, out),
         Command::TuneBaseline(args) => commands::tune_baseline::run(&args, out),
+        Command::Walk(args) => commands::walk::run(&args, out),
     }
 }
 

@@ -18,6 +18,7 @@ pub mod gap;
 pub mod options;
 pub mod randomisation;
 pub mod robot;
+pub mod walking;
 
 use crate::api::{
     BoxSpace, Env, EnvError, EnvSpec, Transition, check_action, check_observation, differences,

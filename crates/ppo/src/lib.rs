@@ -32,6 +32,7 @@ pub mod policy;
 pub mod run_dir;
 pub mod saved;
 pub mod search;
+pub mod setup;
 pub mod special;
 pub mod trainer;
 

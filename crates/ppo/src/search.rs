@@ -1,11 +1,20 @@
 //! rl-baselines3-zoo's PPO search space (spec §6, thesis §5.6) as data: the table of
 //! parameters and ranges ([`RL_ZOO_SPACE`], printed in the docs with `hpo::space::markdown`)
-//! and how a trial's values become a [`PpoConfig`].
+//! and how a trial's values become a [`PpoConfig`]; [`Search`] runs the thesis' search.
 
+use crate::callbacks::{EvalCallback, EvalSchedule, Evaluator};
 use crate::config::{PpoConfig, Schedule};
 use crate::distribution::DistributionKind;
+use crate::learn::{Control, LearnError};
 use crate::policy::Activation;
-use hpo::{Param, Range, Trial};
+use crate::trainer::{TrainError, Trainer};
+use env::EnvConfig;
+use hpo::{
+    Direction, FrozenTrial, MedianPruner, Param, Range, Storage, Study, TpeOptions, TpeSampler,
+    Trial, TrialError,
+};
+use std::cell::Cell;
+use std::sync::Arc;
 
 /// The parameters rl-zoo samples for PPO, in its order. Powers of two are sampled as their
 /// exponent; γ and λ as 1 − value, log-uniform.
@@ -77,4 +86,105 @@ pub fn sample(trial: &mut Trial, base: &PpoConfig, min_batch_pow: i64) -> hpo::R
     let json = serde_json::to_value(&c).expect("a configuration always serialises");
     trial.set_user_attr("config", json)?;
     Ok(c)
+}
+
+/// A search over [`RL_ZOO_SPACE`] as the thesis ran it with rl-zoo and Optuna (§5.6,
+/// spec §6): every trial trains `budget` steps of `env` from `base` with a sampled
+/// configuration and reports `evals` evenly spaced evaluations of `eval_episodes`
+/// deterministic episodes; the last evaluation's mean return is the trial's value.
+#[derive(Clone, Debug)]
+pub struct Search {
+    /// The environment every trial trains and evaluates in.
+    pub env: EnvConfig,
+    /// The configuration the sampled parameters replace parts of.
+    pub base: PpoConfig,
+    /// Environment steps per trial.
+    pub budget: u64,
+    /// Evaluations per trial, reported for pruning.
+    pub evals: usize,
+    /// Episodes per evaluation.
+    pub eval_episodes: usize,
+    /// Seed of the sampler; trial `k` trains with seed `seed + k`.
+    pub seed: u64,
+    /// The smallest minibatch is `2^min_batch_pow` (rl-zoo: 2).
+    pub min_batch_pow: i64,
+}
+
+impl Search {
+    /// rl-zoo's study in `storage`: TPE with 10 start-up trials, multivariate, seeded; the
+    /// median pruner with 10 start-up trials and a third of the evaluations as warm-up;
+    /// maximising, resumed if the storage already holds `name`.
+    pub fn study(&self, name: &str, storage: Arc<dyn Storage>) -> hpo::Result<Study> {
+        let sampler = TpeSampler::new(TpeOptions {
+            n_startup_trials: 10,
+            multivariate: true,
+            seed: Some(self.seed),
+            ..TpeOptions::default()
+        });
+        let pruner = MedianPruner {
+            n_startup_trials: 10,
+            n_warmup_steps: (self.evals / 3) as i64,
+            ..MedianPruner::default()
+        };
+        Study::builder()
+            .name(name.to_string())
+            .direction(Direction::Maximize)
+            .shared_storage(storage)
+            .sampler(sampler)
+            .pruner(pruner)
+            .load_if_exists(true)
+            .build()
+    }
+
+    /// Runs one trial: samples a configuration, trains it with its evaluations reported to
+    /// `trial`; pruned when the pruner says so or training diverges (spec §6).
+    pub fn trial(&self, trial: &mut Trial) -> Result<f64, TrialError> {
+        let config = sample(trial, &self.base, self.min_batch_pow)?;
+        let seed = self.seed.wrapping_add(trial.number() as u64);
+        let env = self.env;
+        let envs = env.build_many(config.n_envs).map_err(TrialError::failed)?;
+        let mut trainer = Trainer::new(config, envs, seed).map_err(TrialError::failed)?;
+        let pruned = Cell::new(false);
+        let evaluator = Evaluator::new(move || env.build(), self.eval_episodes, self.seed);
+        let mut eval = EvalCallback::new(evaluator, EvalSchedule::evenly(self.budget, self.evals))
+            .on_result(|r| {
+                let prune = trial
+                    .report(r.mean_return, r.index as i64)
+                    .and_then(|()| trial.should_prune())
+                    .map_err(|e| LearnError::callback("trial", e))?;
+                pruned.set(prune);
+                Ok(if prune {
+                    Control::Stop
+                } else {
+                    Control::Continue
+                })
+            });
+        match crate::learn(&mut trainer, self.budget, &mut [&mut eval]) {
+            Err(LearnError::Train(TrainError::NonFinite { .. })) => Err(TrialError::Pruned),
+            Err(e) => Err(TrialError::failed(e)),
+            Ok(_) if pruned.get() => Err(TrialError::Pruned),
+            Ok(_) => eval
+                .last()
+                .map(|r| r.mean_return)
+                .ok_or_else(|| TrialError::failed("no evaluation ran")),
+        }
+    }
+
+    /// The best trial of `study` and its configuration (recorded by [`sample`]), with the
+    /// environment's tuned training length in place of the search's budget; `None` if no
+    /// trial completed.
+    pub fn best(&self, study: &Study) -> Result<Option<(Arc<FrozenTrial>, PpoConfig)>, String> {
+        let Some(best) = study.best_trial().map_err(|e| e.to_string())? else {
+            return Ok(None);
+        };
+        let json = best
+            .user_attrs
+            .get("config")
+            .cloned()
+            .ok_or("the best trial has no configuration attribute")?;
+        let mut config: PpoConfig = serde_json::from_value(json)
+            .map_err(|e| format!("the best trial's configuration attribute: {e}"))?;
+        config.n_timesteps = crate::defaults::tuned(&self.env).n_timesteps;
+        Ok(Some((best, config)))
+    }
 }

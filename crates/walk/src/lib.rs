@@ -14,6 +14,8 @@
 //!   machine, footstep and velocity commands; it places footsteps with [`FootstepGeometry`].
 //! - [`kinematics`]: forward and inverse kinematics of the two 6-DoF legs from the URDF.
 //! - [`walker`]: one control tick: the engine's plan turned into 12 leg joint targets.
+//! - [`record`]: a walk from footsteps or a velocity recorded tick by tick, with its landings
+//!   (and, from a simulation, how far each landed from the plan).
 //!
 //! Pure math without physics; the 2D environment uses the footstep model, the 3D environment
 //! and the baseline drive the [`Walker`].
@@ -25,6 +27,7 @@ pub mod footstep;
 pub mod kinematics;
 pub mod params;
 pub mod pose;
+pub mod record;
 pub mod spline;
 pub mod velocity;
 pub mod walker;

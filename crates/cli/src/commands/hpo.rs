@@ -4,14 +4,10 @@
 
 use super::EnvName;
 use anyhow::{Context, bail};
-use env::EnvConfig;
-use hpo::{Direction, MedianPruner, Study, TpeOptions, TpeSampler, Trial, TrialError, TrialState};
+use hpo::{Study, TrialState};
 use indicatif::{ProgressBar, ProgressStyle};
 use ppo::defaults::{self, EnvChoice};
-use ppo::{
-    Control, EvalCallback, EvalSchedule, Evaluator, LearnError, PpoConfig, TrainError, Trainer,
-};
-use std::cell::Cell;
+use ppo::search::Search;
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -61,8 +57,8 @@ pub struct Args {
 }
 
 impl Args {
-    /// The smallest minibatch's exponent, once every count is known to be usable.
-    fn checked(&self) -> anyhow::Result<i64> {
+    /// The search the options describe, once every count is known to be usable.
+    fn search(&self) -> anyhow::Result<Search> {
         if self.env != EnvName::Footstep2d {
             bail!(
                 "--env {}: the search runs on footstep2d (the thesis tuned in 2D, §5.6)",
@@ -78,88 +74,30 @@ impl Args {
                 self.min_batch_size
             );
         }
-        Ok(i64::from(self.min_batch_size.trailing_zeros()))
-    }
-
-    fn env(&self) -> EnvChoice {
-        EnvChoice {
+        let choice = EnvChoice {
             name: Some(self.env),
             obstacles: self.task.obstacles,
             noise: self.task.noise,
-        }
-    }
-
-    /// The study: rl-zoo's settings — TPE with 10 start-up trials, multivariate; median pruner
-    /// with 10 start-up trials and a third of the evaluations as warm-up.
-    fn study(&self) -> anyhow::Result<Study> {
-        let storage = hpo::storage::open(self.storage.as_deref()).context("--storage")?;
-        let sampler = TpeSampler::new(TpeOptions {
-            n_startup_trials: 10,
-            multivariate: true,
-            seed: Some(self.seed),
-            ..TpeOptions::default()
-        });
-        let pruner = MedianPruner {
-            n_startup_trials: 10,
-            n_warmup_steps: (self.evals / 3) as i64,
-            ..MedianPruner::default()
         };
-        Ok(Study::builder()
-            .name(self.study_name.clone())
-            .direction(Direction::Maximize)
-            .shared_storage(storage)
-            .sampler(sampler)
-            .pruner(pruner)
-            .load_if_exists(true)
-            .build()?)
-    }
-}
-
-/// One trial: a configuration sampled from the space, trained for the budget with evaluations
-/// reported to the trial; pruned when the pruner says so or training diverges (spec §6).
-fn trial(
-    args: &Args,
-    env: EnvConfig,
-    base: &PpoConfig,
-    min_batch_pow: i64,
-    trial: &mut Trial,
-) -> Result<f64, TrialError> {
-    let config = ppo::search::sample(trial, base, min_batch_pow)?;
-    let seed = args.seed.wrapping_add(trial.number() as u64);
-    let envs = env.build_many(config.n_envs).map_err(TrialError::failed)?;
-    let mut trainer = Trainer::new(config, envs, seed).map_err(TrialError::failed)?;
-    let pruned = Cell::new(false);
-    let evaluator = Evaluator::new(move || env.build(), args.eval_episodes, args.seed);
-    let mut eval = EvalCallback::new(evaluator, EvalSchedule::evenly(args.budget, args.evals))
-        .on_result(|r| {
-            let prune = trial
-                .report(r.mean_return, r.index as i64)
-                .and_then(|()| trial.should_prune())
-                .map_err(|e| LearnError::callback("trial", e))?;
-            pruned.set(prune);
-            Ok(if prune {
-                Control::Stop
-            } else {
-                Control::Continue
-            })
-        });
-    match ppo::learn(&mut trainer, args.budget, &mut [&mut eval]) {
-        Err(LearnError::Train(TrainError::NonFinite { .. })) => Err(TrialError::Pruned),
-        Err(e) => Err(TrialError::failed(e)),
-        Ok(_) if pruned.get() => Err(TrialError::Pruned),
-        Ok(_) => eval
-            .last()
-            .map(|r| r.mean_return)
-            .ok_or_else(|| TrialError::failed("no evaluation ran")),
+        let (mut base, env) = defaults::resolve(choice, None).map_err(anyhow::Error::msg)?;
+        base.n_timesteps = self.budget;
+        Ok(Search {
+            env,
+            base,
+            budget: self.budget,
+            evals: self.evals,
+            eval_episodes: self.eval_episodes,
+            seed: self.seed,
+            min_batch_pow: i64::from(self.min_batch_size.trailing_zeros()),
+        })
     }
 }
 
 /// Runs the search and writes the best configuration.
 pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
-    let min_batch_pow = args.checked()?;
-    let (mut base, env) = defaults::resolve(args.env(), None).map_err(anyhow::Error::msg)?;
-    base.n_timesteps = args.budget;
-    let study = args.study()?;
+    let search = args.search()?;
+    let storage = hpo::storage::open(args.storage.as_deref()).context("--storage")?;
+    let study = search.study(&args.study_name, storage)?;
     let bar = ProgressBar::new(args.trials as u64);
     bar.set_style(
         ProgressStyle::with_template(
@@ -182,24 +120,13 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
         bar.inc(1);
         bar.set_message(format!("best {best}, pruned {pruned}"));
     };
-    let objective = |t: &mut Trial| trial(args, env, &base, min_batch_pow, t);
-    study.optimize_with_callback(objective, args.trials, args.jobs, &progress)?;
+    study.optimize_with_callback(|t| search.trial(t), args.trials, args.jobs, &progress)?;
     bar.finish_and_clear();
     write!(out, "{}", hpo::report::top_trials(&study.trials()?, 10))?;
-    let Some(best) = study.best_trial()? else {
+    let Some((best, config)) = search.best(&study).map_err(anyhow::Error::msg)? else {
         bail!("no trial completed; nothing to write");
     };
-    let mut best_config: PpoConfig = best
-        .user_attrs
-        .get("config")
-        .cloned()
-        .map(serde_json::from_value)
-        .transpose()
-        .context("the best trial's configuration attribute")?
-        .context("the best trial has no configuration attribute")?;
-    // The budget was the search's, not a training length: keep the environment's.
-    best_config.n_timesteps = defaults::tuned(&env).n_timesteps;
-    env::files::write_atomic(&args.out, defaults::to_toml(&best_config, None).as_bytes())
+    env::files::write_atomic(&args.out, defaults::to_toml(&config, None).as_bytes())
         .with_context(|| format!("cannot write {}", args.out.display()))?;
     writeln!(
         out,

@@ -10,6 +10,7 @@ pub mod report;
 pub mod scenarios;
 pub mod train;
 pub mod tune_baseline;
+pub mod walk;
 
 pub use env::EnvName;
 

@@ -9,8 +9,8 @@ use super::eval::BaselineArgs;
 use crate::plot::episode::{EpisodeTrace, draw_episode_grid};
 use crate::plot::goals::{GoalPanel, GoalResult, draw_goal_times};
 use crate::plot::learning::{RunCurves, draw_learning_curves};
-use anyhow::{Context, bail};
-use env::evaluation::suite::{Approach, Evaluation, Suite, SuiteSet};
+use anyhow::{Context, anyhow, bail};
+use env::evaluation::suite::{Approach, Evaluation, Suite, SuiteError, SuiteSet};
 use env::files::write_atomic;
 use env::footstep::task::EVALUATION_MAX_STEPS;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -125,76 +125,38 @@ impl Args {
     }
 }
 
-/// The report's policies (their sets chosen by what they observe) and the baseline.
-fn load_approaches(args: &Args) -> anyhow::Result<Vec<Approach>> {
+/// The suite of the command line, checked: every approach has a set to run, every --paths
+/// index exists.
+fn suite(args: &Args) -> anyhow::Result<Suite> {
     if let Some(bad) = args.envs.iter().find(|e| **e == EnvName::Pendulum) {
         bail!("--envs {bad}: the report runs the footstep task in footstep2d or footstep3d");
     }
+    let sets = SuiteSet::load_all(&args.scenarios).context("--scenarios")?;
     let mut approaches = Vec::new();
     for path in &args.policies {
         approaches.push(ppo::saved::policy_approach(path, &args.envs)?);
     }
     if args.baseline {
         // The baseline runs in every environment a policy runs in (footstep2d if none).
-        let mut envs = args.envs.clone();
-        for e in approaches.iter().flat_map(|a| a.envs.iter()) {
-            if !envs.contains(e) {
-                envs.push(*e);
-            }
-        }
-        if envs.is_empty() {
-            envs.push(EnvName::Footstep2d);
-        }
+        let envs = Suite::envs_of(&approaches, &args.envs);
         let (params, label) = (args.baseline_args.params()?, args.baseline_args.label());
         approaches.push(baseline::BaselineController::approach(params, label, envs));
     }
-    if approaches.is_empty() {
-        bail!("nothing to report: give --policies, --baseline, or both");
-    }
-    Ok(approaches)
-}
-
-/// The suite of the command line, checked: every --paths index exists, every approach has
-/// a set to run.
-fn suite(args: &Args) -> anyhow::Result<Suite> {
-    if args.max_steps == 0 {
-        bail!("--max-steps 0: an episode needs at least one step");
-    }
-    let sets = SuiteSet::load_all(&args.scenarios).context("--scenarios")?;
+    let noise = args.noise.settings().to_vec();
+    let suite =
+        Suite::new(sets, approaches, noise, args.seed, args.max_steps).map_err(|e| match e {
+            SuiteError::NoApproach => {
+                anyhow!("nothing to report: give --policies, --baseline, or both")
+            }
+            SuiteError::NoSteps => anyhow!("--max-steps 0: an episode needs at least one step"),
+            e => e.into(),
+        })?;
     for &index in &args.paths {
-        if let Some(set) = sets.iter().find(|s| index >= s.set.scenarios.len()) {
-            bail!(
-                "--paths {index}: {} has {} scenarios (0 to {})",
-                set.path.display(),
-                set.set.scenarios.len(),
-                set.set.scenarios.len().saturating_sub(1)
-            );
-        }
+        suite
+            .check_scenario(index)
+            .with_context(|| format!("--paths {index}"))?;
     }
-    let approaches = load_approaches(args)?;
-    if let Some(a) = approaches
-        .iter()
-        .find(|a| !sets.iter().any(|s| a.applies_to(s)))
-    {
-        let observes = a.obstacles == Some(true);
-        bail!(
-            "{}: {} obstacles, but no scenario set {} them",
-            a.label,
-            if observes {
-                "observes"
-            } else {
-                "does not observe"
-            },
-            if observes { "has" } else { "is without" },
-        );
-    }
-    Ok(Suite {
-        sets,
-        approaches,
-        noise: args.noise.settings().to_vec(),
-        seed: args.seed,
-        max_steps: args.max_steps,
-    })
+    Ok(suite)
 }
 
 /// Writes the report and prints its tables.

@@ -11,8 +11,9 @@ use anyhow::{Context, anyhow, bail};
 use env::{AnyEnv, EnvConfig};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use ppo::checkpoint::saved_run;
-use ppo::defaults::{self, EnvChoice};
+use ppo::defaults::EnvChoice;
 use ppo::learn::{Callback, Control, LearnError, Stop};
+use ppo::setup::{self, NewRun};
 use ppo::{
     CheckpointCallback, EvalCallback, EvalSchedule, Evaluator, IterationLog, ProgressLog, RunDir,
     StopFlag, Trainer,
@@ -158,61 +159,29 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
 
 /// A new run: the configuration resolved and recorded, the trainer fresh or from --init-from.
 fn start(args: &Args) -> anyhow::Result<(Trainer<AnyEnv>, EnvConfig, RunDir)> {
-    let choice = EnvChoice {
-        name: args.env,
-        obstacles: args.task.obstacles,
-        noise: args.task.noise,
-    };
-    let (mut config, env) =
-        defaults::resolve(choice, args.config.as_deref()).map_err(anyhow::Error::msg)?;
-    let run = match &args.out {
-        Some(dir) => RunDir::new(dir),
-        None => RunDir::first_free(&env.slug()),
-    };
-    if run.root.exists() {
-        bail!(
-            "{} already exists: pass --resume to continue that run, or choose another --out",
-            run.root.display()
+    let started = setup::start(&NewRun {
+        env: EnvChoice {
+            name: args.env,
+            obstacles: args.task.obstacles,
+            noise: args.task.noise,
+        },
+        config_file: args.config.as_deref(),
+        steps: args.steps,
+        envs: args.envs,
+        seed: args.seed,
+        out: args.out.as_deref(),
+        init_from: args.init_from.as_deref(),
+    })?;
+    if let Some(replaced) = started.replaced_network {
+        let c = started.trainer.config();
+        eprintln!(
+            "note: --init-from keeps the policy's net_arch {:?}, activation_fn {} and distribution {} (not {replaced})",
+            c.net_arch,
+            c.activation_fn.name(),
+            c.distribution.name()
         );
     }
-    if let Some(steps) = args.steps {
-        config.n_timesteps = steps;
-    }
-    if let Some(n) = args.envs {
-        config.n_envs = n;
-    }
-    config
-        .validate()
-        .map_err(|e| anyhow!("invalid hyperparameter {e}"))?;
-    let envs = env.build_many(config.n_envs)?;
-    let trainer = match &args.init_from {
-        None => Trainer::new(config.clone(), envs, args.seed)?,
-        Some(path) => {
-            let dir = ppo::policy_dir(path)?;
-            let trainer = Trainer::starting_from(config.clone(), envs, args.seed, &dir)
-                .map_err(|e| anyhow!("--init-from {}: {e}", path.display()))?;
-            let kept = trainer.config();
-            if (&kept.net_arch, kept.activation_fn, kept.distribution)
-                != (&config.net_arch, config.activation_fn, config.distribution)
-            {
-                eprintln!(
-                    "note: --init-from keeps the policy's net_arch {:?}, activation_fn {} and distribution {}",
-                    kept.net_arch,
-                    kept.activation_fn.name(),
-                    kept.distribution.name()
-                );
-            }
-            trainer
-        }
-    };
-    std::fs::create_dir_all(&run.root)
-        .with_context(|| format!("cannot create {}", run.root.display()))?;
-    env::files::write_atomic(
-        &run.config(),
-        defaults::to_toml(trainer.config(), Some(&env)).as_bytes(),
-    )
-    .with_context(|| format!("cannot write {}", run.config().display()))?;
-    Ok((trainer, env, run))
+    Ok((started.trainer, started.env, started.dir))
 }
 
 /// A resumed run: the environment and hyperparameters from its checkpoint, the logs cut back
@@ -244,10 +213,7 @@ fn resume(args: &Args) -> anyhow::Result<(Trainer<AnyEnv>, EnvConfig, RunDir)> {
             saved.describe(),
         );
     }
-    let (trainer, env) = Trainer::resume_run(&run.checkpoint()).with_context(no_checkpoint)?;
-    // Rows logged after the checkpoint describe work that is about to be redone.
-    run.truncate_logs(trainer.num_timesteps())
-        .with_context(|| format!("cannot rewrite the logs in {}", run.root.display()))?;
+    let (trainer, env) = setup::resume(&run).with_context(no_checkpoint)?;
     Ok((trainer, env, run))
 }
 

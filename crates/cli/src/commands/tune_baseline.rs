@@ -9,11 +9,10 @@
 use super::EnvName;
 use super::scenarios::DEFAULT_SEED;
 use anyhow::{Context, bail};
-use baseline::search::{self, Run};
+use baseline::search::{Run, Tuning};
 use env::footstep::task::EVALUATION_MAX_STEPS;
 use env::{EnvConfig, ScenarioSet};
-use hpo::{Direction, Study, TpeOptions, TpeSampler, Trial, TrialError};
-use serde_json::{Value, json};
+use hpo::Study;
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -85,36 +84,13 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
     if args.trials == 0 || args.max_steps == 0 {
         bail!("--trials and --max-steps must be at least 1");
     }
-    let runs = runs(args)?;
-    let base = baseline::BaselineParams::preset(args.preset);
-    let storage = hpo::storage::open(args.storage.as_deref()).context("--storage")?;
-    let sampler = TpeSampler::new(TpeOptions {
-        n_startup_trials: 10,
-        multivariate: true,
-        seed: Some(args.seed),
-        ..TpeOptions::default()
-    });
-    let study = Study::builder()
-        .name(args.study_name.clone())
-        .direction(Direction::Maximize)
-        .shared_storage(storage)
-        .sampler(sampler)
-        .load_if_exists(true)
-        .build()?;
-    if study.trials()?.is_empty() {
-        study.enqueue_trial(search::fixed(&base))?;
-    }
-    let objective = |trial: &mut Trial| -> Result<f64, TrialError> {
-        let params = search::sample(trial, &base)?;
-        params.validate().map_err(TrialError::failed)?;
-        let (value, successes) =
-            search::score(params, &runs, args.seed).map_err(TrialError::failed)?;
-        for (k, success) in successes.iter().enumerate() {
-            trial.set_user_attr(&format!("run{k}.success"), json!(success))?;
-        }
-        trial.set_user_attr("params", json!(params.to_toml()))?;
-        Ok(value)
+    let tuning = Tuning {
+        base: baseline::BaselineParams::preset(args.preset),
+        runs: runs(args)?,
+        seed: args.seed,
     };
+    let storage = hpo::storage::open(args.storage.as_deref()).context("--storage")?;
+    let study = tuning.study(&args.study_name, storage)?;
     let progress = |s: &Study, t: &hpo::FrozenTrial| {
         let best = s.best_value().ok().flatten().unwrap_or(f64::NAN);
         let value = t.value().unwrap_or(f64::NAN);
@@ -123,26 +99,18 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
             t.number, t.state
         );
     };
-    study.optimize_with_callback(objective, args.trials, 1, &progress)?;
-    let Some(best) = study.best_trial()? else {
+    study.optimize_with_callback(|t| tuning.trial(t), args.trials, 1, &progress)?;
+    let Some(best) = tuning.best(&study).map_err(anyhow::Error::msg)? else {
         bail!("no trial completed; nothing to write");
     };
-    let text = best
-        .user_attrs
-        .get("params")
-        .and_then(Value::as_str)
-        .context("the best trial has no parameters attribute")?;
-    env::files::write_atomic(&args.out, text.as_bytes())
+    env::files::write_atomic(&args.out, best.toml.as_bytes())
         .with_context(|| format!("cannot write {}", args.out.display()))?;
-    let successes: Vec<String> = (0..runs.len())
-        .filter_map(|k| best.user_attrs.get(&format!("run{k}.success")))
-        .map(|v| format!("{:.3}", v.as_f64().unwrap_or(f64::NAN)))
-        .collect();
+    let successes: Vec<String> = best.successes.iter().map(|s| format!("{s:.3}")).collect();
     writeln!(
         out,
         "best trial {} with value {:.4} (success per run: {}); parameters written to {}",
         best.number,
-        best.value().unwrap_or(f64::NAN),
+        best.value,
         successes.join(", "),
         args.out.display()
     )?;

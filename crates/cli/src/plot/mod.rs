@@ -3,10 +3,12 @@
 //! - [`learning`]: learning curves of training runs (return and success rate over steps).
 //! - [`episode`]: the top view of footstep episodes (thesis Figures 5.1 and 6.4).
 //! - [`goals`]: the goals of a scenario set coloured by the time taken (Figures 6.3, 6.5).
+//! - [`walk`]: a commanded walk, planned and simulated, from above and from the side.
 
 pub mod episode;
 pub mod goals;
 pub mod learning;
+pub mod walk;
 
 use anyhow::{Context, anyhow};
 use plotters::coord::Shift;

@@ -140,7 +140,96 @@ impl Controller for Counting<'_> {
     }
 }
 
+/// A suite that cannot run.
+#[derive(Debug, thiserror::Error)]
+pub enum SuiteError {
+    /// Episodes of no step.
+    #[error("max_steps 0: an episode needs at least one step")]
+    NoSteps,
+    /// No approach to evaluate.
+    #[error("nothing to evaluate: no approach")]
+    NoApproach,
+    /// An approach for which no set fits what it observes.
+    #[error("{label}: {}, but no scenario set {}", if *.observes { "observes obstacles" } else { "does not observe obstacles" }, if *.observes { "has them" } else { "is without them" })]
+    NoSet {
+        /// The approach.
+        label: String,
+        /// Whether it observes obstacles.
+        observes: bool,
+    },
+    /// A scenario index past the end of a set.
+    #[error("no scenario {index}: {} has {len} scenarios (0 to {})", path.display(), len.saturating_sub(1))]
+    NoScenario {
+        /// The index asked for.
+        index: usize,
+        /// The set.
+        path: PathBuf,
+        /// Its size.
+        len: usize,
+    },
+}
+
 impl Suite {
+    /// A suite, checked: episodes have a step, there is an approach, and each has a set to
+    /// run.
+    pub fn new(
+        sets: Vec<SuiteSet>,
+        approaches: Vec<Approach>,
+        noise: Vec<bool>,
+        seed: u64,
+        max_steps: u32,
+    ) -> Result<Suite, SuiteError> {
+        if max_steps == 0 {
+            return Err(SuiteError::NoSteps);
+        }
+        if approaches.is_empty() {
+            return Err(SuiteError::NoApproach);
+        }
+        if let Some(a) = approaches
+            .iter()
+            .find(|a| !sets.iter().any(|s| a.applies_to(s)))
+        {
+            return Err(SuiteError::NoSet {
+                label: a.label.clone(),
+                observes: a.obstacles == Some(true),
+            });
+        }
+        Ok(Suite {
+            sets,
+            approaches,
+            noise,
+            seed,
+            max_steps,
+        })
+    }
+
+    /// Checks that every set has a scenario `index` (to trace it).
+    pub fn check_scenario(&self, index: usize) -> Result<(), SuiteError> {
+        match self.sets.iter().find(|s| index >= s.set.scenarios.len()) {
+            Some(s) => Err(SuiteError::NoScenario {
+                index,
+                path: s.path.clone(),
+                len: s.set.scenarios.len(),
+            }),
+            None => Ok(()),
+        }
+    }
+
+    /// The environments the approaches run in (footstep2d if none names one), in order of
+    /// appearance after `first`: where a baseline that runs "everywhere" goes.
+    pub fn envs_of(approaches: &[Approach], first: &[EnvName]) -> Vec<EnvName> {
+        let mut envs = first.to_vec();
+        for e in approaches.iter().flat_map(|a| a.envs.iter()) {
+            if !envs.contains(e) {
+                envs.push(*e);
+            }
+        }
+        if envs.is_empty() {
+            envs.push(EnvName::Footstep2d);
+        }
+        envs
+    }
+
     /// The environment an approach runs a set in.
     fn env(&self, approach: &Approach, set: &SuiteSet, env: EnvName, noise: bool) -> EnvConfig {
         EnvConfig::new(env, approach.obstacles.unwrap_or(set.obstacles), noise)

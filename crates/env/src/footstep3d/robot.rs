@@ -11,7 +11,7 @@ use nalgebra::{UnitQuaternion, Vector2};
 use physics::{FusedAngles, JOINT_NAMES, NUM_JOINTS, PhysicsError, Scene, StepOutcome, World};
 use physics::{Sensors, WorldConfig, WorldSnapshot};
 use serde::{Deserialize, Serialize};
-use walk::{Feet, Foot, Footstep, Pose2, WalkError, WalkParams, Walker};
+use walk::{Feet, Foot, Footstep, Pose2, WalkError, WalkParams, WalkTick, Walker};
 
 /// Fused roll or pitch beyond this ends an episode as a fall [rad] (thesis §5.1.2, spec §2).
 ///
@@ -44,6 +44,15 @@ pub struct DoubleStepReport {
     pub max_tilt: [f64; 2],
     /// Physics steps taken.
     pub ticks: u32,
+}
+
+/// How one control tick went.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TickReport {
+    /// The torso's fused angles after the tick.
+    pub fused: FusedAngles,
+    /// The torso tilted past [`FALL_THRESHOLD`], or the simulation blew up.
+    pub fell: bool,
 }
 
 /// Everything a [`SimRobot`] continues from: the physics world's snapshot, the walking engine
@@ -203,27 +212,36 @@ impl SimRobot {
         let mut report = DoubleStepReport::default();
         while (self.ticks + 1) as f64 * dt <= self.step_end + 1e-9 {
             let tick = self.walker.tick(dt)?;
-            let mut targets = *self.world.targets();
-            for (&slot, (_, q)) in self.joint_map.iter().zip(tick.joint_targets()) {
-                targets[slot] = q;
-            }
-            self.world.set_targets(&targets)?;
-            let outcome = self.world.step();
-            self.ticks += 1;
+            let t = self.apply(&tick)?;
             report.ticks += 1;
-            let fused = self.world.sensors().fused;
-            report.max_tilt[0] = report.max_tilt[0].max(fused.roll.abs());
-            report.max_tilt[1] = report.max_tilt[1].max(fused.pitch.abs());
-            let tilted = fused.roll.abs() > FALL_THRESHOLD
-                || fused.pitch.abs() > FALL_THRESHOLD
-                || !fused.upright;
-            if tilted || matches!(outcome, StepOutcome::BlownUp(_)) {
+            report.max_tilt[0] = report.max_tilt[0].max(t.fused.roll.abs());
+            report.max_tilt[1] = report.max_tilt[1].max(t.fused.pitch.abs());
+            if t.fell {
                 report.fell = true;
-                self.fallen = true;
                 break;
             }
         }
         Ok(report)
+    }
+
+    /// One control tick of a walker's output: its joint targets sent, one physics step taken
+    /// and the torso checked. [`Self::double_step`] runs this with the robot's own walker;
+    /// other drivers (`walking::simulate`) bring theirs.
+    pub fn apply(&mut self, tick: &WalkTick) -> Result<TickReport, RobotError> {
+        let mut targets = *self.world.targets();
+        for (&slot, (_, q)) in self.joint_map.iter().zip(tick.joint_targets()) {
+            targets[slot] = q;
+        }
+        self.world.set_targets(&targets)?;
+        let outcome = self.world.step();
+        self.ticks += 1;
+        let fused = self.world.sensors().fused;
+        let tilted = fused.roll.abs() > FALL_THRESHOLD
+            || fused.pitch.abs() > FALL_THRESHOLD
+            || !fused.upright;
+        let fell = tilted || matches!(outcome, StepOutcome::BlownUp(_));
+        self.fallen |= fell;
+        Ok(TickReport { fused, fell })
     }
 
     /// The navigation pose: the base link (torso frame) projected onto the ground (§5.1.2).
