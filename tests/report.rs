@@ -122,8 +122,9 @@ fn report_tables_match_eval_and_reruns_are_identical() {
             }
             let table = run_cli(&eval).unwrap();
             let what = format!("{label} on {} (noise {noise})", set.display());
-            // eval: approach | episodes | success | timeout | fall | collision | time | steps;
-            // report: approach | environment | success | timeout | fall | [collision] | time | …
+            // eval: approach | episodes | success | timeout | fall | collision | blow-up | time |
+            // steps; report: approach | environment | success | timeout | fall | [collision] |
+            // time | … (a blow-up column only where a simulation blew up: never in 2D).
             let suffix = if noise { " (noise)" } else { "" };
             let direct = row_cells(&table, &format!("{label} in footstep2d{suffix}"), 2);
             let with_collisions = *set == &obstacles;
@@ -133,7 +134,8 @@ fn report_tables_match_eval_and_reruns_are_identical() {
                 assert_eq!(reported[3], direct[3], "collision rate of {what}");
             }
             let time = if with_collisions { 4 } else { 3 };
-            assert_eq!(reported[time], direct[4], "success time of {what}");
+            assert_eq!(direct[4], "0.000", "blow-ups of {what}");
+            assert_eq!(reported[time], direct[5], "success time of {what}");
             assert_eq!(
                 report_episodes(&first, label, p(set), noise),
                 eval_episodes(&csv),

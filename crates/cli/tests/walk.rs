@@ -71,10 +71,7 @@ fn walk_draws_both_modes_and_prints_the_gap_per_step_with_physics() {
     assert!(is_png(&d.join("v.png")));
 
     for (args, expect) in [
-        (
-            vec!["walk", "--steps", "0.1,0"],
-            "\"0.1,0\": 2 values",
-        ),
+        (vec!["walk", "--steps", "0.1,0"], "\"0.1,0\": 2 values"),
         (
             vec!["walk", "--velocity", "0.1,0,0", "--seconds", "-1"],
             "--velocity",

@@ -52,15 +52,19 @@ pub enum Outcome {
     Collision,
     /// The robot fell (terminal).
     Fall,
+    /// The simulation blew up numerically (a non-finite or runaway state; terminal): the
+    /// physics failed, not the walk, so it is not counted as a fall.
+    BlowUp,
 }
 
 impl Outcome {
     /// Every outcome, in the order the evaluation tables list them.
-    pub const ALL: [Outcome; 4] = [
+    pub const ALL: [Outcome; 5] = [
         Outcome::Success,
         Outcome::Timeout,
         Outcome::Fall,
         Outcome::Collision,
+        Outcome::BlowUp,
     ];
 
     /// The lowercase name used in files and tables.
@@ -70,6 +74,7 @@ impl Outcome {
             Outcome::Timeout => "timeout",
             Outcome::Collision => "collision",
             Outcome::Fall => "fall",
+            Outcome::BlowUp => "blow-up",
         }
     }
 }
@@ -99,7 +104,7 @@ impl Transition {
             reward,
             terminated: matches!(
                 outcome,
-                Some(Outcome::Success | Outcome::Collision | Outcome::Fall)
+                Some(Outcome::Success | Outcome::Collision | Outcome::Fall | Outcome::BlowUp)
             ),
             truncated: outcome == Some(Outcome::Timeout),
             outcome,

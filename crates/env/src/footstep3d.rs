@@ -241,12 +241,14 @@ impl Env for Footstep3d {
         let a: [f64; ACTION_DIM] = std::array::from_fn(|i| f64::from(action[i]).clamp(-1.0, 1.0));
         let left = self.geometry.scale([a[0], a[1], a[2]]);
         let right = self.geometry.scale([a[3], a[4], a[5]]);
-        if let Some(impulse) = self.config.options.randomisation.push(&mut self.rng) {
-            self.robot.world_mut().push(impulse).map_err(simulation)?;
-        }
-        let report = self.robot.double_step(left, right).map_err(simulation)?;
+        let push = self.config.options.randomisation.push(&mut self.rng);
+        let report = self
+            .robot
+            .double_step(left, right, push)
+            .map_err(simulation)?;
         let events = StepEvents {
             fell: report.fell,
+            blew_up: report.blew_up,
             collision: self.config.options.terminate_on_ball_contact && self.ball_touched(),
         };
         let t = self.task.step(&self.robot.pose(), &a, events, obs);

@@ -175,7 +175,7 @@ fn a_scripted_walker_reaches_a_near_goal() {
 
 #[test]
 fn the_gap_measurement_counts_every_single_step_that_did_not_fall() {
-    let r = env::footstep3d::gap::measure(8, 5).unwrap();
+    let r = env::footstep3d::gap::measure(Default::default(), 8, 5).unwrap();
     assert_eq!(r.single_steps, 2 * (8 - r.falls));
     assert!(r.single_steps > 0);
     let p = r.footstep2d.position;
@@ -208,11 +208,13 @@ fn random_pushes_are_seeded_and_strong_ones_make_the_robot_fall() {
     let never = run(Some(Pushes {
         probability: 0.0,
         impulse_ns: [5.0, 5.0],
+        duration_s: 0.0,
     }));
     assert_eq!(never, calm);
     let hard = Some(Pushes {
         probability: 1.0,
         impulse_ns: [8.0, 10.0],
+        duration_s: 0.0,
     });
     let shoved = run(hard);
     assert_eq!(shoved.0, Some(Outcome::Fall));
@@ -221,6 +223,7 @@ fn random_pushes_are_seeded_and_strong_ones_make_the_robot_fall() {
         pushes: Some(Pushes {
             probability: 1.5,
             impulse_ns: [1.0, 2.0],
+            duration_s: 0.0,
         }),
         ..Default::default()
     };
@@ -241,6 +244,7 @@ fn resumable_config() -> Footstep3dConfig {
         pushes: Some(Pushes {
             probability: 0.5,
             impulse_ns: [0.5, 1.5],
+            duration_s: 0.0,
         }),
     };
     config

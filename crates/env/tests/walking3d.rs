@@ -31,7 +31,7 @@ fn walk(step: Footstep, cycles: usize) -> Walked {
     let mut turned = 0.0;
     let mut heading = robot.pose().theta;
     for c in 0..cycles {
-        let r = robot.double_step(step, step).unwrap();
+        let r = robot.double_step(step, step, None).unwrap();
         tilt = [tilt[0].max(r.max_tilt[0]), tilt[1].max(r.max_tilt[1])];
         assert!(!r.fell, "fell in cycle {c}: {r:?}");
         assert!(

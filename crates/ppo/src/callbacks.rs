@@ -14,12 +14,13 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 /// The columns of `progress.csv`: stable-baselines3's names for [`IterationLog`]'s figures.
-pub const PROGRESS_COLUMNS: [&str; 18] = [
+pub const PROGRESS_COLUMNS: [&str; 19] = [
     "time/total_timesteps",
     "time/iterations",
     "rollout/ep_rew_mean",
     "rollout/ep_len_mean",
     "rollout/success_rate",
+    "rollout/blowup_rate",
     "train/policy_gradient_loss",
     "train/value_loss",
     "train/entropy_loss",
@@ -36,13 +37,14 @@ pub const PROGRESS_COLUMNS: [&str; 18] = [
 ];
 
 /// An iteration's figures in [`PROGRESS_COLUMNS`] order.
-pub fn progress_row(l: &IterationLog) -> [f64; 18] {
+pub fn progress_row(l: &IterationLog) -> [f64; 19] {
     [
         l.timesteps as f64,
         l.iteration as f64,
         l.ep_rew_mean,
         l.ep_len_mean,
         l.success_rate,
+        l.blowup_rate,
         l.policy_gradient_loss,
         l.value_loss,
         l.entropy_loss,

@@ -165,6 +165,20 @@ impl CsvLog {
     /// Opens (or creates with `columns` as its header) the log at `path`.
     pub fn open(path: &Path, columns: &[&str]) -> std::io::Result<Self> {
         let fresh = !path.exists();
+        if !fresh {
+            // Rows of other columns appended under the old header would corrupt the log.
+            let text = std::fs::read_to_string(path)?;
+            let header = text.lines().next().unwrap_or_default();
+            if !header.is_empty() && header != columns.join(",") {
+                return Err(std::io::Error::new(
+                    std::io::ErrorKind::InvalidData,
+                    format!(
+                        "its columns ({header}) are not this version's ({}); move it aside to continue",
+                        columns.join(",")
+                    ),
+                ));
+            }
+        }
         let mut file = std::fs::OpenOptions::new()
             .create(true)
             .append(true)

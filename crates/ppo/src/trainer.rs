@@ -40,6 +40,8 @@ pub struct IterationLog {
     pub ep_len_mean: f64,
     /// Share of successes among the last 100 episodes.
     pub success_rate: f64,
+    /// Share of simulation blow-ups among the last 100 episodes.
+    pub blowup_rate: f64,
     /// Mean clipped-surrogate loss.
     pub policy_gradient_loss: f64,
     /// Mean value loss.
@@ -436,12 +438,14 @@ impl<E: Env> Trainer<E> {
         self.iteration += 1;
         let per = |s: f64| if batches > 0 { s / batches as f64 } else { 0.0 };
         let (ep_rew_mean, ep_len_mean, success_rate) = self.episode_stats();
+        let blowup_rate = self.outcome_rate(Outcome::BlowUp);
         Ok(IterationLog {
             timesteps: self.num_timesteps,
             iteration: self.iteration,
             ep_rew_mean,
             ep_len_mean,
             success_rate,
+            blowup_rate,
             policy_gradient_loss: per(sums[0]),
             value_loss: per(sums[1]),
             entropy_loss: per(sums[2]),
@@ -495,6 +499,16 @@ impl<E: Env> Trainer<E> {
         log.time_update = t1.elapsed().as_secs_f64();
         log.fps = self.num_timesteps as f64 / self.elapsed();
         Ok(log)
+    }
+
+    /// The share of `outcome` among the last 100 episodes (NaN before the first one ends).
+    pub fn outcome_rate(&self, outcome: Outcome) -> f64 {
+        let n = self
+            .episodes
+            .iter()
+            .filter(|e| e.outcome == outcome)
+            .count();
+        n as f64 / self.episodes.len() as f64
     }
 
     /// Mean return, mean length and success rate of the last 100 episodes.

@@ -6,6 +6,7 @@ use physics::bench::{RealTimeFactor, real_time_factor};
 use physics::model::ModelVariant;
 use physics::world::WorldConfig;
 use std::io::Write;
+use std::path::PathBuf;
 
 /// What to measure.
 #[derive(Debug, clap::Subcommand)]
@@ -32,6 +33,9 @@ pub struct Footstep3dArgs {
     /// Environment steps (double steps) per measurement.
     #[arg(long, default_value_t = 400)]
     pub steps: usize,
+    /// A TOML file whose `[env.footstep3d]` table sets the physics and robot options.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
 }
 
 /// Options of `cli bench gap`.
@@ -43,6 +47,9 @@ pub struct GapArgs {
     /// Seed of the actions and scenarios.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// A TOML file whose `[env.footstep3d]` table sets the physics and robot options.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
 }
 
 /// Options of `cli bench physics`.
@@ -154,7 +161,7 @@ fn bench_footstep3d(args: &Footstep3dArgs, out: &mut dyn Write) -> anyhow::Resul
     if args.envs == 0 || args.steps == 0 {
         anyhow::bail!("--envs and --steps must be at least 1");
     }
-    let config = env::EnvConfig::new(super::EnvName::Footstep3d, false, false);
+    let config = super::eval::options_file(super::EnvName::Footstep3d, args.config.as_deref())?;
     let one = env::speed::single(&config, args.steps)?;
     let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
     let many = env::speed::vectorised(&config, args.envs, threads, args.steps)?;
@@ -177,6 +184,8 @@ fn bench_gap(args: &GapArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     if args.steps == 0 {
         anyhow::bail!("--steps must be at least 1");
     }
-    let report = env::footstep3d::gap::measure(args.steps, args.seed)?;
+    let config = super::eval::options_file(super::EnvName::Footstep3d, args.config.as_deref())?;
+    let options = config.footstep3d.unwrap_or_default();
+    let report = env::footstep3d::gap::measure(options, args.steps, args.seed)?;
     Ok(write!(out, "{}", report.markdown())?)
 }

@@ -79,6 +79,11 @@ pub struct RunArgs {
     /// Episode time limit in steps [default: 196, i.e. 100 s of walking].
     #[arg(long, default_value_t = EVALUATION_MAX_STEPS)]
     pub max_steps: u32,
+    /// A TOML file whose `[env]` table sets the environment's options (e.g. footstep3d's
+    /// physics and robot, as in a training file); --env, --noise and the set's obstacles
+    /// still decide the rest.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
 }
 
 /// A controller ready to run, with its label and the environment it runs in.
@@ -132,14 +137,32 @@ impl RunArgs {
                     )
                 }
             };
-        let env = EnvConfig::new(self.env.unwrap_or(trained_in), obstacles, self.noise)
-            .with_max_steps(self.max_steps);
+        let name = self.env.unwrap_or(trained_in);
+        let mut env = options_file(name, self.config.as_deref())?;
+        (env.obstacles, env.noise) = (obstacles, self.noise);
+        let env = env.with_max_steps(self.max_steps);
         Ok(Loaded {
             controller,
             label,
             env,
         })
     }
+}
+
+/// The environment `name` with the options of the `[env]` table of `file` (defaults without
+/// one).
+pub fn options_file(name: EnvName, file: Option<&std::path::Path>) -> anyhow::Result<EnvConfig> {
+    let choice = ppo::defaults::EnvChoice {
+        name: Some(name),
+        ..Default::default()
+    };
+    Ok(match file {
+        Some(path) => ppo::defaults::resolve(choice, Some(path))
+            .map_err(anyhow::Error::msg)?
+            .1
+            .resolved(),
+        None => EnvConfig::new(name, false, false),
+    })
 }
 
 /// Options of `cli eval`.

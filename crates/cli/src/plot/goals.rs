@@ -1,6 +1,6 @@
 //! The goal poses of a scenario set coloured by how long each approach took to reach them,
 //! one panel per approach (thesis Figures 6.3 and 6.5): successes on a logarithmic colour
-//! scale, falls red, timeouts black, collisions cyan.
+//! scale, falls red, timeouts black, collisions cyan, simulation blow-ups magenta.
 
 use super::{FONT, plot_error, save_png};
 use env::Outcome;
@@ -13,6 +13,8 @@ use walk::Pose2;
 const FALL: RGBColor = RGBColor(220, 20, 20);
 const TIMEOUT: RGBColor = BLACK;
 const COLLISION: RGBColor = RGBColor(0, 200, 220);
+/// A goal whose episode ended in a simulation blow-up.
+const BLOW_UP: RGBColor = RGBColor(255, 0, 255);
 
 /// One goal and what became of it.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -61,6 +63,7 @@ fn color(goal: &GoalResult, (lo, hi): (f64, f64)) -> RGBColor {
         Outcome::Fall => FALL,
         Outcome::Timeout => TIMEOUT,
         Outcome::Collision => COLLISION,
+        Outcome::BlowUp => BLOW_UP,
     }
 }
 
@@ -172,6 +175,7 @@ fn draw_color_bar(
         ("fall", FALL),
         ("timeout", TIMEOUT),
         ("collision", COLLISION),
+        ("blow-up", BLOW_UP),
     ]
     .into_iter()
     .enumerate()

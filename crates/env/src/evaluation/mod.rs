@@ -231,8 +231,10 @@ fn mean_std(values: &[f64]) -> (f64, f64) {
 pub struct Summary {
     /// Number of episodes.
     pub episodes: usize,
-    /// Share of each outcome, in [`Outcome::ALL`] order: success, timeout, fall, collision.
-    pub rates: [f64; 4],
+    /// Share of each outcome, in [`Outcome::ALL`] order: success, timeout, fall, collision,
+    /// blow-up (summaries of before blow-ups were counted read it as 0).
+    #[serde(deserialize_with = "rates_of_any_age")]
+    pub rates: [f64; 5],
     /// Mean and standard deviation of the walking time of successful episodes [s].
     pub success_time: (f64, f64),
     /// Mean and standard deviation of the steps of successful episodes.
@@ -269,20 +271,30 @@ impl Summary {
 
     /// The markdown table header matching [`Summary::markdown_row`].
     pub fn markdown_header() -> &'static str {
-        "| approach | episodes | success | timeout | fall | collision | success time [s] | success steps |\n\
-         |---|---|---|---|---|---|---|---|"
+        "| approach | episodes | success | timeout | fall | collision | blow-up | success time [s] | success steps |\n\
+         |---|---|---|---|---|---|---|---|---|"
     }
 
     /// One markdown table row, labelled `label`; "–" for the success time and steps when no
     /// episode succeeded.
     pub fn markdown_row(&self, label: &str) -> String {
-        let [s, t, f, c] = self.rates;
+        let [s, t, f, c, b] = self.rates;
         format!(
-            "| {label} | {} | {s:.3} | {t:.3} | {f:.3} | {c:.3} | {} | {} |",
+            "| {label} | {} | {s:.3} | {t:.3} | {f:.3} | {c:.3} | {b:.3} | {} | {} |",
             self.episodes,
             mean_std_cell(self.success_time, 2),
             mean_std_cell(self.success_steps, 1),
         )
+    }
+}
+
+/// Reads four rates (summaries written before blow-ups had their own outcome) or five.
+fn rates_of_any_age<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 5], D::Error> {
+    let v: Vec<f64> = Deserialize::deserialize(d)?;
+    match v.len() {
+        4 => Ok([v[0], v[1], v[2], v[3], 0.0]),
+        5 => Ok([v[0], v[1], v[2], v[3], v[4]]),
+        n => Err(serde::de::Error::invalid_length(n, &"4 or 5 rates")),
     }
 }
 
@@ -365,12 +377,13 @@ mod tests {
             ]
         );
         let s = Summary::new(&results);
-        assert_eq!(s.rates, [0.5, 0.25, 0.0, 0.25]);
+        assert_eq!(s.rates, [0.5, 0.25, 0.0, 0.25, 0.0]);
         assert!((s.success_steps.0 - 1.5).abs() < 1e-12 && (s.success_steps.1 - 0.5).abs() < 1e-12);
         assert!((s.success_time.0 - 1.5 * DOUBLE_STEP_PERIOD).abs() < 1e-12);
         assert!(
-            s.markdown_row("forward")
-                .starts_with("| forward | 4 | 0.500 | 0.250 | 0.000 | 0.250 | 0.76 ± 0.25 |")
+            s.markdown_row("forward").starts_with(
+                "| forward | 4 | 0.500 | 0.250 | 0.000 | 0.250 | 0.000 | 0.76 ± 0.25 |"
+            )
         );
         let dir = tempfile::tempdir().unwrap();
         let csv = dir.path().join("e.csv");

@@ -10,8 +10,9 @@ pub struct Row {
     pub approach: String,
     /// Where it ran.
     pub env: String,
-    /// Success, timeout, fall and collision rates; `None` where the source gives none.
-    pub rates: [Option<f64>; 4],
+    /// Success, timeout, fall, collision and blow-up rates; `None` where the source gives
+    /// none.
+    pub rates: [Option<f64>; 5],
     /// Mean and standard deviation of the success time [s].
     pub time: (f64, f64),
     /// Mean and standard deviation of the success steps.
@@ -85,7 +86,7 @@ pub fn thesis_rows(obstacles: bool, noise: bool) -> Vec<Row> {
                 "Webots"
             }
             .into(),
-            rates,
+            rates: [rates[0], rates[1], rates[2], rates[3], None],
             time,
             steps,
             time_vs_baseline: baseline_time
@@ -114,15 +115,21 @@ pub fn compare_with_baseline(rows: &mut [Row]) {
 }
 
 /// The table as markdown; the collision column only where there are obstacles (as in the
-/// thesis), thesis rows in italics.
+/// thesis), the blow-up column only where a simulation blew up; thesis rows in italics.
 pub fn markdown(rows: &[Row], obstacles: bool) -> String {
-    let columns = if obstacles { 4 } else { 3 };
+    let blow_ups = rows.iter().any(|r| r.rates[4].is_some_and(|b| b > 0.0));
+    let mut columns = vec![0, 1, 2];
     let mut text = String::from("| approach | environment | success | timeout | fall |");
     if obstacles {
+        columns.push(3);
         text += " collision |";
     }
+    if blow_ups {
+        columns.push(4);
+        text += " blow-up |";
+    }
     text += " success time [s] | success steps | time / baseline |\n|---|---|";
-    text += &"---|".repeat(columns + 3);
+    text += &"---|".repeat(columns.len() + 3);
     text.push('\n');
     for row in rows {
         let cell = |c: String| {
@@ -135,8 +142,8 @@ pub fn markdown(rows: &[Row], obstacles: bool) -> String {
         text.push('|');
         text += &cell(row.approach.clone());
         text += &cell(row.env.clone());
-        for rate in &row.rates[..columns] {
-            text += &cell(rate.map_or("–".into(), |r| format!("{r:.3}")));
+        for &k in &columns {
+            text += &cell(row.rates[k].map_or("–".into(), |r| format!("{r:.3}")));
         }
         text += &cell(mean_std_cell(row.time, 2));
         text += &cell(mean_std_cell(row.steps, 2));
@@ -187,7 +194,7 @@ mod tests {
             baseline: approach == "b",
             approach: approach.into(),
             env: env.into(),
-            rates: [Some(1.0), Some(0.0), Some(0.0), Some(0.0)],
+            rates: [Some(1.0), Some(0.0), Some(0.0), Some(0.0), Some(0.0)],
             time: (time, 1.0),
             steps: (time * 2.0, 1.0),
             time_vs_baseline: None,

@@ -173,6 +173,8 @@ impl TaskConfig {
 pub struct StepEvents {
     /// The robot fell (3D only).
     pub fell: bool,
+    /// The simulation blew up (3D only).
+    pub blew_up: bool,
     /// The robot model detected a collision that ends the episode (3D: touching the ball
     /// with `terminate_on_ball_contact`), whatever the geometric collision rule says.
     pub collision: bool,
@@ -289,8 +291,10 @@ impl FootstepTask {
         let collided = events.collision
             || (self.config.collision_terminates && d_obs.min(d_ball) < ROBOT_RADIUS);
         let reached = d < SUCCESS_DISTANCE && alpha.abs() < SUCCESS_ANGLE;
-        // spec §2: a fall or a collision is checked before success.
-        let outcome = if events.fell {
+        // spec §2: a fall or a collision is checked before success (a blow-up first of all).
+        let outcome = if events.blew_up {
+            Some(Outcome::BlowUp)
+        } else if events.fell {
             Some(Outcome::Fall)
         } else if collided {
             Some(Outcome::Collision)

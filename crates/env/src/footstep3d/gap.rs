@@ -7,7 +7,7 @@
 //! step from where the left foot stands after it. The error is the landed foot in the
 //! predicted foot's frame: forward and lateral offsets, the position error and the yaw error.
 
-use super::{Footstep3d, Footstep3dConfig};
+use super::{Footstep3d, Footstep3dConfig, Footstep3dOptions};
 use crate::api::{Env, EnvError};
 use crate::footstep::task::ACTION_DIM;
 use crate::seeding::rng_for;
@@ -97,10 +97,18 @@ impl GapReport {
     }
 }
 
-/// Samples `double_steps` random actions, uniform in [−1, 1]⁶, in a `Footstep3d` without
-/// obstacles (episodes restart on any end) and compares each single step with the 2D model.
-pub fn measure(double_steps: usize, seed: u64) -> Result<GapReport, EnvError> {
-    let mut env = Footstep3d::new(Footstep3dConfig::new(false, false))?;
+/// Samples `double_steps` random actions, uniform in [−1, 1]⁶, in a `Footstep3d` with the
+/// physics and robot of `options` and no obstacles (episodes restart on any end), and
+/// compares each single step with the 2D model.
+pub fn measure(
+    options: Footstep3dOptions,
+    double_steps: usize,
+    seed: u64,
+) -> Result<GapReport, EnvError> {
+    let mut env = Footstep3d::new(Footstep3dConfig {
+        options,
+        ..Footstep3dConfig::new(false, false)
+    })?;
     let mut obs = vec![0.0; env.spec().observation.dim()];
     env.reset(Some(seed), &mut obs)?;
     let mut rng = rng_for(seed, 1);

@@ -28,10 +28,11 @@ pub struct DomainRandomisation {
     pub pushes: Option<Pushes>,
 }
 
-/// Random shoves of the walking robot: at the start of each double step, with probability
-/// `probability`, a horizontal impulse in a uniformly random direction with a magnitude drawn
-/// from `impulse_ns` [N s], applied to the torso over one physics step. For scale: 1 N s
-/// changes the 6.1 kg robot's velocity by 0.16 m/s.
+/// Random shoves of the walking robot: in each double step, with probability `probability`,
+/// a horizontal impulse in a uniformly random direction with a magnitude drawn from
+/// `impulse_ns` [N s], applied to the torso as a constant force over `duration_s` (force =
+/// impulse / duration), starting at a uniformly random phase of the double step. For scale:
+/// 1 N s changes the 6.1 kg robot's velocity by 0.16 m/s.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Pushes {
@@ -39,6 +40,20 @@ pub struct Pushes {
     pub probability: f64,
     /// Magnitude range of the impulse [N s].
     pub impulse_ns: Range,
+    /// How long the force acts [s], 0 to 0.5; 0 (the default) is one physics step.
+    #[serde(default)]
+    pub duration_s: f64,
+}
+
+/// One push drawn for a double step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Push {
+    /// The horizontal impulse [N s] in the world frame.
+    pub impulse: Vector3<f64>,
+    /// Where in the double step it starts, in [0, 1).
+    pub phase: f64,
+    /// How long the force acts [s] (0: one physics step).
+    pub duration: f64,
 }
 
 /// The generator of the randomisation for an episode stream seeded with `seed`, independent of
@@ -56,6 +71,14 @@ impl DomainRandomisation {
             return Err(EnvError::Config(format!(
                 "env.footstep3d.randomisation.pushes.probability = {}: must be in [0, 1]",
                 p.probability
+            )));
+        }
+        if let Some(p) = self.pushes
+            && !(0.0..=0.5).contains(&p.duration_s)
+        {
+            return Err(EnvError::Config(format!(
+                "env.footstep3d.randomisation.pushes.duration_s = {}: must be in [0, 0.5]",
+                p.duration_s
             )));
         }
         let fields = [
@@ -128,9 +151,8 @@ impl DomainRandomisation {
         config
     }
 
-    /// The push before a double step, if any: a horizontal impulse [N s] in the world frame.
-    /// Draws nothing when pushes are off.
-    pub fn push(&self, rng: &mut EnvRng) -> Option<Vector3<f64>> {
+    /// The push of a double step, if any. Draws nothing when pushes are off.
+    pub fn push(&self, rng: &mut EnvRng) -> Option<Push> {
         let p = self.pushes?;
         if rng.random::<f64>() >= p.probability {
             return None;
@@ -142,11 +164,15 @@ impl DomainRandomisation {
             rng.random_range(lo..hi)
         };
         let direction = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
-        Some(Vector3::new(
-            magnitude * direction.cos(),
-            magnitude * direction.sin(),
-            0.0,
-        ))
+        Some(Push {
+            impulse: Vector3::new(
+                magnitude * direction.cos(),
+                magnitude * direction.sin(),
+                0.0,
+            ),
+            phase: rng.random::<f64>(),
+            duration: p.duration_s,
+        })
     }
 }
 
@@ -171,17 +197,26 @@ mod tests {
             pushes: Some(Pushes {
                 probability: 0.25,
                 impulse_ns: [1.0, 3.0],
+                duration_s: 0.1,
             }),
         };
         assert!(some.enabled());
         let mut pushed = 0;
+        let mut phases = [0; 4];
         for _ in 0..4000 {
-            if let Some(j) = some.push(&mut rng) {
+            if let Some(p) = some.push(&mut rng) {
                 pushed += 1;
-                let n = j.norm();
-                assert!((1.0..3.0).contains(&n) && j.z == 0.0, "{j:?}");
+                let n = p.impulse.norm();
+                assert!((1.0..3.0).contains(&n) && p.impulse.z == 0.0, "{p:?}");
+                assert!((0.0..1.0).contains(&p.phase) && p.duration == 0.1, "{p:?}");
+                phases[(p.phase * 4.0) as usize] += 1;
             }
         }
+        // The phases spread over the whole double step, each quarter about equally.
+        assert!(
+            phases.iter().all(|&n| (200..300).contains(&n)),
+            "{phases:?}"
+        );
         assert!(
             (900..1100).contains(&pushed),
             "{pushed} of 4000 double steps pushed"

@@ -7,6 +7,7 @@
 //! (at most one `dt` before its end) when the next double step's footsteps are queued: it never
 //! runs dry and starts stopping between two environment steps.
 
+use super::randomisation::Push;
 use nalgebra::{UnitQuaternion, Vector2};
 use physics::{FusedAngles, JOINT_NAMES, NUM_JOINTS, PhysicsError, Scene, StepOutcome, World};
 use physics::{Sensors, WorldConfig, WorldSnapshot};
@@ -37,13 +38,16 @@ pub enum RobotError {
 /// How a double step went.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct DoubleStepReport {
-    /// The fused roll or pitch crossed [`FALL_THRESHOLD`] (the step stopped there), or the
-    /// simulation blew up numerically (counted as a fall: the robot state is lost).
+    /// The fused roll or pitch crossed [`FALL_THRESHOLD`] (the step stopped there).
     pub fell: bool,
+    /// The simulation blew up numerically (non-finite or runaway state; the step stopped).
+    pub blew_up: bool,
     /// The largest |fused roll| and |fused pitch| seen during the step [rad].
     pub max_tilt: [f64; 2],
     /// Physics steps taken.
     pub ticks: u32,
+    /// Physics steps during which a push acted.
+    pub pushed_ticks: u32,
 }
 
 /// How one control tick went.
@@ -51,8 +55,10 @@ pub struct DoubleStepReport {
 pub struct TickReport {
     /// The torso's fused angles after the tick.
     pub fused: FusedAngles,
-    /// The torso tilted past [`FALL_THRESHOLD`], or the simulation blew up.
+    /// The torso tilted past [`FALL_THRESHOLD`].
     pub fell: bool,
+    /// The simulation blew up (its state is lost).
+    pub blew_up: bool,
 }
 
 /// Everything a [`SimRobot`] continues from: the physics world's snapshot, the walking engine
@@ -193,10 +199,14 @@ impl SimRobot {
     /// (spec §1 footsteps). The first double step after a reset also holds the engine's start
     /// movement (half a period shifting the trunk over the right foot). Stops early when the
     /// robot falls.
+    ///
+    /// A `push` acts on the torso from its phase of the double step on, as a constant force
+    /// over its duration (at least one physics step; cut short where the double step ends).
     pub fn double_step(
         &mut self,
         left: Footstep,
         right: Footstep,
+        push: Option<Push>,
     ) -> Result<DoubleStepReport, RobotError> {
         let engine = &mut self.walker.engine;
         engine
@@ -210,14 +220,27 @@ impl SimRobot {
         self.step_end += if first { 3.0 * half } else { 2.0 * half };
         let dt = self.world.config().dt;
         let mut report = DoubleStepReport::default();
+        let first_tick = self.ticks;
+        let ticks = ((self.step_end + 1e-9) / dt).floor() as u64 - first_tick;
+        let window = push.map(|p| {
+            let start = first_tick + (p.phase * ticks as f64).floor() as u64;
+            let length = ((p.duration / dt).round() as u64).max(1);
+            (start..start + length, p.impulse / length as f64)
+        });
         while (self.ticks + 1) as f64 * dt <= self.step_end + 1e-9 {
+            if let Some((range, impulse)) = &window
+                && range.contains(&self.ticks)
+            {
+                self.world.push(*impulse)?;
+                report.pushed_ticks += 1;
+            }
             let tick = self.walker.tick(dt)?;
             let t = self.apply(&tick)?;
             report.ticks += 1;
             report.max_tilt[0] = report.max_tilt[0].max(t.fused.roll.abs());
             report.max_tilt[1] = report.max_tilt[1].max(t.fused.pitch.abs());
-            if t.fell {
-                report.fell = true;
+            if t.fell || t.blew_up {
+                (report.fell, report.blew_up) = (t.fell, t.blew_up);
                 break;
             }
         }
@@ -239,9 +262,14 @@ impl SimRobot {
         let tilted = fused.roll.abs() > FALL_THRESHOLD
             || fused.pitch.abs() > FALL_THRESHOLD
             || !fused.upright;
-        let fell = tilted || matches!(outcome, StepOutcome::BlownUp(_));
-        self.fallen |= fell;
-        Ok(TickReport { fused, fell })
+        let blew_up = matches!(outcome, StepOutcome::BlownUp(_));
+        let fell = tilted && !blew_up;
+        self.fallen |= fell || blew_up;
+        Ok(TickReport {
+            fused,
+            fell,
+            blew_up,
+        })
     }
 
     /// The navigation pose: the base link (torso frame) projected onto the ground (§5.1.2).

@@ -32,7 +32,7 @@ pub fn simulate(
                 right: s.sole_poses[1].translation.vector,
             },
             feet: [feet.left, feet.right],
-            fell: report.fell,
+            fell: report.fell || report.blew_up,
         }))
     })
 }

@@ -158,6 +158,19 @@ fn collision_is_checked_before_success_and_timeout_truncates() {
         &mut obs,
     );
     assert_eq!(t.outcome, Some(Outcome::Fall));
+    // A blow-up is its own outcome, whatever else the step reports.
+    let t = task.step(
+        &Pose2::IDENTITY,
+        &[0.0; 6],
+        StepEvents {
+            fell: true,
+            blew_up: true,
+            ..StepEvents::default()
+        },
+        &mut obs,
+    );
+    assert_eq!(t.outcome, Some(Outcome::BlowUp));
+    assert!(t.terminated && !t.truncated);
 }
 
 #[test]
