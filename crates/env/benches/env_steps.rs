@@ -1,9 +1,10 @@
 //! Environment steps per second: `Footstep2d` without and with obstacles, one environment and
-//! a `VecEnv` of 64 on 1 and 2 threads. Run with `cargo bench -p env`; criterion reports
+//! a `VecEnv` of 64 on 1 and 2 threads; `Footstep3d` (default physics), one environment and a
+//! `VecEnv` of 8 and 16 on 2 threads. Run with `cargo bench -p env`; criterion reports
 //! throughput in steps per second ("elem/s").
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use env::{Env, Footstep2d, Footstep2dConfig, VecEnv};
+use env::{Env, Footstep2d, Footstep2dConfig, Footstep3d, Footstep3dConfig, VecEnv};
 use rand::{RngExt, SeedableRng};
 use std::hint::black_box;
 
@@ -66,5 +67,43 @@ fn vectorised(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, single, vectorised);
+/// Footstep3d double steps of random actions: one environment, then VecEnvs on 2 threads.
+fn footstep3d(c: &mut Criterion) {
+    let mut group = c.benchmark_group("footstep3d");
+    group.sample_size(10);
+    let make = || Footstep3d::new(Footstep3dConfig::new(false, false)).unwrap();
+    let actions = action_table(6 * 16 * 16);
+    let mut env = make();
+    let mut obs = vec![0.0; env.spec().observation.dim()];
+    env.reset(Some(1), &mut obs).unwrap();
+    let mut k = 0;
+    group.throughput(Throughput::Elements(1));
+    group.bench_function("single", |b| {
+        b.iter(|| {
+            let t = env.step(black_box(&actions[k..k + 6]), &mut obs).unwrap();
+            k = (k + 6) % actions.len();
+            if t.done() {
+                env.reset(None, &mut obs).unwrap();
+            }
+        })
+    });
+    for n in [8, 16] {
+        let mut venv = VecEnv::new((0..n).map(|_| make()).collect(), 1)
+            .unwrap()
+            .with_threads(2)
+            .unwrap();
+        let stride = 6 * n;
+        let mut k = 0;
+        group.throughput(Throughput::Elements(n as u64));
+        group.bench_function(format!("vec{n}/2-threads"), |b| {
+            b.iter(|| {
+                venv.step(black_box(&actions[k..k + stride])).unwrap();
+                k = (k + stride) % actions.len();
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, single, vectorised, footstep3d);
 criterion_main!(benches);

@@ -1,6 +1,7 @@
 //! The training benchmark behind `cli bench train`: one training run timed (steps per second,
 //! rollout against update time, when the training episodes first reached a success rate),
-//! then its deterministic policy evaluated on a scenario set.
+//! then its deterministic policy evaluated on a scenario set; and the rate of a training
+//! rollout with the policy in the loop (`cli bench footstep3d`).
 
 use crate::callbacks::SuccessTarget;
 use crate::config::PpoConfig;
@@ -82,4 +83,25 @@ pub fn training(
         learned: learned.reached,
         evaluation: Summary::new(&results),
     })
+}
+
+/// Steps per second of a PPO training rollout in `env`: `n_envs` environments (the
+/// environment's tuned configuration otherwise) on the current rayon pool, `n_steps` steps
+/// each, the policy sampling every action; the update is not timed.
+pub fn rollout_rate(
+    env: &EnvConfig,
+    n_envs: usize,
+    n_steps: usize,
+    seed: u64,
+) -> Result<f64, crate::TrainError> {
+    let config = PpoConfig {
+        n_envs,
+        n_steps,
+        batch_size: n_envs * n_steps,
+        ..crate::defaults::tuned(env)
+    };
+    let mut trainer = Trainer::new(config, env.build_many(n_envs)?, seed)?;
+    let start = std::time::Instant::now();
+    trainer.collect_rollout()?;
+    Ok((n_envs * n_steps) as f64 / start.elapsed().as_secs_f64())
 }

@@ -15,7 +15,8 @@ pub enum Target {
     Physics(PhysicsArgs),
     /// The default `cli train` on footstep2d: steps/s, where time goes, time to 99 % success.
     Train(TrainArgs),
-    /// Steps per second of the 3D footstep environment: one environment, then a VecEnv.
+    /// Steps per second of the 3D footstep environment: one environment, a VecEnv, and a PPO
+    /// training rollout of that VecEnv with the policy in the loop.
     Footstep3d(Footstep3dArgs),
     /// The gap between the 2D footstep model and the simulated feet for random actions.
     Gap(GapArgs),
@@ -24,8 +25,8 @@ pub enum Target {
 /// Options of `cli bench footstep3d`.
 #[derive(Debug, clap::Args)]
 pub struct Footstep3dArgs {
-    /// Environments in the VecEnv measurement.
-    #[arg(long, default_value_t = 4)]
+    /// Environments in the VecEnv and rollout measurements.
+    #[arg(long, default_value_t = 8)]
     pub envs: usize,
     /// Threads of the VecEnv [default: all cores].
     #[arg(long)]
@@ -165,12 +166,22 @@ fn bench_footstep3d(args: &Footstep3dArgs, out: &mut dyn Write) -> anyhow::Resul
     let one = env::speed::single(&config, args.steps)?;
     let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
     let many = env::speed::vectorised(&config, args.envs, threads, args.steps)?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?;
+    let rollout = pool.install(|| {
+        ppo::bench::rollout_rate(&config, args.envs, args.steps.div_ceil(args.envs), 0)
+    })?;
     writeln!(
         out,
         "| footstep3d | envs | threads | env steps/s | simulated s per wall s |"
     )?;
     writeln!(out, "|---|---|---|---|---|")?;
-    for (label, envs, threads, rate) in [("Env", 1, 1, one), ("VecEnv", args.envs, threads, many)] {
+    for (label, envs, threads, rate) in [
+        ("Env", 1, 1, one),
+        ("VecEnv", args.envs, threads, many),
+        ("PPO rollout (policy sampling)", args.envs, threads, rollout),
+    ] {
         writeln!(
             out,
             "| {label} | {envs} | {threads} | {rate:.0} | {:.1} |",

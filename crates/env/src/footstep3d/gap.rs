@@ -73,7 +73,7 @@ impl GapReport {
     /// model's errors.
     pub fn markdown(&self) -> String {
         let mut text = format!(
-            "2D model vs simulated feet: {} single steps of random actions ({} double steps fell and are left out)\n\n\
+            "2D model vs simulated feet: {} single steps ({} double steps fell and are left out)\n\n\
              | model | error | mean | std | max abs |\n|---|---|---|---|---|\n",
             self.single_steps, self.falls
         );
@@ -105,13 +105,26 @@ pub fn measure(
     double_steps: usize,
     seed: u64,
 ) -> Result<GapReport, EnvError> {
+    let mut rng = rng_for(seed, 1);
+    let actions: Vec<[f32; ACTION_DIM]> = (0..double_steps)
+        .map(|_| std::array::from_fn(|_| rng.random_range(-1.0..=1.0)))
+        .collect();
+    measure_actions(options, &actions, seed)
+}
+
+/// Takes the double steps `actions` in order (an episode seeded with `seed`, restarted on any
+/// end) and compares each single step with the 2D model.
+pub fn measure_actions(
+    options: Footstep3dOptions,
+    actions: &[[f32; ACTION_DIM]],
+    seed: u64,
+) -> Result<GapReport, EnvError> {
     let mut env = Footstep3d::new(Footstep3dConfig {
         options,
         ..Footstep3dConfig::new(false, false)
     })?;
     let mut obs = vec![0.0; env.spec().observation.dim()];
     env.reset(Some(seed), &mut obs)?;
-    let mut rng = rng_for(seed, 1);
     let free = FootstepGeometry::default();
     let clamp = FootstepGeometry {
         min_foot_separation: Some(FootstepGeometry::MIN_FOOT_SEPARATION),
@@ -119,10 +132,9 @@ pub fn measure(
     };
     let mut errors: [Vec<[f64; 4]>; 2] = [Vec::new(), Vec::new()];
     let mut falls = 0;
-    for _ in 0..double_steps {
-        let a: [f32; ACTION_DIM] = std::array::from_fn(|_| rng.random_range(-1.0..=1.0));
+    for a in actions {
         let before = env.feet();
-        let t = env.step(&a, &mut obs)?;
+        let t = env.step(a, &mut obs)?;
         let after = env.feet();
         if env.robot().fallen() {
             falls += 1;
