@@ -11,7 +11,8 @@
 //!   JournalStorage format, shared by processes and read by Optuna's own tools).
 //!
 //! [`Study::optimize`] runs trials on threads; failures and panics of the objective fail their
-//! trial only. [`test_functions`] holds standard objectives for checking samplers.
+//! trial only. [`test_functions`] holds standard objectives for checking samplers, and
+//! [`bench`] measures a sampler on them (`cli bench tpe`).
 //!
 //! ```
 //! use hpo::{Direction, JournalStorage, MedianPruner, Study, TpeSampler, TrialError, TrialState};
@@ -52,6 +53,7 @@
 
 #![warn(missing_docs)]
 
+pub mod bench;
 pub mod distributions;
 pub mod error;
 pub mod frozen;

@@ -20,6 +20,67 @@ pub enum Target {
     Footstep3d(Footstep3dArgs),
     /// The gap between the 2D footstep model and the simulated feet for random actions.
     Gap(GapArgs),
+    /// A sampler on a test function (sphere, branin, hartmann6, rosenbrock, mixed): the best
+    /// value of each seed, their median, the median regret and the time per trial.
+    Tpe(TpeArgs),
+}
+
+/// Options of `cli bench tpe`.
+#[derive(Debug, clap::Args)]
+pub struct TpeArgs {
+    /// The test function: sphere, branin, hartmann6, rosenbrock or mixed.
+    #[arg(long, default_value = "branin")]
+    pub function: String,
+    /// Trials per seed.
+    #[arg(long, default_value_t = 100)]
+    pub trials: usize,
+    /// Seeds 0 to K − 1, one study each.
+    #[arg(long, default_value_t = 20)]
+    pub seeds: u64,
+    /// The sampler: tpe (multivariate, Optuna 5's default), tpe-independent or random.
+    #[arg(long, value_enum, default_value = "tpe")]
+    pub sampler: hpo::bench::SamplerKind,
+    /// Print the result as one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn bench_tpe(args: &TpeArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    let names: Vec<&str> = hpo::test_functions::ALL.iter().map(|f| f.name).collect();
+    let Some(function) = hpo::test_functions::by_name(&args.function) else {
+        anyhow::bail!(
+            "--function {}: not one of {}",
+            args.function,
+            names.join(", ")
+        );
+    };
+    if args.trials == 0 || args.seeds == 0 {
+        anyhow::bail!("--trials and --seeds must be at least 1");
+    }
+    let r = hpo::bench::run(function, args.sampler, args.trials, args.seeds)?;
+    if args.json {
+        writeln!(out, "{}", serde_json::to_string(&r)?)?;
+        return Ok(());
+    }
+    let best: Vec<String> = r.best.iter().map(|b| format!("{b:.4}")).collect();
+    writeln!(
+        out,
+        "| function | sampler | trials | seeds | median best | median regret | ms per trial |"
+    )?;
+    writeln!(out, "|---|---|---|---|---|---|---|")?;
+    writeln!(
+        out,
+        "| {} | {:?} | {} | {} | {:.5} | {:.5} | {:.3} |\n\nbest per seed: {}",
+        r.function,
+        r.sampler,
+        r.trials,
+        args.seeds,
+        r.median_best,
+        r.median_regret,
+        r.ms_per_trial,
+        best.join(", ")
+    )?;
+    Ok(())
 }
 
 /// Options of `cli bench footstep3d`.
@@ -91,6 +152,7 @@ pub fn run(target: &Target, out: &mut dyn Write) -> anyhow::Result<()> {
         }
         Target::Footstep3d(args) => bench_footstep3d(args, out),
         Target::Gap(args) => bench_gap(args, out),
+        Target::Tpe(args) => bench_tpe(args, out),
     }
 }
 

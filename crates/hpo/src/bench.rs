@@ -1,0 +1,115 @@
+//! The sampler benchmark behind `cli bench tpe`: a sampler run on a test function for a
+//! number of trials from several seeds; the best value of every seed, their median, the
+//! median regret (best − known minimum) and the time per trial.
+
+use crate::test_functions::TestFunction;
+use crate::{NopPruner, RandomSampler, Study, TpeOptions, TpeSampler};
+use serde::Serialize;
+use std::time::Instant;
+
+/// Which sampler to measure.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum SamplerKind {
+    /// TPE as Optuna 5 runs it by default: multivariate, 10 start-up trials.
+    Tpe,
+    /// TPE with independent per-parameter densities (Optuna 4's default).
+    TpeIndependent,
+    /// Uniform random sampling.
+    Random,
+}
+
+/// What one benchmark measured.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SamplerBench {
+    /// The test function's name.
+    pub function: &'static str,
+    /// The sampler.
+    pub sampler: SamplerKind,
+    /// Trials per seed.
+    pub trials: usize,
+    /// The best value found with each seed 0, 1, …
+    pub best: Vec<f64>,
+    /// The median of `best`.
+    pub median_best: f64,
+    /// The median of best − the function's minimum.
+    pub median_regret: f64,
+    /// Wall time per trial, suggestions and bookkeeping included (the test functions take
+    /// microseconds) [ms].
+    pub ms_per_trial: f64,
+}
+
+/// The median of `values` (NaN for none).
+fn median(mut values: Vec<f64>) -> f64 {
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    match n {
+        0 => f64::NAN,
+        _ if n % 2 == 1 => values[n / 2],
+        _ => 0.5 * (values[n / 2 - 1] + values[n / 2]),
+    }
+}
+
+/// Runs `sampler` on `function` for `trials` trials with each of the seeds `0..seeds`.
+pub fn run(
+    function: TestFunction,
+    sampler: SamplerKind,
+    trials: usize,
+    seeds: u64,
+) -> crate::Result<SamplerBench> {
+    let start = Instant::now();
+    let mut best = Vec::new();
+    for seed in 0..seeds {
+        let builder = Study::builder().pruner(NopPruner);
+        let study = match sampler {
+            SamplerKind::Random => builder.sampler(RandomSampler::new(seed)),
+            SamplerKind::Tpe | SamplerKind::TpeIndependent => {
+                builder.sampler(TpeSampler::new(TpeOptions {
+                    seed: Some(seed),
+                    multivariate: sampler == SamplerKind::Tpe,
+                    ..TpeOptions::default()
+                }))
+            }
+        }
+        .build()?;
+        study.optimize(function.objective, trials, 1)?;
+        best.push(study.best_value()?.unwrap_or(f64::NAN));
+    }
+    let runs = (trials as u64 * seeds).max(1) as f64;
+    Ok(SamplerBench {
+        function: function.name,
+        sampler,
+        trials,
+        median_best: median(best.clone()),
+        median_regret: median(best.iter().map(|b| b - function.minimum).collect()),
+        best,
+        ms_per_trial: start.elapsed().as_secs_f64() * 1e3 / runs,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_functions::{BRANIN, SPHERE};
+
+    #[test]
+    fn medians_and_regrets_are_of_the_seeds_and_tpe_finds_more_than_random() {
+        assert_eq!(median(vec![3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(vec![4.0, 1.0, 2.0, 3.0]), 2.5);
+        let tpe = run(BRANIN, SamplerKind::Tpe, 60, 5).unwrap();
+        let random = run(BRANIN, SamplerKind::Random, 60, 5).unwrap();
+        assert_eq!(tpe.best.len(), 5);
+        assert!(tpe.best.iter().all(|&b| b >= BRANIN.minimum - 1e-9));
+        assert!((tpe.median_regret - (tpe.median_best - BRANIN.minimum)).abs() < 1e-12);
+        assert!(
+            tpe.median_regret < random.median_regret,
+            "{tpe:?} {random:?}"
+        );
+        // The same seeds give the same values.
+        assert_eq!(
+            run(SPHERE, SamplerKind::Tpe, 20, 2).unwrap().best,
+            run(SPHERE, SamplerKind::Tpe, 20, 2).unwrap().best
+        );
+    }
+}
