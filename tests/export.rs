@@ -152,6 +152,14 @@ fn check_export(dir: &Path, env: &str, extra: &[&str], config: &str) {
         ppo::saved::Policy::load(&run.join("final"), &ppo::config::Backend::Flex.device()).unwrap();
     let dim = meta.spec.obs_dim;
     assert_eq!(exported.json["observation"]["dim"], dim);
+    // The run's normaliser and activation are the ones exported (and exercised below).
+    assert_eq!(
+        exported.json["observation"]["normalization"].is_object(),
+        meta.normalizer.is_some(),
+        "{env}"
+    );
+    let activation = exported.json["network"]["activation"].as_str().unwrap();
+    assert_eq!(activation, if env == "pendulum" { "relu" } else { "tanh" });
     assert_eq!(
         exported.json["observation"]["labels"]
             .as_array()
@@ -186,12 +194,13 @@ fn check_export(dir: &Path, env: &str, extra: &[&str], config: &str) {
 #[test]
 fn exported_policies_reproduce_the_deterministic_actions() {
     let dir = tempfile::tempdir().unwrap();
-    // A Beta policy with observation normalisation, and a Gaussian one with ReLU.
+    // A tanh Beta policy with observation normalisation, and a Gaussian one with ReLU.
     check_export(
         dir.path(),
         "footstep2d",
         &["--obstacles"],
-        "n_envs = 4\nn_steps = 256\nbatch_size = 256\nn_epochs = 4\nlearning_rate = 0.003\n",
+        "n_envs = 4\nn_steps = 256\nbatch_size = 256\nn_epochs = 4\nlearning_rate = 0.003\n\
+         normalize = true\nactivation_fn = \"tanh\"\n",
     );
     check_export(
         dir.path(),

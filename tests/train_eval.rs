@@ -55,14 +55,26 @@ fn train_writes_a_run_that_eval_and_resume_accept() {
     let rates: Vec<f64> = row
         .split('|')
         .skip(3)
-        .take(4)
+        .take(5)
         .map(|c| c.trim().parse().unwrap())
         .collect();
-    assert!((rates.iter().sum::<f64>() - 1.0).abs() < 1e-9, "{rates:?}");
-    assert_eq!(
-        std::fs::read_to_string(&episodes).unwrap().lines().count(),
-        13
-    );
+    let csv = std::fs::read_to_string(&episodes).unwrap();
+    assert_eq!(csv.lines().count(), 13);
+    // Each rate of the table is its outcome's share of the episodes written.
+    for (rate, outcome) in rates
+        .iter()
+        .zip(["success", "timeout", "fall", "collision", "blow-up"])
+    {
+        let n = csv
+            .lines()
+            .skip(1)
+            .filter(|l| l.split(',').nth(1) == Some(outcome))
+            .count();
+        assert!(
+            (rate - n as f64 / 12.0).abs() < 1e-3,
+            "{outcome}: {rate} vs {n} of 12\n{table}\n{csv}"
+        );
+    }
 
     assert_png(&run.join("learning-curve.png"), (1000, 700));
     let figure = dir.path().join("episode.png");

@@ -44,6 +44,7 @@ fn spaces_equal_footstep2d_and_the_observation_is_the_tasks() {
     let start = env.pose();
     assert!(start.x.abs() < 1e-3 && start.y.abs() < 1e-3 && start.theta.abs() < 1e-3);
     // The same task fed with the simulated poses writes the same observations.
+    let goal = scenario.goal;
     let mut task = FootstepTask::new(config.task);
     let mut expect = vec![0.0; obs.len()];
     task.begin(scenario, &start, &mut expect);
@@ -58,6 +59,15 @@ fn spaces_equal_footstep2d_and_the_observation_is_the_tasks() {
         let te = task.step(&env.pose(), &clipped, StepEvents::default(), &mut expect);
         assert_eq!(obs, expect);
         assert_eq!(t, te);
+        // And those poses are the simulated torso's: the goal distance observed is the one
+        // from the rapier torso body to the goal.
+        let torso = env.robot().world().sensors().base_pose.translation.vector;
+        let d = (goal.x - torso.x).hypot(goal.y - torso.y);
+        assert!(
+            (f64::from(obs[0]) - d.tanh()).abs() < 1e-6,
+            "{} vs tanh({d})",
+            obs[0]
+        );
         assert_eq!(env.last_reward_terms(), task.last_reward_terms());
     }
     // The robot walked forward, and feet() are the simulated soles beside the pose.
@@ -137,17 +147,30 @@ fn touching_the_ball_ends_the_episode_only_when_asked() {
         let (mut env, mut obs) = env(config);
         env.reset_to(scenario.clone(), 0, &mut obs).unwrap();
         let mut outcome = None;
-        for _ in 0..6 {
+        let (mut kicked_at, mut steps) = (None, 0);
+        for k in 0..6 {
+            steps += 1;
             let t = env.step(&[1.0, 0.0, 0.0, 1.0, 0.0, 0.0], &mut obs).unwrap();
             outcome = t.outcome;
+            let ball = env.robot().world().ball_position().unwrap();
+            if kicked_at.is_none() && (ball.x - 0.2).hypot(ball.y) > 0.01 {
+                kicked_at = Some(k);
+            }
             if t.done() {
                 break;
             }
         }
-        outcomes.push(outcome);
+        outcomes.push((outcome, kicked_at, steps));
     }
-    assert_eq!(outcomes[1], Some(Outcome::Collision));
-    assert_ne!(outcomes[0], Some(Outcome::Collision));
+    // Both robots kick the ball in the same step; only the one asked to stops there.
+    let (kept_on, ended) = (outcomes[0], outcomes[1]);
+    assert_eq!(ended.0, Some(Outcome::Collision));
+    assert!(kept_on.1.is_some() && kept_on.1 == ended.1, "{outcomes:?}");
+    assert_ne!(kept_on.0, Some(Outcome::Collision), "{outcomes:?}");
+    assert!(
+        kept_on.2 > ended.2,
+        "the walk goes on after the kick: {outcomes:?}"
+    );
 }
 
 #[test]
@@ -179,8 +202,8 @@ fn the_gap_measurement_counts_every_single_step_that_did_not_fall() {
     assert_eq!(r.single_steps, 2 * (8 - r.falls));
     assert!(r.single_steps > 0);
     let p = r.footstep2d.position;
-    // The simulated feet never land exactly where the 2D model puts them.
-    assert!(p.mean > 0.0 && p.max_abs >= p.mean && p.std > 0.0, "{p:?}");
+    // Consistent statistics (the gap's bounds are checked in footstep_gap.rs).
+    assert!(p.max_abs >= p.mean && p.std >= 0.0, "{p:?}");
 }
 
 /// Random pushes: off, the walk on the spot is unchanged; certain and strong, the robot falls;

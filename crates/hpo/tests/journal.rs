@@ -120,9 +120,16 @@ fn two_processes_appending_lose_and_duplicate_no_trial() {
             .count()
     };
     assert_eq!((by("a"), by("bb")), (40, 40));
-    let mut ids: Vec<usize> = trials.iter().map(|t| t.trial_id).collect();
-    ids.dedup();
-    assert_eq!(ids.len(), 80);
+    // In the file itself: one trial-creation line (op code 4) per trial and one final state
+    // line (op code 6) each, so no worker's write was lost or written twice.
+    let text = std::fs::read_to_string(&path).unwrap();
+    let ops = |code: u64| {
+        text.lines()
+            .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+            .filter(|v| v["op_code"] == code)
+            .count()
+    };
+    assert_eq!((ops(4), ops(6)), (80, 80));
 }
 
 #[test]

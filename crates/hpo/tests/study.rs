@@ -423,7 +423,10 @@ fn constant_liar_records_relative_params_that_other_workers_can_read() {
             .system_attrs
             .contains_key(&format!("{RELATIVE_PARAMS_KEY}:0"))
     );
+    // A second worker's trial gets a relative sample of its own, not the running one's.
     let mut next = study.ask().unwrap();
-    let x = next.suggest_float("x", -2.0, 2.0).unwrap();
-    assert!((-2.0..=2.0).contains(&x));
+    next.suggest_float("x", -2.0, 2.0).unwrap();
+    let key = format!("{RELATIVE_PARAMS_KEY}:0");
+    let recorded = |t: &hpo::Trial| t.frozen().unwrap().system_attrs[&key].clone();
+    assert_ne!(recorded(&running), recorded(&next));
 }

@@ -385,15 +385,23 @@ fn full_model_stands_and_moves_its_arms() {
     let s = world.sensors();
     assert!((s.joint_positions[shoulder] - (STAND_POSE[shoulder] - 0.5)).abs() < 0.01);
     assert!(s.fused.tilt() < 0.2 && s.feet.iter().all(|f| f.touching));
-    // In the 12-joint model the same target is stored but the arm stays welded.
+    // In the 12-joint model the same target is stored but the arm stays welded: the robot
+    // moves exactly as one never given the target (a moving arm would shift the torso and
+    // the load on the feet).
     let mut legs = World::new(WorldConfig::default()).unwrap();
     legs.set_target(shoulder, STAND_POSE[shoulder] - 0.5)
         .unwrap();
-    assert_eq!(legs.step_for(0.2), StepOutcome::Ok);
+    assert_eq!(legs.step_for(0.5), StepOutcome::Ok);
+    let mut untouched = World::new(WorldConfig::default()).unwrap();
+    assert_eq!(untouched.step_for(0.5), StepOutcome::Ok);
+    let (a, b) = (legs.sensors(), untouched.sensors());
+    assert_eq!(a.base_pose, b.base_pose);
+    assert_eq!(a.sole_poses, b.sole_poses);
     assert_eq!(
-        legs.sensors().joint_positions[shoulder],
-        STAND_POSE[shoulder]
+        a.feet.map(|f| f.normal_force),
+        b.feet.map(|f| f.normal_force)
     );
+    assert_eq!(a.joint_positions[shoulder], STAND_POSE[shoulder]);
 }
 
 #[test]

@@ -254,7 +254,19 @@ mod tests {
                 "entropy {i}: {} vs {want_h}",
                 h[i]
             );
-            assert!((mode[i] - (a - 1.0) / (a + b - 2.0)).abs() < 1e-6);
+            let _ = (a, b);
+        }
+        // The mode is where the density peaks: 1e-3 to either side it is lower.
+        let (dist, _) = beta_case_dist();
+        let at =
+            |shift: f32| to_vec(&dist.log_prob(t2(mode.iter().map(|m| m + shift).collect(), 3, 1)));
+        let (peak, left, right) = (at(0.0), at(-1e-3), at(1e-3));
+        for i in 0..3 {
+            assert!(
+                peak[i] > left[i] && peak[i] > right[i],
+                "mode {i} = {}: {peak:?} {left:?} {right:?}",
+                mode[i]
+            );
         }
         // Summed over dimensions: one row with the three cases side by side.
         let alpha = t2(BETA_CASES.iter().map(|c| c.0).collect(), 1, 3);

@@ -107,7 +107,8 @@ mod tests {
         }
     }
 
-    /// Autodiff through the composed ln Γ gives ψ, and through ψ matches finite differences.
+    /// Autodiff through the composed ln Γ gives ψ, and through ψ gives the trigamma function's
+    /// reference values (Σₖ 1/(x+k)², summed in f64 with the asymptotic tail).
     #[test]
     fn gradients_are_exact_through_autodiff() {
         let ad = device().autodiff();
@@ -135,14 +136,17 @@ mod tests {
             .into_data()
             .try_to_vec::<f32>()
             .unwrap();
-        for (x, g) in xs.iter().zip(trigamma) {
-            let h = 1e-3 * x.max(1.0);
-            let up = eval(digamma, &[x + h])[0];
-            let down = eval(digamma, &[x - h])[0];
-            let fd = (up - down) / (2.0 * h);
+        let reference = [
+            7.275_356_590_529_638,
+            1.644_934_066_848_241_3, // π²/6
+            0.490_357_756_100_228,
+            0.153_545_177_959_341_08,
+            0.025_315_103_841_290_91,
+        ];
+        for ((x, g), want) in xs.iter().zip(trigamma).zip(reference) {
             assert!(
-                (g - fd).abs() < 2e-3 * fd.abs().max(1.0),
-                "trigamma({x}) = {g}, finite difference {fd}"
+                (f64::from(g) - want).abs() < 1e-4 * want.max(1.0),
+                "trigamma({x}) = {g}, reference {want}"
             );
         }
     }

@@ -466,12 +466,26 @@ impl<E: Env> Trainer<E> {
     /// lower after an update that improved the policy on this data.
     pub fn surrogate_loss(&self) -> f64 {
         let m = self.buffer.len();
-        let (obs_dim, act_dim) = (self.venv.obs_dim(), self.venv.act_dim());
         let mut adv = self.buffer.advantages.clone();
         let mean = adv.iter().sum::<f32>() / m as f32;
         let std =
             (adv.iter().map(|a| (a - mean).powi(2)).sum::<f32>() / (m.max(2) - 1) as f32).sqrt();
         adv.iter_mut().for_each(|a| *a = (*a - mean) / (std + 1e-8));
+        let adv = Tensor::<1>::from_data(TensorData::new(adv, [m]), &self.device);
+        let ratio = self.log_ratio_tensor().exp();
+        let clip = self.config.clip_range.value(self.progress_remaining()) as f32;
+        f64::from(clipped_surrogate_loss(ratio, adv, clip).into_scalar::<f32>())
+    }
+
+    /// Per rollout sample, ln π(a|s) under the current policy minus the log-probability
+    /// stored when the action was sampled: all 0 right after a rollout.
+    pub fn rollout_log_ratios(&self) -> Vec<f32> {
+        crate::distribution::to_vec(&self.log_ratio_tensor())
+    }
+
+    fn log_ratio_tensor(&self) -> Tensor<1> {
+        let m = self.buffer.len();
+        let (obs_dim, act_dim) = (self.venv.obs_dim(), self.venv.act_dim());
         let device = self.device.clone();
         let obs = Tensor::<2>::from_data(
             TensorData::new(self.buffer.observations.clone(), [m, obs_dim]),
@@ -483,10 +497,7 @@ impl<E: Env> Trainer<E> {
         );
         let old =
             Tensor::<1>::from_data(TensorData::new(self.buffer.log_probs.clone(), [m]), &device);
-        let adv = Tensor::<1>::from_data(TensorData::new(adv, [m]), &device);
-        let ratio = (self.policy.distribution(obs).log_prob(actions) - old).exp();
-        let clip = self.config.clip_range.value(self.progress_remaining()) as f32;
-        f64::from(clipped_surrogate_loss(ratio, adv, clip).into_scalar::<f32>())
+        self.policy.distribution(obs).log_prob(actions) - old
     }
 
     /// One rollout and one update, timed.

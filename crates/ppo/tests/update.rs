@@ -28,6 +28,13 @@ fn an_update_on_a_fixed_batch_lowers_the_surrogate_loss() {
             .collect();
         let mut trainer = Trainer::new(config, envs, 5).unwrap();
         trainer.collect_rollout().unwrap();
+        // The update's log-probabilities are the rollout's, sample by sample (a constant
+        // offset, e.g. a missing Jacobian term on one side, would show here).
+        let worst = trainer
+            .rollout_log_ratios()
+            .iter()
+            .fold(0.0f32, |m, r| m.max(r.abs()));
+        assert!(worst < 1e-4, "{distribution:?}: log ratio up to {worst}");
         let before = trainer.surrogate_loss();
         // Every ratio is 1 and the normalised advantages have mean 0.
         assert!(before.abs() < 1e-5, "{distribution:?}: {before}");
