@@ -18,7 +18,16 @@ const LONG_CASES: u32 = 2048;
 
 /// Numbers a mutation may put in place of one in the text.
 const EXTREMES: [&str; 10] = [
-    "1e308", "-1e308", "1e999", "NaN", "inf", "-0", "18446744073709551616", "-1", "0", "1e-320",
+    "1e308",
+    "-1e308",
+    "1e999",
+    "NaN",
+    "inf",
+    "-0",
+    "18446744073709551616",
+    "-1",
+    "0",
+    "1e-320",
 ];
 
 /// Mutated copies of `valid`: one to five edits, each replacing, deleting, inserting or
@@ -173,7 +182,10 @@ fn journals(cases: u32) {
     let again = open(&path).unwrap().trials().unwrap();
     assert_eq!(again.len(), before.len());
     for (a, b) in again.iter().zip(&before) {
-        assert_eq!((a.number, &a.params, a.value()), (b.number, &b.params, b.value()));
+        assert_eq!(
+            (a.number, &a.params, a.value()),
+            (b.number, &b.params, b.value())
+        );
     }
     check(valid, cases, |text| {
         let mutated = dir.path().join("mutated.log");
@@ -195,12 +207,17 @@ fn walk_commands(cases: u32) {
         .iter()
         .map(|s| format!("{},{},{}", s.x, s.y, s.theta))
         .collect();
-    assert_eq!(text.join(";").parse::<walk::record::WalkCommand>().unwrap(), parsed);
+    assert_eq!(
+        text.join(";").parse::<walk::record::WalkCommand>().unwrap(),
+        parsed
+    );
     check(valid, cases, |text| {
         if let Ok(walk::record::WalkCommand::Footsteps(steps)) = text.parse() {
-            prop_assert!(steps
-                .iter()
-                .all(|s| s.x.is_finite() && s.y.is_finite() && s.theta.is_finite()));
+            prop_assert!(
+                steps
+                    .iter()
+                    .all(|s| s.x.is_finite() && s.y.is_finite() && s.theta.is_finite())
+            );
         }
         let _ = walk::record::WalkCommand::velocity(&text, 1.0);
         Ok(())

@@ -53,6 +53,8 @@ struct Poisoned {
     spec: EnvSpec,
     steps: u32,
     observations: bool,
+    /// Steps before the numbers turn NaN.
+    healthy: u32,
 }
 
 impl Env for Poisoned {
@@ -65,7 +67,7 @@ impl Env for Poisoned {
     }
     fn step(&mut self, _action: &[f32], obs: &mut [f32]) -> Result<Transition, EnvError> {
         self.steps += 1;
-        let poisoned = self.steps > 10;
+        let poisoned = self.steps > self.healthy;
         obs.fill(if poisoned && self.observations {
             f32::NAN
         } else {
@@ -84,6 +86,10 @@ impl Env for Poisoned {
 }
 
 fn poisoned(observations: bool) -> Vec<Poisoned> {
+    poisoned_after(observations, 10)
+}
+
+fn poisoned_after(observations: bool, healthy: u32) -> Vec<Poisoned> {
     (0..4)
         .map(|_| Poisoned {
             spec: EnvSpec {
@@ -94,6 +100,7 @@ fn poisoned(observations: bool) -> Vec<Poisoned> {
             },
             steps: 0,
             observations,
+            healthy,
         })
         .collect()
 }
@@ -118,4 +125,34 @@ fn non_finite_actions_stop_training_before_they_reach_the_environment() {
         }
         other => panic!("expected a non-finite action, got {other:?}"),
     }
+}
+
+/// NaN rewards in the second rollout: `learn` stops with the quantity and the iteration
+/// named, the checkpoint of the first iteration stays, and the run resumes from it.
+#[test]
+fn a_run_that_diverges_keeps_its_last_good_checkpoint_and_resumes_from_it() {
+    use ppo::{CheckpointCallback, LearnError};
+    let dir = tempfile::tempdir().unwrap();
+    let ckpt = dir.path().join("checkpoint");
+    // The environment label of the checkpoint's policy description (the poisoned
+    // environment has no configuration of its own).
+    let label = env::EnvConfig::new(env::EnvName::Pendulum, false, false);
+    let mut trainer = Trainer::new(small_config(), poisoned_after(false, 100), 0).unwrap();
+    let mut checkpoint = CheckpointCallback::new(&ckpt, label, std::time::Duration::ZERO);
+    let err = ppo::learn(&mut trainer, 4096, &mut [&mut checkpoint]).unwrap_err();
+    let message = err.to_string();
+    assert!(
+        matches!(
+            err,
+            LearnError::Train(TrainError::NonFinite { iteration: 2, .. })
+        ),
+        "{message}"
+    );
+    assert!(message.contains("iteration 2"), "{message}");
+    // The checkpoint is the first iteration's, and training goes on from it.
+    let mut resumed = Trainer::resume(&ckpt, poisoned_after(false, 1000)).unwrap();
+    assert_eq!(resumed.num_timesteps(), 256);
+    let log = resumed.iterate().unwrap();
+    assert_eq!(log.timesteps, 512);
+    assert!(log.value_loss.is_finite());
 }
