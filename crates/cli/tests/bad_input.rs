@@ -107,6 +107,32 @@ fn bad_scenario_files_actions_and_arguments_are_refused_clearly() {
                 .to_vec(),
             "--n 0",
         ),
+        (
+            ["scenarios", "--n", "100000000", "--out", "x.json"]
+                .map(String::from)
+                .to_vec(),
+            "1 to 100000 scenarios",
+        ),
+        (
+            ["bench", "footstep3d", "--envs", "1000000000"]
+                .map(String::from)
+                .to_vec(),
+            "from 1 to 1024 environments",
+        ),
+        (
+            [
+                "train",
+                "--envs",
+                "100000000",
+                "--steps",
+                "10",
+                "--out",
+                "big",
+            ]
+            .map(String::from)
+            .to_vec(),
+            "n_envs",
+        ),
     ];
     for (args, expect) in cases {
         let args: Vec<&str> = args.iter().map(String::as_str).collect();

@@ -215,15 +215,26 @@ impl PpoConfig {
                 "must be a positive number",
             );
         }
-        for (key, v) in [
-            ("n_steps", self.n_steps),
-            ("batch_size", self.batch_size),
-            ("n_epochs", self.n_epochs),
-            ("n_envs", self.n_envs),
+        for (key, v, max) in [
+            ("n_steps", self.n_steps, MAX_ROLLOUT),
+            ("batch_size", self.batch_size, MAX_ROLLOUT),
+            ("n_epochs", self.n_epochs, MAX_EPOCHS),
+            ("n_envs", self.n_envs, MAX_ENVS),
         ] {
-            if v == 0 {
-                return err(key, &v, "must be at least 1");
+            if !(1..=max).contains(&v) {
+                return err(key, &v, &format!("must be from 1 to {max}"));
             }
+        }
+        if self.n_steps * self.n_envs > MAX_ROLLOUT {
+            return err(
+                "n_steps",
+                &self.n_steps,
+                &format!(
+                    "× n_envs {} is a rollout of {} steps; at most {MAX_ROLLOUT} fit in memory",
+                    self.n_envs,
+                    self.n_steps * self.n_envs
+                ),
+            );
         }
         if self.batch_size > self.rollout_size() {
             return err(
@@ -272,20 +283,68 @@ impl PpoConfig {
         if self.n_timesteps == 0 {
             return err("n_timesteps", &0, "must be at least 1");
         }
-        if self.net_arch.is_empty() || self.net_arch.contains(&0) {
+        let widths_ok = self.net_arch.iter().all(|w| (1..=MAX_WIDTH).contains(w));
+        if self.net_arch.is_empty() || self.net_arch.len() > MAX_LAYERS || !widths_ok {
             return err(
                 "net_arch",
                 &format!("{:?}", self.net_arch),
-                "needs at least one hidden layer, each of size ≥ 1",
+                &format!("needs 1 to {MAX_LAYERS} hidden layers, each of 1 to {MAX_WIDTH} units"),
             );
         }
         Ok(())
     }
 }
 
+/// The most parallel environments a configuration may ask for.
+pub const MAX_ENVS: usize = 1024;
+/// The most steps a rollout (n_steps × n_envs) may hold: about 1 GB of observations of the
+/// footstep task with obstacles.
+pub const MAX_ROLLOUT: usize = 1 << 22;
+/// The most epochs per update.
+pub const MAX_EPOCHS: usize = 1000;
+/// The most hidden layers of a network.
+pub const MAX_LAYERS: usize = 8;
+/// The widest hidden layer.
+pub const MAX_WIDTH: usize = 4096;
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sizes_are_bounded_so_no_configuration_allocates_without_limit() {
+        let bad = |c: PpoConfig| c.validate().unwrap_err().to_string();
+        let base = PpoConfig::default();
+        let e = bad(PpoConfig {
+            n_envs: 1_000_000,
+            ..base.clone()
+        });
+        assert!(e.contains("n_envs") && e.contains("1 to 1024"), "{e}");
+        let e = bad(PpoConfig {
+            n_steps: 8192,
+            n_envs: 1024,
+            ..base.clone()
+        });
+        assert!(e.contains("n_steps") && e.contains("8388608"), "{e}");
+        let e = bad(PpoConfig {
+            net_arch: vec![64, 100_000],
+            ..base.clone()
+        });
+        assert!(e.contains("net_arch") && e.contains("4096"), "{e}");
+        let e = bad(PpoConfig {
+            net_arch: vec![8; 9],
+            ..base.clone()
+        });
+        assert!(e.contains("net_arch"), "{e}");
+        PpoConfig {
+            n_steps: 2048,
+            n_envs: 1024,
+            batch_size: 1 << 16,
+            ..base
+        }
+        .validate()
+        .unwrap();
+    }
 
     #[test]
     fn defaults_are_valid_and_schedules_parse_like_the_zoo() {

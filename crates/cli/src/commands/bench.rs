@@ -221,12 +221,20 @@ fn bench_train(args: &TrainArgs, out: &mut dyn Write) -> anyhow::Result<()> {
 }
 
 fn bench_footstep3d(args: &Footstep3dArgs, out: &mut dyn Write) -> anyhow::Result<()> {
-    if args.envs == 0 || args.steps == 0 {
-        anyhow::bail!("--envs and --steps must be at least 1");
+    let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
+    if !(1..=ppo::config::MAX_ENVS).contains(&args.envs) || args.steps == 0 {
+        anyhow::bail!(
+            "--envs {} / --steps {}: from 1 to {} environments, at least 1 step",
+            args.envs,
+            args.steps,
+            ppo::config::MAX_ENVS
+        );
+    }
+    if !(1..=256).contains(&threads) {
+        anyhow::bail!("--threads {threads}: from 1 to 256");
     }
     let config = super::eval::options_file(super::EnvName::Footstep3d, args.config.as_deref())?;
     let one = env::speed::single(&config, args.steps)?;
-    let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
     let many = env::speed::vectorised(&config, args.envs, threads, args.steps)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)

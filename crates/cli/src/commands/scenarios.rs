@@ -28,8 +28,9 @@ pub struct Args {
 
 /// Generates the set and writes it atomically.
 pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
-    if args.n == 0 {
-        bail!("--n 0: a scenario set needs at least one scenario");
+    let max = env::footstep::scenario_set::MAX_SCENARIOS;
+    if !(1..=max).contains(&args.n) {
+        bail!("--n {}: a scenario set holds 1 to {max} scenarios", args.n);
     }
     let set = ScenarioSet::generate(args.n, args.seed, args.obstacles);
     set.save(&args.out)

@@ -44,6 +44,9 @@ pub struct Generator {
     pub obstacles: bool,
 }
 
+/// The most scenarios a set may hold (every evaluation runs them all at once).
+pub const MAX_SCENARIOS: usize = 100_000;
+
 /// A list of scenarios, as stored in a file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -170,6 +173,15 @@ impl ScenarioSet {
             return Err(malformed(
                 "field scenarios: ".into(),
                 "the set has no scenarios (an evaluation needs at least one)".into(),
+            ));
+        }
+        if items.len() > MAX_SCENARIOS {
+            return Err(malformed(
+                "field scenarios: ".into(),
+                format!(
+                    "{} scenarios; a set holds at most {MAX_SCENARIOS}",
+                    items.len()
+                ),
             ));
         }
         for (index, item) in items.into_iter().enumerate() {
