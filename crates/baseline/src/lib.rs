@@ -1,6 +1,13 @@
 //! The classical navigation baseline (thesis §4, spec §7): the Bit-Bots' navigation2 setup of
 //! 2022 rebuilt natively, the yardstick the learned footstep policy is measured against.
 //!
+//! ```text
+//!   cli ──► baseline ──► env (Controller, scenarios), walk (step limits), hpo (its search space)
+//!
+//!   scenario ──► costmap ──► planner (Theta*) ──► local planner (carrot) ──► velocity
+//!                                                                 ──► footsteps (the env's action)
+//! ```
+//!
 //! - [`costmap`]: the grid with its obstacle and inflation layers (§4.1), from a scenario's
 //!   obstacles and ball.
 //! - [`planner`]: the global planner (§4.2): Theta*, Lazy Theta* or A* on the costmap, and what

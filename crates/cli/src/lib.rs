@@ -1,5 +1,11 @@
 //! The footstep-rl command line: every job a user runs, one subcommand each.
 //!
+//! ```text
+//!   cli ──► ppo (train, hpo, eval/report policies), baseline (eval, report, tune-baseline),
+//!           env (scenarios, replay, evaluation suite), walk (walk), physics (bench), hpo
+//!   commands: parse arguments ──► call the libraries ──► progress bars, tables, figures (plot)
+//! ```
+//!
 //! [`Cli`] is the clap definition (its doc comments are the `--help`); [`run`] executes a
 //! parsed command line, writing its regular output to the given writer so that tests can
 //! run commands in-process. Each subcommand lives in its own module under [`commands`].

@@ -1,5 +1,13 @@
 //! Environments for footstep-rl, with a gymnasium-like protocol.
 //!
+//! ```text
+//!   ppo (training), baseline (a Controller), cli ──► env ──► walk (footsteps, the Walker)
+//!                                                     │
+//!   EnvConfig ──build──► Footstep2d | Footstep3d ──► FootstepTask (observation, reward,
+//!                        | Pendulum                  outcome) ──► VecEnv ──► evaluation
+//!                                  └──► physics (the simulated robot)        (suite, tables)
+//! ```
+//!
 //! - [`api`]: the [`Env`] trait (reset, step into caller-owned buffers), spaces, [`Outcome`]s.
 //! - [`config`]: [`EnvConfig`], the environment as a value (the `[env]` table of a training
 //!   TOML, recorded in runs and policies), which builds [`AnyEnv`] or [`FootstepEnv`].

@@ -1,6 +1,14 @@
 //! Native, Optuna-like hyperparameter search (spec §6, thesis §5.6: the thesis tuned PPO with
 //! Optuna's TPE); it knows nothing of what it tunes.
 //!
+//! ```text
+//!   ppo::search, baseline::search, cli ──► hpo (depends on no crate of ours)
+//!
+//!   Study ──ask──► Trial ──suggest──► Sampler (TPE, random) ──reads──► Storage (memory, journal)
+//!     ▲              └──report──► Pruner (median)                          ▲
+//!     └──────────────── tell (value, state) ───────────────────────────────┘
+//! ```
+//!
 //! A [`Study`] optimises one objective. It hands the objective [`Trial`]s, which *suggest*
 //! parameter values from [`distributions`], *report* intermediate values and ask whether to
 //! *prune*. A study is composed of three replaceable parts, as in Optuna:

@@ -1,6 +1,12 @@
 //! The Wolfgang-OP humanoid in rapier3d: robot model, position servos, sensors and a steppable
 //! [`World`]. Knows nothing of walking or learning: it takes joint targets and returns state.
 //!
+//! ```text
+//!   env (Footstep3d, SimRobot) ── joint targets, pushes, scene ──►  physics::World
+//!                              ◄── sensors, step outcome ─────────  (rapier3d: model, servos,
+//!                                                                    ground, obstacles, ball)
+//! ```
+//!
 //! - [`model`]: the robot from the shipped URDF (`data/wolfgang.urdf`, Hamburg Bit-Bots, MIT):
 //!   bodies, masses, simplified collision shapes, the 20 joints in [`JOINT_NAMES`] order, the
 //!   [`STAND_POSE`]; [`ModelVariant`] chooses 12 moving leg joints (arms and head welded) or 20.

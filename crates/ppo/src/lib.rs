@@ -1,5 +1,13 @@
 //! PPO with Beta and Gaussian policies on burn (spec §5; thesis §3.1.1, §5.3).
 //!
+//! ```text
+//!   cli ──► ppo ──► env (EnvConfig, VecEnv, evaluation), hpo (search spaces)
+//!
+//!   defaults/setup ──► Trainer ──learn(callbacks)──► rollout (VecEnv) ──► GAE ──► update
+//!                         │            └── ProgressLog, EvalCallback, CheckpointCallback, StopFlag
+//!                         └──► Policy (networks + distribution + normaliser) ──► save, export, act
+//! ```
+//!
 //! - [`config`]: the hyperparameters, with stable-baselines3 / rl-zoo names and defaults.
 //! - [`policy`]: separate actor and critic MLPs; [`distribution`]: the Beta and Gaussian
 //!   heads behind one interface; [`special`]: ln Γ and ψ as tensor expressions for the Beta.

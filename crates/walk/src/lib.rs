@@ -1,5 +1,14 @@
 //! Walking geometry for the Wolfgang-OP: planar poses, footsteps and the walking engine.
 //!
+//! ```text
+//!   env (Footstep2d: footstep geometry; Footstep3d: the Walker)   baseline (step limits)
+//!        │                                                           │
+//!        ▼                                                           ▼
+//!   walk:  footstep ──► engine (splines, state machine) ──► walker (engine + leg IK) ──► joint targets
+//!                 ▲                                            │
+//!            velocity                                      record (a walk tick by tick: `cli walk`)
+//! ```
+//!
 //! - [`pose`]: [`Pose2`], the planar pose with composition and the circular mean, and [`wrap_angle`].
 //! - [`footstep`]: the footstep model of spec §1 (thesis §5.1, §5.4, Fig. 5.6): which foot flies,
 //!   its resting pose beside the support foot, how a scaled action places it, and the double step
