@@ -126,6 +126,9 @@ impl Trial {
         }
         let internal = if let Some(v) = self.fixed_params.get(name) {
             fixed_internal(name, &distribution, v)?
+        } else if distribution.single() {
+            // One value only: no sampler is asked (as in Optuna), so none sees a zero width.
+            distribution.single_internal()
         } else if let Some(&v) = self
             .relative_params
             .get(name)

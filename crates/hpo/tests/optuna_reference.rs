@@ -168,6 +168,7 @@ fn every_reference_journal_line_round_trips() {
         for (i, line) in text.lines().enumerate() {
             let (op, worker) =
                 decode_line(line).unwrap_or_else(|e| panic!("{version} line {}: {e}", i + 1));
+            let op = op.unwrap_or_else(|| panic!("{version} line {}: skipped", i + 1));
             let again = encode_line(&op, &worker);
             let parse = |s: &str| -> Value {
                 let mut v: Value = serde_json::from_str(s).unwrap();

@@ -430,3 +430,36 @@ fn constant_liar_records_relative_params_that_other_workers_can_read() {
     let recorded = |t: &hpo::Trial| t.frozen().unwrap().system_attrs[&key].clone();
     assert_ne!(recorded(&running), recorded(&next));
 }
+
+/// A distribution of one value is answered without the sampler (Optuna does the same): TPE
+/// past its start-up trials never sees a zero-width range, and every trial completes.
+#[test]
+fn single_valued_parameters_skip_the_sampler() {
+    let study = Study::builder()
+        .sampler(TpeSampler::new(TpeOptions {
+            seed: Some(1),
+            n_startup_trials: 2,
+            ..TpeOptions::default()
+        }))
+        .build()
+        .unwrap();
+    study
+        .optimize(
+            |t| {
+                let c = t.suggest_float("c", 2.5, 2.5)?;
+                let s = t.suggest_float_step("s", 0.0, 0.05, 0.1)?;
+                let n = t.suggest_int("n", 3, 3)?;
+                let x = t.suggest_float("x", -1.0, 1.0)?;
+                assert_eq!((c, s, n), (2.5, 0.0, 3));
+                Ok(x * x)
+            },
+            8,
+            1,
+        )
+        .unwrap();
+    let trials = study.trials().unwrap();
+    assert!(
+        trials.iter().all(|t| t.state == TrialState::Complete),
+        "{trials:?}"
+    );
+}

@@ -307,8 +307,13 @@ fn attrs(obj: &Map<String, Value>, key: &str) -> Result<Map<String, Value>, Stri
     }
 }
 
-/// Decodes one journal line into its operation and worker id; the error says what is wrong.
-pub fn decode(line: &str) -> Result<(JournalOp, String), String> {
+/// Op code 10 (`DISCARD_TRIALS`): Optuna's journal defines it for another writer and skips it
+/// on replay; so do we.
+const DISCARD_TRIALS: i64 = 10;
+
+/// Decodes one journal line into its operation (`None` for one that replay skips) and worker
+/// id; the error says what is wrong.
+pub fn decode(line: &str) -> Result<(Option<JournalOp>, String), String> {
     let value: Value =
         serde_json::from_str(&protect_nonfinite(line)).map_err(|e| format!("not JSON: {e}"))?;
     let obj = value.as_object().ok_or("not a JSON object")?;
@@ -320,6 +325,7 @@ pub fn decode(line: &str) -> Result<(JournalOp, String), String> {
         .ok_or("field `worker_id` is not a string")?
         .to_owned();
     let op = match code {
+        DISCARD_TRIALS => return Ok((None, worker)),
         0 => {
             let name = field(obj, "study_name")?
                 .as_str()
@@ -474,9 +480,9 @@ pub fn decode(line: &str) -> Result<(JournalOp, String), String> {
                 }
             }
         }
-        other => return Err(format!("unknown op_code {other} (allowed 0-9)")),
+        other => return Err(format!("unknown op_code {other} (allowed 0-10)")),
     };
-    Ok((op, worker))
+    Ok((Some(op), worker))
 }
 
 #[cfg(test)]
@@ -487,6 +493,7 @@ mod tests {
     fn nonfinite_tokens_survive_a_round_trip_but_strings_are_untouched() {
         let line = r#"{"op_code":7,"worker_id":"NaN-Infinity","trial_id":0,"step":1,"intermediate_value":-Infinity}"#;
         let (op, worker) = decode(line).unwrap();
+        let op = op.unwrap();
         assert_eq!(worker, "NaN-Infinity");
         let JournalOp::SetIntermediate { value, .. } = op else {
             panic!("{op:?}")
@@ -495,7 +502,13 @@ mod tests {
         assert_eq!(encode(&op, &worker), line);
         let nan = r#"{"op_code":6,"worker_id":"w","trial_id":2,"state":1,"values":[NaN],"datetime_complete":"t"}"#;
         let (op, _) = decode(nan).unwrap();
-        assert_eq!(encode(&op, "w"), nan);
+        assert_eq!(encode(&op.unwrap(), "w"), nan);
+    }
+
+    #[test]
+    fn discard_trials_lines_are_skipped_as_optuna_does() {
+        let line = r#"{"op_code":10,"worker_id":"w","study_id":0,"trial_ids":[1,2]}"#;
+        assert_eq!(decode(line).unwrap(), (None, "w".to_string()));
     }
 
     #[test]

@@ -93,7 +93,9 @@ impl JournalStorage {
                 .trim_end_matches('\r');
             let (op, _worker) = decode(text).map_err(malformed)?;
             // Operations other writers got refused are skipped, as Optuna's replay does.
-            let _ = c.replay.apply(&op);
+            if let Some(op) = op {
+                let _ = c.replay.apply(&op);
+            }
             start += n + 1;
             c.offset += n as u64 + 1;
             c.lines += 1;
