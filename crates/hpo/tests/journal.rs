@@ -309,7 +309,9 @@ const GOOD: [&str; 2] = [
 fn malformed_journal_lines_give_an_error_naming_the_line() {
     let dir = tempfile::tempdir().unwrap();
     for (bad, reason) in [
-        (r#"{"op_code":5,"worker_id":"w","trial_id":0"#, "not JSON"),
+        // (A line cut short, JSON ending early, is a killed writer's fragment and skipped:
+        // see the next test.)
+        (r#"{"op_code":5,,"worker_id":"w"}"#, "not JSON"),
         (r#"{"op_code":42,"worker_id":"w"}"#, "unknown op_code 42"),
         (
             r#"{"op_code":5,"worker_id":"w","trial_id":0,"param_name":"x","param_value_internal":1.0,"distribution":"{\"name\": \"FloatDistribution\", \"attributes\": {\"step\": null, \"low\": 2.0, \"high\": 1.0, \"log\": false}}"}"#,
@@ -338,7 +340,7 @@ fn malformed_journal_lines_give_an_error_naming_the_line() {
 }
 
 #[test]
-fn a_cut_last_line_is_ignored_and_replaced_by_the_next_write() {
+fn a_cut_last_line_is_ignored_and_closed_by_the_next_write() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("cut.log");
     let cut = r#"{"op_code":6,"worker_id":"w","trial_id":0,"sta"#;
@@ -353,9 +355,10 @@ fn a_cut_last_line_is_ignored_and_replaced_by_the_next_write() {
             value: 1.5,
         })
         .unwrap();
+    // Nothing is overwritten: the fragment is closed and kept, the new line follows it.
     let text = std::fs::read_to_string(&path).unwrap();
-    assert!(!text.contains("\"sta\""), "{text}");
-    assert_eq!(text.lines().count(), 3);
+    assert!(text.contains(&format!("{cut}\n")), "{text}");
+    assert_eq!(text.lines().count(), 4);
     let reread = JournalStorage::open(&path).unwrap();
     let reread: &dyn Storage = &reread;
     assert_eq!(reread.trials(0).unwrap()[0].intermediate_values[&0], 1.5);

@@ -307,6 +307,12 @@ fn attrs(obj: &Map<String, Value>, key: &str) -> Result<Map<String, Value>, Stri
     }
 }
 
+/// Whether `line` is a write cut short (by a killed writer): JSON that ends before its object
+/// does. Such a line is skipped on replay; any other malformed line is an error.
+pub fn is_cut(line: &str) -> bool {
+    serde_json::from_str::<Value>(&protect_nonfinite(line)).is_err_and(|e| e.is_eof())
+}
+
 /// Op code 10 (`DISCARD_TRIALS`): Optuna's journal defines it for another writer and skips it
 /// on replay; so do we.
 const DISCARD_TRIALS: i64 = 10;

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Duration;
 
-use super::format::{decode, encode};
+use super::format::{decode, encode, is_cut};
 use super::lock::{DEFAULT_GRACE, SymlinkLock};
 use super::replay::{Committed, JournalOp, Replay};
 use super::{Storage, thread_number, worker_prefix};
@@ -91,6 +91,14 @@ impl JournalStorage {
             let text = std::str::from_utf8(raw)
                 .map_err(|e| malformed(format!("not UTF-8: {e}")))?
                 .trim_end_matches('\r');
+            if is_cut(text) {
+                // A write cut short by a killed writer, which a later writer closed with a
+                // newline: nothing in it was committed.
+                start += n + 1;
+                c.offset += n as u64 + 1;
+                c.lines += 1;
+                continue;
+            }
             let (op, _worker) = decode(text).map_err(malformed)?;
             // Operations other writers got refused are skipped, as Optuna's replay does.
             if let Some(op) = op {
@@ -119,18 +127,29 @@ impl Storage for JournalStorage {
         c.replay.check(&op)?;
         let mut line = encode(&op, &self.worker_id());
         line.push('\n');
+        // Append only, as Optuna does: nothing another writer put in the file is ever
+        // overwritten, even by a writer whose lock was broken while it stalled. A write cut
+        // short by a kill is closed with a newline first, so the new line stands on its own
+        // (the fragment is skipped on replay).
         let mut f = OpenOptions::new()
-            .write(true)
+            .read(true)
+            .append(true)
             .open(&self.path)
             .map_err(|e| io(&self.path, e))?;
-        // Whatever follows the last complete line is a write cut short by a kill (writers hold
-        // the lock while writing): drop it so that the new line starts on a line of its own.
-        f.set_len(c.offset).map_err(|e| io(&self.path, e))?;
-        f.seek(SeekFrom::Start(c.offset))
-            .map_err(|e| io(&self.path, e))?;
+        // `sync` read every complete line, so what lies past the cursor is a fragment.
+        let len = f.metadata().map_err(|e| io(&self.path, e))?.len();
+        let fragment = len > c.offset;
+        if fragment {
+            f.write_all(b"\n").map_err(|e| io(&self.path, e))?;
+        }
         f.write_all(line.as_bytes())
             .map_err(|e| io(&self.path, e))?;
         f.sync_data().map_err(|e| io(&self.path, e))?;
+        if fragment {
+            // The closed fragment is a line of its own, skipped like any cut write.
+            c.offset = len + 1;
+            c.lines += 1;
+        }
         c.offset += line.len() as u64;
         c.lines += 1;
         c.replay.apply(&op)
