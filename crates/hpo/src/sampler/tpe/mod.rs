@@ -67,7 +67,9 @@ pub fn default_weights(n: usize) -> Vec<f64> {
     w
 }
 
-/// The options of [`TpeSampler`]; `Default` gives Optuna's defaults.
+/// The options of [`TpeSampler`]; `Default` gives Optuna 5.1's defaults for one objective:
+/// multivariate, with the constant liar (which only acts when trials run in parallel or
+/// several workers share a study).
 #[derive(Debug, Clone)]
 pub struct TpeOptions {
     /// Kernel shapes: prior, prior weight, magic clip, endpoints.
@@ -97,8 +99,8 @@ impl Default for TpeOptions {
             gamma: default_gamma,
             weights: default_weights,
             seed: None,
-            multivariate: false,
-            constant_liar: false,
+            multivariate: true,
+            constant_liar: true,
         }
     }
 }
