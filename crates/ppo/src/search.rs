@@ -2,7 +2,7 @@
 //! parameters and ranges ([`RL_ZOO_SPACE`], printed in the docs with `hpo::space::markdown`)
 //! and how a trial's values become a [`PpoConfig`]; [`Search`] runs the thesis' search.
 
-use crate::callbacks::{EvalCallback, EvalSchedule, Evaluator};
+use crate::callbacks::{EvalCallback, EvalSchedule, Evaluator, StopFlag};
 use crate::config::{PpoConfig, Schedule};
 use crate::distribution::DistributionKind;
 use crate::learn::{Control, LearnError};
@@ -114,11 +114,18 @@ impl Search {
     /// rl-zoo's study in `storage`: TPE with 10 start-up trials, multivariate, seeded; the
     /// median pruner with 10 start-up trials and a third of the evaluations as warm-up;
     /// maximising, resumed if the storage already holds `name`.
-    pub fn study(&self, name: &str, storage: Arc<dyn Storage>) -> hpo::Result<Study> {
+    ///
+    /// Worker `worker` of several sharing the storage seeds its sampler apart from the others
+    /// (worker 0 with `seed`); the constant liar keeps their suggestions apart.
+    pub fn study(&self, name: &str, storage: Arc<dyn Storage>, worker: u64) -> hpo::Result<Study> {
         let sampler = TpeSampler::new(TpeOptions {
             n_startup_trials: 10,
             multivariate: true,
-            seed: Some(self.seed),
+            constant_liar: true,
+            seed: Some(match worker {
+                0 => self.seed,
+                k => env::seeding::derive_seed(self.seed, k),
+            }),
             ..TpeOptions::default()
         });
         let pruner = MedianPruner {
@@ -137,8 +144,10 @@ impl Search {
     }
 
     /// Runs one trial: samples a configuration, trains it with its evaluations reported to
-    /// `trial`; pruned when the pruner says so or training diverges (spec §6).
-    pub fn trial(&self, trial: &mut Trial) -> Result<f64, TrialError> {
+    /// `trial`; pruned when the pruner says so or training diverges (spec §6). A raised
+    /// `stop` (Ctrl-C) ends the training after its iteration and fails the trial, as Optuna
+    /// fails a trial interrupted by the keyboard.
+    pub fn trial(&self, trial: &mut Trial, stop: &StopFlag) -> Result<f64, TrialError> {
         let config = sample(trial, &self.base, self.min_batch_pow)?;
         let seed = self.seed.wrapping_add(trial.number() as u64);
         let env = self.env;
@@ -159,7 +168,11 @@ impl Search {
                     Control::Continue
                 })
             });
-        match crate::learn(&mut trainer, self.budget, &mut [&mut eval]) {
+        let mut stop = stop.clone();
+        match crate::learn(&mut trainer, self.budget, &mut [&mut eval, &mut stop]) {
+            Ok(learned) if learned.stop == crate::Stop::Requested && stop.raised() => {
+                Err(TrialError::failed("interrupted"))
+            }
             Err(LearnError::Train(TrainError::NonFinite { .. })) => Err(TrialError::Pruned),
             Err(e) => Err(TrialError::failed(e)),
             Ok(_) if pruned.get() => Err(TrialError::Pruned),

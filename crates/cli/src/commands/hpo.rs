@@ -6,10 +6,12 @@ use super::EnvName;
 use anyhow::{Context, bail};
 use hpo::{Study, TrialState};
 use indicatif::{ProgressBar, ProgressStyle};
+use ppo::StopFlag;
 use ppo::defaults::{self, EnvChoice};
 use ppo::search::Search;
 use std::io::Write;
 use std::path::PathBuf;
+use std::sync::atomic::Ordering;
 
 /// Options of `cli hpo`.
 #[derive(Debug, clap::Args)]
@@ -23,7 +25,8 @@ pub struct Args {
     /// Trials to run (in addition to those already in --storage).
     #[arg(long, default_value_t = 50)]
     pub trials: usize,
-    /// Trials trained at the same time.
+    /// Trials trained at the same time: with a storage file, one worker process each (they
+    /// share the journal, as Optuna's workers do); in memory, threads of this process.
     #[arg(long, default_value_t = 1)]
     pub jobs: usize,
     /// Environment steps per trial.
@@ -35,10 +38,14 @@ pub struct Args {
     /// Deterministic episodes per evaluation.
     #[arg(long, default_value_t = 5)]
     pub eval_episodes: usize,
-    /// Journal file (Optuna's JournalStorage format): a killed search resumes from it and
-    /// several processes can share it. Without it the study lives in memory.
+    /// Journal file (Optuna's JournalStorage format): a killed or interrupted search resumes
+    /// from it and several processes can share it [default: runs/hpo/<study name>.log];
+    /// `memory` keeps the study in memory only.
     #[arg(long)]
     pub storage: Option<PathBuf>,
+    /// Worker K (≥ 1) of a multi-process search started by `--jobs`: runs its trials only.
+    #[arg(long, hide = true)]
+    pub worker: Option<u64>,
     /// Name of the study in the storage.
     #[arg(long, default_value = "footstep2d-ppo")]
     pub study_name: String,
@@ -93,12 +100,98 @@ impl Args {
     }
 }
 
+/// Where the study lives: the journal file, or `None` for memory.
+fn storage_path(args: &Args) -> anyhow::Result<Option<PathBuf>> {
+    Ok(match &args.storage {
+        Some(p) if p.as_os_str() == "memory" => None,
+        Some(p) => Some(p.clone()),
+        None => {
+            let dir = PathBuf::from("runs").join("hpo");
+            std::fs::create_dir_all(&dir)
+                .with_context(|| format!("cannot create {}", dir.display()))?;
+            Some(dir.join(format!("{}.log", args.study_name)))
+        }
+    })
+}
+
+/// Starts worker processes 1 to `jobs − 1` of this search on the journal `path`, each with
+/// its share of the trials (this process keeps the rest).
+fn spawn_workers(args: &Args, path: &std::path::Path) -> anyhow::Result<Vec<std::process::Child>> {
+    let exe = std::env::current_exe().context("cannot find the cli executable")?;
+    let share = |k: usize| args.trials / args.jobs + usize::from(k < args.trials % args.jobs);
+    (1..args.jobs)
+        .filter(|&k| share(k) > 0)
+        .map(|k| {
+            let mut command = std::process::Command::new(&exe);
+            command.args(["hpo", "--env", args.env.as_str()]);
+            for (flag, on) in [
+                ("--obstacles", args.task.obstacles),
+                ("--noise", args.task.noise),
+            ] {
+                if on {
+                    command.arg(flag);
+                }
+            }
+            let values = [
+                ("--trials", share(k).to_string()),
+                ("--budget", args.budget.to_string()),
+                ("--evals", args.evals.to_string()),
+                ("--eval-episodes", args.eval_episodes.to_string()),
+                ("--study-name", args.study_name.clone()),
+                ("--seed", args.seed.to_string()),
+                ("--min-batch-size", args.min_batch_size.to_string()),
+                ("--worker", k.to_string()),
+            ];
+            for (flag, value) in values {
+                command.args([flag, &value]);
+            }
+            command.arg("--storage").arg(path);
+            command
+                .stdout(std::process::Stdio::null())
+                .spawn()
+                .with_context(|| format!("cannot start worker {k}"))
+        })
+        .collect()
+}
+
 /// Runs the search and writes the best configuration.
 pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
     let search = args.search()?;
-    let storage = hpo::storage::open(args.storage.as_deref()).context("--storage")?;
-    let study = search.study(&args.study_name, storage)?;
-    let bar = ProgressBar::new(args.trials as u64);
+    let path = storage_path(args)?;
+    let storage = hpo::storage::open(path.as_deref()).context("--storage")?;
+    let study = search.study(&args.study_name, storage, args.worker.unwrap_or(0))?;
+    let flag = StopFlag::default();
+    {
+        let flag = flag.0.clone();
+        // One handler per process (tests run commands in-process more than once).
+        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    }
+    let objective = |t: &mut hpo::Trial| {
+        let result = search.trial(t, &flag);
+        if flag.raised() {
+            study.stop();
+        }
+        result
+    };
+    if args.worker.is_some() {
+        return Ok(study.optimize(objective, args.trials, 1)?);
+    }
+    if let Some(p) = &path {
+        eprintln!("study {:?} in {}", args.study_name, p.display());
+    }
+    let workers = match &path {
+        Some(p) if args.jobs > 1 => spawn_workers(args, p)?,
+        _ => Vec::new(),
+    };
+    let (own, threads) = if workers.is_empty() {
+        (args.trials, args.jobs)
+    } else {
+        (
+            args.trials / args.jobs + usize::from(args.trials % args.jobs > 0),
+            1,
+        )
+    };
+    let bar = ProgressBar::new(own as u64);
     bar.set_style(
         ProgressStyle::with_template(
             "{elapsed_precise} [{bar:30}] {pos}/{len} trials, ETA {eta} {msg}",
@@ -118,10 +211,31 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
             .flatten()
             .map_or("-".into(), |v| format!("{v:.2}"));
         bar.inc(1);
-        bar.set_message(format!("best {best}, pruned {pruned}"));
+        bar.set_message(format!(
+            "{} in the study, best {best}, pruned {pruned}",
+            trials.len()
+        ));
     };
-    study.optimize_with_callback(|t| search.trial(t), args.trials, args.jobs, &progress)?;
+    study.optimize_with_callback(objective, own, threads, &progress)?;
+    for (k, mut worker) in workers.into_iter().enumerate() {
+        let status = worker.wait().context("waiting for a worker")?;
+        if !status.success() {
+            eprintln!("note: worker {} ended with {status}", k + 1);
+        }
+    }
     bar.finish_and_clear();
+    if flag.raised() {
+        let trials = study.trials()?.len();
+        match &path {
+            Some(p) => writeln!(
+                out,
+                "interrupted with {trials} trials in {}; the same command continues the study",
+                p.display()
+            )?,
+            None => writeln!(out, "interrupted; the study was in memory only")?,
+        }
+        return Ok(());
+    }
     write!(out, "{}", hpo::report::top_trials(&study.trials()?, 10))?;
     let Some((best, config)) = search.best(&study).map_err(anyhow::Error::msg)? else {
         bail!("no trial completed; nothing to write");
