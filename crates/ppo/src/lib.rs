@@ -42,6 +42,7 @@ pub mod saved;
 pub mod search;
 pub mod setup;
 pub mod special;
+pub mod tensorboard;
 pub mod trainer;
 
 pub use callbacks::{

@@ -156,3 +156,66 @@ fn a_success_target_stops_the_run_once_the_training_episodes_reach_it() {
     assert_eq!(target.reached.map(|r| r.0), Some(256));
     assert_eq!(trainer.num_timesteps(), 256);
 }
+
+/// The TensorBoard log holds, per iteration at its step, the figures `progress.csv` has; a
+/// damaged record is refused with its offset.
+#[test]
+fn the_tensorboard_log_reads_back_to_the_progress_figures() {
+    use ppo::tensorboard::{TensorBoardLog, read_scalars};
+    let (config, env) = small();
+    let dir = tempfile::tempdir().unwrap();
+    let run = RunDir::new(dir.path());
+    let mut progress = ProgressLog::open(&run.progress()).unwrap();
+    let mut tb = TensorBoardLog::create(&dir.path().join("tensorboard")).unwrap();
+    ppo::learn(
+        &mut trainer(&config, &env),
+        512,
+        &mut [&mut progress, &mut tb],
+    )
+    .unwrap();
+    drop(tb);
+    let file = std::fs::read_dir(dir.path().join("tensorboard"))
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    assert!(
+        file.file_name()
+            .unwrap()
+            .to_string_lossy()
+            .starts_with("events.out.tfevents.")
+    );
+    let scalars = read_scalars(&file).unwrap();
+    let mut csv = csv::Reader::from_path(run.progress()).unwrap();
+    let header = csv.headers().unwrap().clone();
+    let rows: Vec<csv::StringRecord> = csv.records().map(Result::unwrap).collect();
+    assert_eq!(rows.len(), 4);
+    for row in &rows {
+        let step: i64 = row[0].parse::<f64>().unwrap() as i64;
+        for tag in [
+            "train/value_loss",
+            "train/approx_kl",
+            "time/iterations",
+            "train/learning_rate",
+        ] {
+            let column = header.iter().position(|h| h == tag).unwrap();
+            let want: f64 = row[column].parse().unwrap();
+            let got = scalars
+                .iter()
+                .find(|(s, t, _)| *s == step && t == tag)
+                .unwrap_or_else(|| panic!("{tag} at {step} missing"))
+                .2;
+            assert!(
+                (f64::from(got) - want).abs() <= 1e-6 * want.abs().max(1.0),
+                "{tag}@{step}"
+            );
+        }
+    }
+    let mut bytes = std::fs::read(&file).unwrap();
+    let last = bytes.len() - 6;
+    bytes[last] ^= 0xff;
+    std::fs::write(&file, &bytes).unwrap();
+    let err = read_scalars(&file).unwrap_err();
+    assert!(err.contains("checksum"), "{err}");
+}

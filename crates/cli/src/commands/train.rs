@@ -14,6 +14,7 @@ use ppo::checkpoint::saved_run;
 use ppo::defaults::EnvChoice;
 use ppo::learn::{Callback, Control, LearnError, Stop};
 use ppo::setup::{self, NewRun};
+use ppo::tensorboard::TensorBoardLog;
 use ppo::{
     CheckpointCallback, EvalCallback, EvalSchedule, Evaluator, IterationLog, ProgressLog, RunDir,
     StopFlag, Trainer,
@@ -76,6 +77,10 @@ pub struct Args {
     /// No progress bar; print a line per evaluation instead.
     #[arg(long)]
     pub quiet: bool,
+    /// Also log the progress figures as TensorBoard events in <run>/tensorboard/
+    /// (`tensorboard --logdir runs/`).
+    #[arg(long)]
+    pub tensorboard: bool,
 }
 
 /// Trains: sets the run up (or resumes it), runs `ppo::learn` with its callbacks, and saves
@@ -114,17 +119,21 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
         }
         let mut checkpoint = CheckpointCallback::new(&run.checkpoint(), env, CHECKPOINT_EVERY);
         let mut stop = flag.clone();
-        ppo::learn(
-            &mut trainer,
-            total,
-            &mut [
-                &mut progress,
-                &mut bar,
-                &mut eval,
-                &mut checkpoint,
-                &mut stop,
-            ],
-        )
+        let mut tensorboard = match args.tensorboard {
+            true => Some(TensorBoardLog::create(&run.root.join("tensorboard"))?),
+            false => None,
+        };
+        let mut callbacks: Vec<&mut dyn Callback<AnyEnv>> = vec![
+            &mut progress,
+            &mut bar,
+            &mut eval,
+            &mut checkpoint,
+            &mut stop,
+        ];
+        if let Some(tb) = &mut tensorboard {
+            callbacks.push(tb);
+        }
+        ppo::learn(&mut trainer, total, &mut callbacks)
     };
     let learned = learned.map_err(|e| {
         bar.0.abandon();
