@@ -187,7 +187,7 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
         (args.trials, args.jobs)
     } else {
         (
-            args.trials / args.jobs + usize::from(args.trials % args.jobs > 0),
+            args.trials / args.jobs + usize::from(!args.trials.is_multiple_of(args.jobs)),
             1,
         )
     };
