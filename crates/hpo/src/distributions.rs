@@ -4,95 +4,15 @@
 //! Every parameter value has an *internal* representation, an `f64`, which is what storages keep
 //! and samplers model: the value itself for numbers, the index of the choice for categoricals.
 
-use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
 use crate::error::{Error, Result};
 
-/// One choice of a categorical parameter: JSON's scalar types, as Optuna allows. Equality is
-/// Python's: numbers compare by value across types (`1 == 1.0 == true`).
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(untagged)]
-pub enum Choice {
-    /// `None` in Python, `null` in JSON.
-    Null,
-    /// A boolean.
-    Bool(bool),
-    /// An integer.
-    Int(i64),
-    /// A floating-point number.
-    Float(f64),
-    /// A string.
-    Str(String),
-}
+mod choice;
+mod grid;
 
-impl Choice {
-    /// The value of a number (or boolean) choice, as Python compares them.
-    fn number(&self) -> Option<f64> {
-        match *self {
-            Choice::Bool(b) => Some(f64::from(u8::from(b))),
-            Choice::Int(i) => Some(i as f64),
-            Choice::Float(f) => Some(f),
-            Choice::Null | Choice::Str(_) => None,
-        }
-    }
-}
-
-impl PartialEq for Choice {
-    fn eq(&self, other: &Self) -> bool {
-        match (self, other) {
-            (Choice::Null, Choice::Null) => true,
-            (Choice::Str(a), Choice::Str(b)) => a == b,
-            _ => match (self.number(), other.number()) {
-                (Some(a), Some(b)) => a == b,
-                _ => false,
-            },
-        }
-    }
-}
-
-impl From<&str> for Choice {
-    fn from(s: &str) -> Self {
-        Choice::Str(s.to_owned())
-    }
-}
-impl From<String> for Choice {
-    fn from(s: String) -> Self {
-        Choice::Str(s)
-    }
-}
-impl From<i64> for Choice {
-    fn from(v: i64) -> Self {
-        Choice::Int(v)
-    }
-}
-impl From<i32> for Choice {
-    fn from(v: i32) -> Self {
-        Choice::Int(v.into())
-    }
-}
-impl From<f64> for Choice {
-    fn from(v: f64) -> Self {
-        Choice::Float(v)
-    }
-}
-impl From<bool> for Choice {
-    fn from(v: bool) -> Self {
-        Choice::Bool(v)
-    }
-}
-
-impl std::fmt::Display for Choice {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Choice::Null => write!(f, "None"),
-            Choice::Bool(b) => write!(f, "{}", if *b { "True" } else { "False" }),
-            Choice::Int(v) => write!(f, "{v}"),
-            Choice::Float(v) => write!(f, "{}", py_float_repr(*v)),
-            Choice::Str(s) => write!(f, "{s}"),
-        }
-    }
-}
+pub use choice::Choice;
+use grid::snap_high;
 
 /// A parameter's value as the objective sees it (Optuna's "external representation").
 #[derive(Debug, Clone, PartialEq)]
@@ -186,45 +106,6 @@ fn invalid(param: &str, reason: String) -> Error {
         param: param.to_owned(),
         reason,
     }
-}
-
-/// `high` lowered onto the grid low + k·step as Optuna does it: in decimal arithmetic on the
-/// numbers' shortest representations (Python's `Decimal(str(x))`), so that a grid point such
-/// as 0.9 stays 0.9 and Optuna, re-snapping on load, lands on the same point. Numbers whose
-/// representations need more than 30 decimals fall back to binary arithmetic.
-fn snap_high(low: f64, high: f64, step: f64) -> f64 {
-    /// Digits and decimal places of a shortest representation, e.g. "0.25" → (25, 2).
-    fn parts(x: f64) -> Option<(i128, u32)> {
-        let text = format!("{x}");
-        let (int, frac) = text.split_once('.').unwrap_or((&text, ""));
-        let digits: i128 = format!("{int}{frac}").parse().ok()?;
-        Some((digits, u32::try_from(frac.len()).ok()?))
-    }
-    let decimal = || -> Option<f64> {
-        let [(l, pl), (h, ph), (s, ps)] = [parts(low)?, parts(high)?, parts(step)?];
-        let places = pl.max(ph).max(ps);
-        if places > 30 {
-            return None;
-        }
-        let scale = |v: i128, p: u32| v.checked_mul(10i128.checked_pow(places - p)?);
-        let (l, h, s) = (scale(l, pl)?, scale(h, ph)?, scale(s, ps)?);
-        let r = h.checked_sub(l)?;
-        if s <= 0 || r % s == 0 {
-            return Some(high);
-        }
-        let snapped = (r / s).checked_mul(s)?.checked_add(l)?;
-        let text = format!("{snapped}e-{places}");
-        text.parse().ok()
-    };
-    decimal().unwrap_or_else(|| {
-        let k = ((high - low) / step + 1e-9).floor();
-        let on_grid = low + k * step;
-        if (on_grid - high).abs() > 1e-9 * high.abs().max(step) {
-            on_grid
-        } else {
-            high
-        }
-    })
 }
 
 impl FloatDistribution {
@@ -590,24 +471,6 @@ pub fn py_float_repr(x: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn a_stepped_high_is_snapped_in_decimal_as_optuna_does() {
-        assert_eq!(snap_high(0.1, 0.95, 0.2), 0.9);
-        assert_eq!(snap_high(0.0, 1.0, 0.1), 1.0);
-        assert_eq!(snap_high(-0.05, 0.3, 0.1), 0.25);
-        let d = FloatDistribution::new("x", 0.1, 0.95, false, Some(0.2)).unwrap();
-        assert_eq!(d.high, 0.9);
-    }
-
-    #[test]
-    fn numeric_choices_compare_by_value_as_in_python() {
-        assert_eq!(Choice::Int(1), Choice::Float(1.0));
-        assert_eq!(Choice::Bool(true), Choice::Int(1));
-        assert_ne!(Choice::Int(1), Choice::Float(1.5));
-        assert_ne!(Choice::Str("1".into()), Choice::Int(1));
-        assert_eq!(Choice::Null, Choice::Null);
-    }
 
     #[test]
     fn floats_print_as_python_repr() {

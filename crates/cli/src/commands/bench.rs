@@ -141,6 +141,15 @@ pub fn run(target: &Target, out: &mut dyn Write) -> anyhow::Result<()> {
                 config.model.variant = ModelVariant::Full20;
             }
             let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
+            if !(1..=1024).contains(&args.worlds) || !(1..=256).contains(&threads) {
+                anyhow::bail!(
+                    "--worlds {} / --threads {threads}: from 1 to 1024 worlds on 1 to 256 threads",
+                    args.worlds
+                );
+            }
+            if !(args.seconds > 0.0 && args.seconds <= 3600.0) {
+                anyhow::bail!("--seconds {}: from above 0 to 3600", args.seconds);
+            }
             let period = env::footstep::task::DOUBLE_STEP_PERIOD;
             writeln!(out, "{}", RealTimeFactor::markdown_header(period))?;
             for (worlds, threads) in [(1, 1), (args.worlds, threads)] {

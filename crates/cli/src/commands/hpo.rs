@@ -224,7 +224,20 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
         }
     }
     bar.finish_and_clear();
-    if flag.raised() {
+    report(args, &search, &study, flag.raised(), path.as_deref(), out)
+}
+
+/// Says how the search ended: the interrupted study's place, or the best trials and the best
+/// configuration written to --out.
+fn report(
+    args: &Args,
+    search: &Search,
+    study: &Study,
+    interrupted: bool,
+    path: Option<&std::path::Path>,
+    out: &mut dyn Write,
+) -> anyhow::Result<()> {
+    if interrupted {
         let trials = study.trials()?.len();
         match &path {
             Some(p) => writeln!(
@@ -237,7 +250,7 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
         return Ok(());
     }
     write!(out, "{}", hpo::report::top_trials(&study.trials()?, 10))?;
-    let Some((best, config)) = search.best(&study).map_err(anyhow::Error::msg)? else {
+    let Some((best, config)) = search.best(study).map_err(anyhow::Error::msg)? else {
         bail!("no trial completed; nothing to write");
     };
     env::files::write_atomic(&args.out, defaults::to_toml(&config, None).as_bytes())

@@ -80,22 +80,7 @@ pub fn draw_walk(record: &WalkRecord, title: &str, out: &Path) -> anyhow::Result
                 }
             }
             if coordinate == 1 {
-                for l in &record.landings {
-                    let color = if l.foot == walk::Foot::Left {
-                        LEFT
-                    } else {
-                        RIGHT
-                    };
-                    let planned = (l.planned[0].x, l.planned[0].y);
-                    chart
-                        .draw_series([Cross::new(planned, 5, color.mix(0.6).stroke_width(1))])
-                        .map_err(plot_error)?;
-                    if let Some([landed, _]) = l.simulated {
-                        chart
-                            .draw_series([Circle::new((landed.x, landed.y), 4, color.filled())])
-                            .map_err(plot_error)?;
-                    }
-                }
+                draw_landings(&mut chart, record)?;
                 chart
                     .configure_series_labels()
                     .position(SeriesLabelPosition::UpperLeft)
@@ -108,4 +93,35 @@ pub fn draw_walk(record: &WalkRecord, title: &str, out: &Path) -> anyhow::Result
         }
         Ok(())
     })
+}
+
+/// The chart of one view: metres on both axes.
+type Chart<'a, 'b> = ChartContext<
+    'a,
+    BitMapBackend<'b>,
+    plotters::coord::cartesian::Cartesian2d<
+        plotters::coord::types::RangedCoordf64,
+        plotters::coord::types::RangedCoordf64,
+    >,
+>;
+
+/// The planned footholds (crosses) and the simulated ones (dots) on the top view.
+fn draw_landings(chart: &mut Chart<'_, '_>, record: &WalkRecord) -> anyhow::Result<()> {
+    for l in &record.landings {
+        let color = if l.foot == walk::Foot::Left {
+            LEFT
+        } else {
+            RIGHT
+        };
+        let planned = (l.planned[0].x, l.planned[0].y);
+        chart
+            .draw_series([Cross::new(planned, 5, color.mix(0.6).stroke_width(1))])
+            .map_err(plot_error)?;
+        if let Some([landed, _]) = l.simulated {
+            chart
+                .draw_series([Circle::new((landed.x, landed.y), 4, color.filled())])
+                .map_err(plot_error)?;
+        }
+    }
+    Ok(())
 }
