@@ -1,20 +1,10 @@
 //! The binary refuses bad input with a one-line error and a non-zero exit, never a panic.
 
+mod common;
+
+use common::cli;
 use std::path::Path;
 use std::process::Command;
-
-fn cli(dir: &Path, args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_cli"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .unwrap();
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
 
 fn assert_refused(dir: &Path, args: &[&str], expect: &str) {
     let (ok, _, err) = cli(dir, args);
