@@ -81,5 +81,5 @@ pub use pruner::{MedianPruner, NopPruner, Pruner};
 pub use sampler::{RandomSampler, Sampler, TpeOptions, TpeSampler};
 pub use space::{Param, Range, Value};
 pub use storage::{InMemoryStorage, JournalStorage, Storage};
-pub use study::{Study, StudyBuilder};
+pub use study::{Heartbeat, Study, StudyBuilder};
 pub use trial::{Trial, TrialError};

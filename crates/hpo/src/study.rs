@@ -28,6 +28,19 @@ use run::host_name;
 /// which a resumed study recognises trials whose worker died.
 pub const WORKER_ATTR: &str = "hpo:worker";
 
+/// The system attribute a running trial's worker refreshes with the time (Unix seconds) every
+/// heartbeat interval, by which any worker, on any host, recognises a trial whose worker died.
+pub const HEARTBEAT_ATTR: &str = "hpo:heartbeat";
+
+/// How often running trials beat, and how long a silent one is still taken to be alive.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Heartbeat {
+    /// Between two beats.
+    pub interval: std::time::Duration,
+    /// After the last beat, before the trial is failed.
+    pub grace: std::time::Duration,
+}
+
 struct Inner {
     name: String,
     study_id: usize,
@@ -36,6 +49,7 @@ struct Inner {
     sampler: Arc<dyn Sampler>,
     pruner: Arc<dyn Pruner>,
     stop: AtomicBool,
+    heartbeat: Option<Heartbeat>,
 }
 
 /// A study; cheap to clone (clones share everything).

@@ -450,3 +450,80 @@ fn the_committed_footstep2d_study_replays_and_tpe_continues_it() {
         }
     }
 }
+
+/// With heartbeats on, a running trial beats while its objective runs; a trial of another
+/// host whose last beat is older than the grace period is failed when the next trial starts,
+/// and one with a fresh beat is left running.
+#[test]
+fn heartbeats_let_any_worker_fail_a_dead_workers_trial() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("beats.log");
+    let study = || {
+        Study::builder()
+            .name("beats")
+            .storage(JournalStorage::open(&path).unwrap())
+            .heartbeat(Duration::from_millis(50), Duration::from_secs(5))
+            .load_if_exists(true)
+            .build()
+            .unwrap()
+    };
+    let first = study();
+    first
+        .optimize(
+            |t| {
+                std::thread::sleep(Duration::from_millis(260));
+                Ok(t.suggest_float("x", 0.0, 1.0)?)
+            },
+            1,
+            1,
+        )
+        .unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    let beats = text.lines().filter(|l| l.contains("hpo:heartbeat")).count();
+    assert!((4..=8).contains(&beats), "{beats} beats in 260 ms at 50 ms");
+
+    // Two running trials of a worker on another host: one silent for a minute, one beating.
+    let storage: &dyn hpo::Storage = &JournalStorage::open(&path).unwrap();
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_secs_f64();
+    for (trial_id, last) in [(1, now - 60.0), (2, now)] {
+        storage
+            .commit(JournalOp::CreateTrial {
+                study_id: 0,
+                datetime_start: None,
+                template: None,
+            })
+            .unwrap();
+        for (key, value) in [
+            (
+                "hpo:worker",
+                serde_json::json!({"host": "elsewhere", "pid": 1}),
+            ),
+            ("hpo:heartbeat", serde_json::json!(last)),
+        ] {
+            storage
+                .commit(JournalOp::SetTrialSystemAttr {
+                    trial_id,
+                    key: key.into(),
+                    value,
+                })
+                .unwrap();
+        }
+    }
+    let second = study();
+    second
+        .optimize(|t| Ok(t.suggest_float("x", 0.0, 1.0)?), 1, 1)
+        .unwrap();
+    let states: Vec<TrialState> = second.trials().unwrap().iter().map(|t| t.state).collect();
+    assert_eq!(
+        states,
+        [
+            TrialState::Complete,
+            TrialState::Fail,
+            TrialState::Running,
+            TrialState::Complete
+        ]
+    );
+}

@@ -15,6 +15,7 @@ use hpo::{
 };
 use std::cell::Cell;
 use std::sync::Arc;
+use std::time::Duration;
 
 /// The parameters rl-zoo samples for PPO, in its order. Powers of two are sampled as their
 /// exponent; γ and λ as 1 − value, log-uniform.
@@ -113,7 +114,8 @@ pub struct Search {
 impl Search {
     /// rl-zoo's study in `storage`: TPE with 10 start-up trials, multivariate, seeded; the
     /// median pruner with 10 start-up trials and a third of the evaluations as warm-up;
-    /// maximising, resumed if the storage already holds `name`.
+    /// maximising, resumed if the storage already holds `name`; running trials beat every
+    /// minute, and one silent for two minutes (its worker killed, on any host) is failed.
     ///
     /// Worker `worker` of several sharing the storage seeds its sampler apart from the others
     /// (worker 0 with `seed`); the constant liar keeps their suggestions apart.
@@ -139,6 +141,8 @@ impl Search {
             .shared_storage(storage)
             .sampler(sampler)
             .pruner(pruner)
+            // Optuna's common settings: a beat a minute, failed after two silent minutes.
+            .heartbeat(Duration::from_secs(60), Duration::from_secs(120))
             .load_if_exists(true)
             .build()
     }

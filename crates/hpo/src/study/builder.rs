@@ -4,7 +4,7 @@
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-use super::{Inner, Study};
+use super::{Heartbeat, Inner, Study};
 use crate::error::{Error, Result};
 use crate::frozen::Direction;
 use crate::pruner::{MedianPruner, Pruner};
@@ -20,6 +20,7 @@ pub struct StudyBuilder {
     sampler: Option<Arc<dyn Sampler>>,
     pruner: Option<Arc<dyn Pruner>>,
     load_if_exists: bool,
+    heartbeat: Option<Heartbeat>,
 }
 
 impl StudyBuilder {
@@ -71,6 +72,14 @@ impl StudyBuilder {
         self
     }
 
+    /// Running trials beat every `interval`; a running trial whose last beat is older than
+    /// `grace` is failed by whichever worker starts a trial next, on any host (Optuna's
+    /// `heartbeat_interval` and `grace_period`; off by default, as there).
+    pub fn heartbeat(mut self, interval: std::time::Duration, grace: std::time::Duration) -> Self {
+        self.heartbeat = Some(Heartbeat { interval, grace });
+        self
+    }
+
     /// Resume a study of the same name if the storage has one (else that is an error).
     pub fn load_if_exists(mut self, load: bool) -> Self {
         self.load_if_exists = load;
@@ -103,6 +112,7 @@ impl StudyBuilder {
                         storage,
                         self.sampler,
                         self.pruner,
+                        self.heartbeat,
                     ));
                 }
                 // Another process created it in between.
@@ -130,7 +140,15 @@ impl StudyBuilder {
                 requested: self.direction,
             });
         }
-        let study = Self::assemble(name, id, stored, storage, self.sampler, self.pruner);
+        let study = Self::assemble(
+            name,
+            id,
+            stored,
+            storage,
+            self.sampler,
+            self.pruner,
+            self.heartbeat,
+        );
         study.fail_stale_trials()?;
         Ok(study)
     }
@@ -142,6 +160,7 @@ impl StudyBuilder {
         storage: Arc<dyn Storage>,
         sampler: Option<Arc<dyn Sampler>>,
         pruner: Option<Arc<dyn Pruner>>,
+        heartbeat: Option<Heartbeat>,
     ) -> Study {
         Study {
             inner: Arc::new(Inner {
@@ -152,6 +171,7 @@ impl StudyBuilder {
                 sampler: sampler.unwrap_or_else(|| Arc::new(TpeSampler::new(Default::default()))),
                 pruner: pruner.unwrap_or_else(|| Arc::new(MedianPruner::default())),
                 stop: AtomicBool::new(false),
+                heartbeat,
             }),
         }
     }
@@ -167,6 +187,7 @@ impl Study {
             sampler: None,
             pruner: None,
             load_if_exists: false,
+            heartbeat: None,
         }
     }
 }

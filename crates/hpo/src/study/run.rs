@@ -4,22 +4,42 @@
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-use super::{Callback, Study, WORKER_ATTR};
+use super::{Callback, HEARTBEAT_ATTR, Study, WORKER_ATTR};
 use crate::error::{Error, Result};
 use crate::frozen::TrialState;
+use crate::storage::JournalOp;
 use crate::trial::{Trial, TrialError};
 
 impl Study {
     /// Marks failed every running trial whose worker process ran on this machine and no longer
     /// exists (killed, crashed); returns their numbers. Trials of live or remote workers are
     /// left alone.
+    ///
+    /// With heartbeats on, a running trial whose last beat is older than the grace period is
+    /// failed too, whatever host ran it.
     pub fn fail_stale_trials(&self) -> Result<Vec<usize>> {
         let host = host_name();
         let mut failed = Vec::new();
         for t in self.trials()? {
             if t.state != TrialState::Running {
+                continue;
+            }
+            if let (Some(beat), Some(last)) = (
+                self.inner.heartbeat,
+                t.system_attrs.get(HEARTBEAT_ATTR).and_then(|v| v.as_f64()),
+            ) {
+                let silent = unix_now() - last;
+                if silent > beat.grace.as_secs_f64() {
+                    let reason =
+                        format!("no heartbeat for {silent:.0} s while the trial was running");
+                    match self.finish(t.trial_id, TrialState::Fail, None, Some(reason)) {
+                        Ok(()) => failed.push(t.number),
+                        Err(Error::TrialFinished(_)) => {}
+                        Err(e) => return Err(e),
+                    }
+                }
                 continue;
             }
             let Some(w) = t.system_attrs.get(WORKER_ATTR) else {
@@ -95,13 +115,55 @@ impl Study {
     where
         F: Fn(&mut Trial) -> Result<f64, TrialError> + Sync,
     {
+        if self.inner.heartbeat.is_some() {
+            // As Optuna does before each trial: a worker that died anywhere loses its trial.
+            self.fail_stale_trials()?;
+        }
         let mut trial = self.ask()?;
-        let outcome = catch_unwind(AssertUnwindSafe(|| objective(&mut trial)))
-            .unwrap_or_else(|panic| Err(TrialError::Failed(panic_message(&panic))));
+        let done = AtomicBool::new(false);
+        let trial_id = trial.trial_id();
+        let outcome = std::thread::scope(|s| {
+            if let Some(beat) = self.inner.heartbeat {
+                let done = &done;
+                s.spawn(move || self.beat(trial_id, beat.interval, done));
+            }
+            let outcome = catch_unwind(AssertUnwindSafe(|| objective(&mut trial)))
+                .unwrap_or_else(|panic| Err(TrialError::Failed(panic_message(&panic))));
+            done.store(true, Ordering::SeqCst);
+            outcome
+        });
         let frozen = self.tell(trial, outcome)?;
         callback(self, &frozen);
         Ok(())
     }
+}
+
+impl Study {
+    /// Records the time as trial `trial_id`'s heartbeat now and every `interval` until `done`.
+    fn beat(&self, trial_id: usize, interval: std::time::Duration, done: &AtomicBool) {
+        let tick = std::time::Duration::from_millis(20).min(interval);
+        let mut last = None::<std::time::Instant>;
+        while !done.load(Ordering::SeqCst) {
+            if last.is_none_or(|t| t.elapsed() >= interval) {
+                let beat = JournalOp::SetTrialSystemAttr {
+                    trial_id,
+                    key: HEARTBEAT_ATTR.into(),
+                    value: serde_json::json!(unix_now()),
+                };
+                // A trial that has just finished refuses the beat; nothing to do then.
+                let _ = self.inner.storage.commit(beat);
+                last = Some(std::time::Instant::now());
+            }
+            std::thread::sleep(tick);
+        }
+    }
+}
+
+/// Seconds since the Unix epoch.
+fn unix_now() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64())
 }
 
 fn panic_message(panic: &Box<dyn std::any::Any + Send>) -> String {
