@@ -162,21 +162,17 @@ pub struct CsvLog {
 }
 
 impl CsvLog {
-    /// Opens (or creates with `columns` as its header) the log at `path`.
+    /// Opens (or creates with `columns` as its header) the log at `path`. A log written by an
+    /// earlier version with fewer columns is rewritten (atomically) to `columns` first, its
+    /// rows keeping their values and the new columns empty; one with a column this version
+    /// does not know is refused.
     pub fn open(path: &Path, columns: &[&str]) -> std::io::Result<Self> {
         let fresh = !path.exists();
         if !fresh {
-            // Rows of other columns appended under the old header would corrupt the log.
             let text = std::fs::read_to_string(path)?;
             let header = text.lines().next().unwrap_or_default();
             if !header.is_empty() && header != columns.join(",") {
-                return Err(std::io::Error::new(
-                    std::io::ErrorKind::InvalidData,
-                    format!(
-                        "its columns ({header}) are not this version's ({}); move it aside to continue",
-                        columns.join(",")
-                    ),
-                ));
+                migrate(path, &text, columns)?;
             }
         }
         let mut file = std::fs::OpenOptions::new()
@@ -195,6 +191,37 @@ impl CsvLog {
         writeln!(self.file, "{}", line.join(","))?;
         self.file.flush()
     }
+}
+
+/// Rewrites the log `text` at `path` to `columns`: each old column's values move to where it
+/// is now, new columns stay empty. Rows of other columns appended under the old header would
+/// corrupt the log, so an unknown old column is an error.
+fn migrate(path: &Path, text: &str, columns: &[&str]) -> std::io::Result<()> {
+    let mut lines = text.lines();
+    let old: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let place: Vec<usize> = old
+        .iter()
+        .map(|c| columns.iter().position(|n| n == c))
+        .collect::<Option<_>>()
+        .ok_or_else(|| {
+            std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                format!(
+                    "its columns ({}) are not this version's ({}); move it aside to continue",
+                    old.join(","),
+                    columns.join(",")
+                ),
+            )
+        })?;
+    let mut out = columns.join(",") + "\n";
+    for line in lines.filter(|l| !l.is_empty()) {
+        let mut cells = vec![""; columns.len()];
+        for (value, &at) in line.split(',').zip(&place) {
+            cells[at] = value;
+        }
+        out += &(cells.join(",") + "\n");
+    }
+    env::files::write_atomic(path, out.as_bytes())
 }
 
 /// Drops the rows of a CSV log whose first column (the step count) is beyond `steps`,
@@ -220,6 +247,22 @@ fn truncate_log(path: &Path, steps: u64) -> std::io::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_log_of_an_earlier_version_gains_the_new_columns_and_keeps_its_rows() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("progress.csv");
+        std::fs::write(&path, "steps,a,c\n100,1,3\n200,4,6\n").unwrap();
+        let mut log = CsvLog::open(&path, &["steps", "a", "b", "c"]).unwrap();
+        log.row(&[300.0, 7.0, 8.0, 9.0]).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert_eq!(text, "steps,a,b,c\n100,1,,3\n200,4,,6\n300,7,8,9\n");
+        // A column this version does not write is refused, and the file left alone.
+        std::fs::write(&path, "steps,z\n100,1\n").unwrap();
+        let err = CsvLog::open(&path, &["steps", "a"]).err().unwrap();
+        assert!(err.to_string().contains("move it aside"), "{err}");
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "steps,z\n100,1\n");
+    }
 
     #[test]
     fn truncation_keeps_the_header_and_the_rows_up_to_the_checkpoint() {
