@@ -453,7 +453,8 @@ fn the_committed_footstep2d_study_replays_and_tpe_continues_it() {
 
 /// With heartbeats on, a running trial beats while its objective runs; a trial of another
 /// host whose last beat is older than the grace period is failed when the next trial starts,
-/// and one with a fresh beat is left running.
+/// one with a fresh beat is left running, and one of a dead process on this machine is failed
+/// at once, beat or not.
 #[test]
 fn heartbeats_let_any_worker_fail_a_dead_workers_trial() {
     let dir = tempfile::tempdir().unwrap();
@@ -482,13 +483,23 @@ fn heartbeats_let_any_worker_fail_a_dead_workers_trial() {
     let beats = text.lines().filter(|l| l.contains("hpo:heartbeat")).count();
     assert!((4..=8).contains(&beats), "{beats} beats in 260 ms at 50 ms");
 
-    // Two running trials of a worker on another host: one silent for a minute, one beating.
+    // Two running trials of a worker on another host, one silent for a minute and one
+    // beating; and a beating one of a process on this machine that no longer exists.
     let storage: &dyn hpo::Storage = &JournalStorage::open(&path).unwrap();
     let now = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .unwrap()
         .as_secs_f64();
-    for (trial_id, last) in [(1, now - 60.0), (2, now)] {
+    let here = std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .or_else(|_| std::fs::read_to_string("/etc/hostname"))
+        .unwrap_or_default()
+        .trim()
+        .to_string();
+    for (trial_id, last, host, pid) in [
+        (1, now - 60.0, "elsewhere", 1),
+        (2, now, "elsewhere", 1),
+        (3, now, here.as_str(), 999_999_999),
+    ] {
         storage
             .commit(JournalOp::CreateTrial {
                 study_id: 0,
@@ -497,10 +508,7 @@ fn heartbeats_let_any_worker_fail_a_dead_workers_trial() {
             })
             .unwrap();
         for (key, value) in [
-            (
-                "hpo:worker",
-                serde_json::json!({"host": "elsewhere", "pid": 1}),
-            ),
+            ("hpo:worker", serde_json::json!({"host": host, "pid": pid})),
             ("hpo:heartbeat", serde_json::json!(last)),
         ] {
             storage
@@ -523,6 +531,7 @@ fn heartbeats_let_any_worker_fail_a_dead_workers_trial() {
             TrialState::Complete,
             TrialState::Fail,
             TrialState::Running,
+            TrialState::Fail,
             TrialState::Complete
         ]
     );

@@ -169,10 +169,12 @@ impl CsvLog {
     pub fn open(path: &Path, columns: &[&str]) -> std::io::Result<Self> {
         let fresh = !path.exists();
         if !fresh {
-            let text = std::fs::read_to_string(path)?;
-            let header = text.lines().next().unwrap_or_default();
+            use std::io::BufRead;
+            let mut header = String::new();
+            std::io::BufReader::new(std::fs::File::open(path)?).read_line(&mut header)?;
+            let header = header.trim_end();
             if !header.is_empty() && header != columns.join(",") {
-                migrate(path, &text, columns)?;
+                migrate(path, &std::fs::read_to_string(path)?, columns)?;
             }
         }
         let mut file = std::fs::OpenOptions::new()

@@ -58,9 +58,11 @@ mod tests {
         assert_eq!(record.simulated.len(), record.planned.len());
         let gaps = record.gaps();
         assert!(gaps.len() >= 6, "{gaps:?}");
+        // Measured at the default physics: 7 landings, position errors up to 2.5 cm, yaw
+        // errors up to 0.053 rad; the bounds leave about a quarter on top.
         for g in &gaps {
             assert!(
-                g.forward.hypot(g.lateral) < 0.05 && g.yaw.abs() < 0.15,
+                g.forward.hypot(g.lateral) < 0.032 && g.yaw.abs() < 0.07,
                 "{gaps:?}"
             );
         }

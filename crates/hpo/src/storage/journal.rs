@@ -91,18 +91,16 @@ impl JournalStorage {
             let text = std::str::from_utf8(raw)
                 .map_err(|e| malformed(format!("not UTF-8: {e}")))?
                 .trim_end_matches('\r');
-            if is_cut(text) {
+            match decode(text) {
+                // Operations other writers got refused are skipped, as Optuna's replay does.
+                Ok((Some(op), _worker)) => {
+                    let _ = c.replay.apply(&op);
+                }
+                Ok((None, _)) => {}
                 // A write cut short by a killed writer, which a later writer closed with a
                 // newline: nothing in it was committed.
-                start += n + 1;
-                c.offset += n as u64 + 1;
-                c.lines += 1;
-                continue;
-            }
-            let (op, _worker) = decode(text).map_err(malformed)?;
-            // Operations other writers got refused are skipped, as Optuna's replay does.
-            if let Some(op) = op {
-                let _ = c.replay.apply(&op);
+                Err(_) if is_cut(text) => {}
+                Err(e) => return Err(malformed(e)),
             }
             start += n + 1;
             c.offset += n as u64 + 1;

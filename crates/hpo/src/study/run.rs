@@ -39,8 +39,9 @@ impl Study {
                         Err(Error::TrialFinished(_)) => {}
                         Err(e) => return Err(e),
                     }
+                    continue;
                 }
-                continue;
+                // Still within its grace: a dead worker on this machine is known at once below.
             }
             let Some(w) = t.system_attrs.get(WORKER_ATTR) else {
                 continue;
