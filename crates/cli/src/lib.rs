@@ -2,8 +2,9 @@
 //!
 //! ```text
 //!   cli ──► ppo (train, hpo, eval/report policies), baseline (eval, report, tune-baseline),
-//!           env (scenarios, replay, evaluation suite), walk (walk), physics (bench), hpo
-//!   commands: parse arguments ──► call the libraries ──► progress bars, tables, figures (plot)
+//!           env (scenarios, replay, evaluation suite), walk (walk), physics (bench), hpo,
+//!           viz (figures and animations)
+//!   commands: parse arguments ──► call the libraries ──► progress bars, tables, figures
 //! ```
 //!
 //! [`Cli`] is the clap definition (its doc comments are the `--help`); [`run`] executes a
@@ -11,7 +12,6 @@
 //! run commands in-process. Each subcommand lives in its own module under [`commands`].
 
 pub mod commands;
-pub mod plot;
 
 use clap::{Parser, Subcommand};
 use std::io::Write;
@@ -37,7 +37,8 @@ pub enum Command {
     /// Evaluate a policy or the baseline on a scenario set: outcome rates and success times
     /// (Tables 6.1/6.2).
     Eval(commands::eval::Args),
-    /// Export a policy for robot-side programs: safetensors weights plus a JSON description.
+    /// Export a policy for robot-side programs: an ONNX graph, and safetensors weights plus a
+    /// JSON description.
     Export(commands::export::Args),
     /// Draw one episode of a scenario set from above: footsteps, poses, obstacles, rays, goal.
     Render(commands::render::Args),

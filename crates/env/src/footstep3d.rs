@@ -33,7 +33,7 @@ pub use options::{Footstep3dOptions, PhysicsOptions};
 use physics::{Obstacle, Scene, WorldConfig};
 use rand::SeedableRng;
 pub use randomisation::{DomainRandomisation, Pushes};
-use robot::{RobotError, SimRobot, SimRobotState};
+use robot::{RobotError, RobotFrame, SimRobot, SimRobotState};
 use serde::{Deserialize, Serialize};
 use walk::{Feet, FootstepGeometry, Pose2, WalkParams};
 
@@ -78,6 +78,8 @@ pub struct Footstep3d {
     rng: EnvRng,
     ball_start: Option<Vector2<f64>>,
     over: bool,
+    /// Record a frame every this many physics steps ([`Footstep3d::record_frames`]).
+    record_every: Option<u64>,
 }
 
 /// The physics scene of a scenario: robot obstacles as fixed cylinders, the ball as a ball.
@@ -136,7 +138,20 @@ impl Footstep3d {
             rng: EnvRng::seed_from_u64(0),
             ball_start: None,
             over: true,
+            record_every: None,
         })
+    }
+
+    /// Records the robot's link boxes every `every` physics steps of each episode, from its
+    /// reset on (see [`SimRobot::record`]); `None` stops. The simulation is unchanged.
+    pub fn record_frames(&mut self, every: Option<u64>) {
+        self.record_every = every;
+        self.robot.record(every);
+    }
+
+    /// The frames of the current episode recorded so far.
+    pub fn frames(&self) -> &[RobotFrame] {
+        self.robot.frames()
     }
 
     fn begin(&mut self, scenario: Scenario, obs: &mut [f32]) -> Result<(), EnvError> {
@@ -149,6 +164,7 @@ impl Footstep3d {
         if world_config != self.world_config {
             self.robot =
                 SimRobot::new(world_config.clone(), *self.robot.params()).map_err(simulation)?;
+            self.robot.record(self.record_every);
             self.world_config = world_config;
         }
         let scene = scene_of(&scenario);

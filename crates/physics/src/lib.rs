@@ -44,7 +44,7 @@ pub use model::{
 pub use sensors::{FootContact, FusedAngles, Sensors};
 pub use servo::ServoConfig;
 pub use world::{
-    BallConfig, BlowUp, JointSolver, Obstacle, Scene, StepOutcome, World, WorldConfig,
+    BallConfig, BlowUp, JointSolver, LinkBox, Obstacle, Scene, StepOutcome, World, WorldConfig,
     WorldSnapshot,
 };
 

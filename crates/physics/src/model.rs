@@ -120,6 +120,8 @@ pub(crate) enum ColliderKind {
 /// One collider of a body, in the body frame.
 #[derive(Clone)]
 pub(crate) struct ColliderSpec {
+    /// The URDF link the collider belongs to.
+    pub link: String,
     pub shape: SharedShape,
     pub pose: Pose,
     pub kind: ColliderKind,
@@ -432,6 +434,7 @@ impl RobotModel {
             bodies[body].mass += local.transform_by(&in_body);
             for (shape, pose, kind) in link_colliders(link) {
                 bodies[body].colliders.push(ColliderSpec {
+                    link: link.name.clone(),
                     shape,
                     pose: in_body * pose,
                     kind,

@@ -16,11 +16,13 @@ use build::standing_root;
 
 mod build;
 mod config;
+mod shapes;
 mod snapshot;
 #[cfg(test)]
 mod tests;
 
 pub use config::{BallConfig, JointSolver, Obstacle, Scene, WorldConfig};
+pub use shapes::LinkBox;
 pub use snapshot::WorldSnapshot;
 
 /// Why a simulation was declared numerically broken.

@@ -4,6 +4,8 @@
 //! An export directory holds
 //! - `policy.safetensors`: the actor's layers as f32 tensors `actor.{i}.weight` (shape
 //!   `[outputs, inputs]`, the PyTorch / ONNX convention) and `actor.{i}.bias` (`[outputs]`);
+//! - `policy.onnx`: the same deterministic policy as one ONNX graph, normalisation and action
+//!   scaling included (see [`crate::onnx`]);
 //! - `policy.json`: [`ExportedPolicy`] — the observation layout and normaliser statistics, the
 //!   layers in order, the activation, the distribution and the action scaling, plus the
 //!   recipe of the forward pass in words (see [`RECIPE_BETA`] and [`RECIPE_GAUSSIAN`]).
@@ -221,6 +223,9 @@ pub(crate) fn export(
     std::fs::create_dir_all(out).map_err(io(out))?;
     let weights_path = out.join(EXPORT_WEIGHTS_FILE);
     env::files::write_atomic(&weights_path, &weights).map_err(io(&weights_path))?;
+    let onnx_path = out.join(crate::onnx::ONNX_FILE);
+    let onnx = crate::onnx::policy_model(&description, &layers);
+    env::files::write_atomic(&onnx_path, &onnx).map_err(io(&onnx_path))?;
     let meta_path = out.join(EXPORT_META_FILE);
     let json = serde_json::to_vec_pretty(&description).expect("export description serialises");
     env::files::write_atomic(&meta_path, &json).map_err(io(&meta_path))?;

@@ -17,7 +17,8 @@
 //!   evaluation and best policy, checkpoints, stopping); [`run_dir`]: a run's files.
 //! - [`saved`]: policy directories (weights + description) and the deterministic controller.
 //! - [`checkpoint`]: whole-directory checkpoints a killed run resumes from.
-//! - [`export`]: the deterministic actor as safetensors + JSON for robot-side programs.
+//! - [`export`]: the deterministic actor as safetensors + JSON for robot-side programs, and
+//!   as one ONNX graph ([`onnx`]) for ONNX runtimes.
 //! - [`defaults`]: the tuned hyperparameters per environment and training files with an
 //!   `[env]` table.
 //! - [`search`]: rl-zoo's PPO search space as a table, and a trial's configuration from it.
@@ -36,6 +37,7 @@ pub mod grad_clip;
 pub mod init;
 pub mod learn;
 pub mod normalize;
+pub mod onnx;
 pub mod policy;
 pub mod run_dir;
 pub mod saved;

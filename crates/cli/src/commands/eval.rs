@@ -6,7 +6,7 @@ use anyhow::{Context, bail};
 use baseline::{BaselineController, BaselineParams, Preset};
 use env::evaluation::{Controller, Summary, run_set, write_episodes_csv};
 use env::footstep::task::EVALUATION_MAX_STEPS;
-use env::{EnvConfig, ScenarioSet};
+use env::{EnvConfig, Outcome, ScenarioSet};
 use ppo::saved::Policy;
 use std::io::Write;
 use std::path::PathBuf;
@@ -174,6 +174,14 @@ pub struct Args {
     /// Also write one row per episode (scenario, outcome, steps, time, return) to this CSV file.
     #[arg(long)]
     pub episodes_csv: Option<PathBuf>,
+    /// Draw every episode that did not succeed into this directory (created if needed), as
+    /// `scenario-<index>-<outcome>`: the top view (PNG) in footstep2d, the 3D animation (GIF)
+    /// in footstep3d.
+    #[arg(long)]
+    pub render_failures: Option<PathBuf>,
+    /// How --render-failures draws footstep3d episodes.
+    #[command(flatten)]
+    pub view: super::render::ViewArgs,
 }
 
 /// Evaluates and prints the markdown table.
@@ -199,6 +207,31 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
     if let Some(path) = &args.episodes_csv {
         write_episodes_csv(path, &results)
             .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    if let Some(dir) = &args.render_failures {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let extension = if loaded.env.name == EnvName::Footstep3d {
+            "gif"
+        } else {
+            "png"
+        };
+        let failed = results.iter().filter(|r| r.outcome != Outcome::Success);
+        for r in failed {
+            let file = dir.join(format!(
+                "scenario-{}-{}.{extension}",
+                r.scenario,
+                r.outcome.name()
+            ));
+            let view = (0, &args.view);
+            super::render::render_episode(run, &mut loaded, &set, r.scenario, view, &file)?;
+            writeln!(
+                out,
+                "drew scenario {} ({}) in {}",
+                r.scenario,
+                r.outcome.name(),
+                file.display()
+            )?;
+        }
     }
     Ok(())
 }

@@ -1,7 +1,9 @@
-//! `cli export`: a trained policy as safetensors weights plus a JSON description that a
-//! robot-side program in any language can run (see `ppo::export` for the format).
+//! `cli export`: a trained policy as an ONNX graph for ONNX runtimes, and as safetensors
+//! weights plus a JSON description that a robot-side program in any language can run (see
+//! `ppo::export` and `ppo::onnx` for the formats).
 
 use ppo::export::{EXPORT_META_FILE, EXPORT_WEIGHTS_FILE};
+use ppo::onnx::ONNX_FILE;
 use ppo::policy_dir;
 use ppo::saved::Policy;
 use std::io::Write;
@@ -13,7 +15,7 @@ pub struct Args {
     /// The policy: a run directory (its final/, best/ or checkpoint/) or a policy directory.
     #[arg(long)]
     pub policy: PathBuf,
-    /// The export directory (created if needed; its two files are replaced atomically).
+    /// The export directory (created if needed; its three files are replaced atomically).
     #[arg(long)]
     pub out: PathBuf,
 }
@@ -25,7 +27,7 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
     let exported = policy.export(&meta, &args.out)?;
     writeln!(
         out,
-        "exported {} ({} policy, {} observations -> {} actions, {} layers) to {}/{{{EXPORT_WEIGHTS_FILE},{EXPORT_META_FILE}}}",
+        "exported {} ({} policy, {} observations -> {} actions, {} layers) to {}/{{{ONNX_FILE},{EXPORT_WEIGHTS_FILE},{EXPORT_META_FILE}}}",
         dir.display(),
         exported.distribution.name(),
         exported.observation.dim,

@@ -6,9 +6,6 @@
 
 use super::EnvName;
 use super::eval::BaselineArgs;
-use crate::plot::episode::{EpisodeTrace, draw_episode_grid};
-use crate::plot::goals::{GoalPanel, GoalResult, draw_goal_times};
-use crate::plot::learning::{RunCurves, draw_learning_curves};
 use anyhow::{Context, anyhow, bail};
 use env::evaluation::suite::{Approach, Evaluation, Suite, SuiteError, SuiteSet};
 use env::files::write_atomic;
@@ -16,6 +13,9 @@ use env::footstep::task::EVALUATION_MAX_STEPS;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::Write;
 use std::path::PathBuf;
+use viz::episode::{EpisodeTrace, draw_episode_grid};
+use viz::goals::{GoalPanel, GoalResult, draw_goal_times};
+use viz::learning::{RunCurves, draw_learning_curves};
 
 /// Which noise settings to run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -337,7 +337,7 @@ fn draw_learning(args: &Args, approaches: &[Approach]) -> anyhow::Result<Vec<(St
             .iter()
             .filter(|a| a.obstacles == Some(obstacles))
             .filter_map(|a| a.run_dir.as_ref().map(|d| RunCurves::read(d, &a.label)))
-            .collect::<anyhow::Result<Vec<_>>>()?;
+            .collect::<viz::Result<Vec<_>>>()?;
         if runs.is_empty() {
             continue;
         }

@@ -6,7 +6,6 @@
 //! `learning-curve.png` (return and success rate over steps, redrawn when training stops).
 
 use super::EnvName;
-use crate::plot::learning::{RunCurves, draw_learning_curves};
 use anyhow::{Context, anyhow, bail};
 use env::{AnyEnv, EnvConfig};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -24,6 +23,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
+use viz::learning::{RunCurves, draw_learning_curves};
 
 /// The learning-curve figure in a run directory, redrawn whenever training stops.
 pub const LEARNING_CURVE_FILE: &str = "learning-curve.png";
@@ -232,10 +232,7 @@ fn draw_curve(run: &RunDir) {
     if let Err(e) = RunCurves::read(&run.root, &run.root.display().to_string())
         .and_then(|c| draw_learning_curves(&[c], &curve))
     {
-        eprintln!(
-            "note: no learning curve drawn: {}",
-            crate::error_message(&e)
-        );
+        eprintln!("note: no learning curve drawn: {e}");
     }
 }
 

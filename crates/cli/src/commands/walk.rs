@@ -2,12 +2,12 @@
 //! planned trunk and foot trajectories as a figure and, with `--physics`, the simulated robot
 //! drawn over the plan and the footstep gap of every step printed (thesis §3.3, §9).
 
-use crate::plot::walk::draw_walk;
 use anyhow::{Context, anyhow, bail};
 use env::footstep3d::walking::simulate;
 use physics::WorldConfig;
 use std::io::Write;
 use std::path::PathBuf;
+use viz::walk::draw_walk;
 use walk::WalkParams;
 use walk::record::{WalkCommand, WalkRecord, record};
 

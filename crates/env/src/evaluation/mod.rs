@@ -6,8 +6,10 @@
 //!
 //! - [`suite`]: the whole evaluation of the thesis (sets × noise × approaches × environments)
 //!   and its tables ([`tables`], with the thesis' own figures);
-//! - [`trace`]: one episode recorded step by step, for figures.
+//! - [`trace`]: one episode recorded step by step, for figures; [`film`]: one footstep3d
+//!   episode as frames of the simulated robot, for animations.
 
+pub mod film;
 pub mod suite;
 pub mod tables;
 pub mod trace;

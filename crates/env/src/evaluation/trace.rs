@@ -36,6 +36,18 @@ pub fn trace_episode(
     seed: u64,
     controller: &mut dyn Controller,
 ) -> Result<Trace, EnvError> {
+    trace_with(env, set, index, seed, controller, |_| {})
+}
+
+/// [`trace_episode`], calling `after_step` with the environment after every step.
+pub(crate) fn trace_with<E: ScenarioEnv + ?Sized>(
+    env: &mut E,
+    set: &ScenarioSet,
+    index: usize,
+    seed: u64,
+    controller: &mut dyn Controller,
+    mut after_step: impl FnMut(&E),
+) -> Result<Trace, EnvError> {
     let scenario = set.scenarios.get(index).cloned().ok_or_else(|| {
         EnvError::Config(format!(
             "scenario {index} is not in the set (it has {})",
@@ -59,6 +71,7 @@ pub fn trace_episode(
         };
         controller.act(&[percept], &mut action);
         let t = env.step(&action, &mut obs)?;
+        after_step(env);
         feet.push(env.feet());
         poses.push(env.pose());
         if let Some(outcome) = t.outcome {

@@ -9,7 +9,9 @@
 
 use super::randomisation::Push;
 use nalgebra::{UnitQuaternion, Vector2};
-use physics::{FusedAngles, JOINT_NAMES, NUM_JOINTS, PhysicsError, Scene, StepOutcome, World};
+use physics::{
+    FusedAngles, JOINT_NAMES, LinkBox, NUM_JOINTS, PhysicsError, Scene, StepOutcome, World,
+};
 use physics::{Sensors, WorldConfig, WorldSnapshot};
 use serde::{Deserialize, Serialize};
 use walk::{Feet, Foot, Footstep, Pose2, WalkError, WalkParams, WalkTick, Walker};
@@ -85,6 +87,25 @@ impl SimRobotState {
     }
 }
 
+/// The simulated robot at one instant of a recording ([`SimRobot::record`]), for animations.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RobotFrame {
+    /// Physics steps since the reset.
+    pub tick: u64,
+    /// Simulated time since the reset [s].
+    pub time: f64,
+    /// Every link's collision box in the world, the torso first.
+    pub boxes: Vec<LinkBox>,
+    /// The ball's centre, if the scene has one.
+    pub ball: Option<nalgebra::Vector3<f64>>,
+}
+
+/// Frames taken every `every` physics steps.
+struct Recording {
+    every: u64,
+    frames: Vec<RobotFrame>,
+}
+
 /// The walking engine driving the simulated robot.
 pub struct SimRobot {
     world: World,
@@ -97,6 +118,7 @@ pub struct SimRobot {
     /// Engine time at which the current double step ends [s].
     step_end: f64,
     fallen: bool,
+    recording: Option<Recording>,
 }
 
 /// The ground projection (x, y, yaw) of a pose; yaw is the fused yaw, which is well defined
@@ -130,7 +152,38 @@ impl SimRobot {
             ticks: 0,
             step_end: 0.0,
             fallen: false,
+            recording: None,
         })
+    }
+
+    /// Records a [`RobotFrame`] every `every` physics steps (and at every reset) from now on,
+    /// or stops recording with `None`; the frames so far are dropped either way. Recording
+    /// changes nothing in the simulation.
+    pub fn record(&mut self, every: Option<u64>) {
+        self.recording = every.map(|every| Recording {
+            every: every.max(1),
+            frames: Vec::new(),
+        });
+        self.take_frame();
+    }
+
+    /// The frames recorded since the last reset (empty when not recording).
+    pub fn frames(&self) -> &[RobotFrame] {
+        self.recording.as_ref().map_or(&[], |r| &r.frames)
+    }
+
+    /// Appends the current state to the recording if one is due.
+    fn take_frame(&mut self) {
+        if let Some(recording) = &mut self.recording
+            && self.ticks.is_multiple_of(recording.every)
+        {
+            recording.frames.push(RobotFrame {
+                tick: self.ticks,
+                time: self.ticks as f64 * self.world.config().dt,
+                boxes: self.world.link_boxes(),
+                ball: self.world.ball_position(),
+            });
+        }
     }
 
     /// Puts the robot standing at `start` (its torso above the position, heading `θ`) in
@@ -142,6 +195,10 @@ impl SimRobot {
         self.ticks = 0;
         self.step_end = 0.0;
         self.fallen = false;
+        if let Some(recording) = &mut self.recording {
+            recording.frames.clear();
+        }
+        self.take_frame();
         Ok(())
     }
 
@@ -258,6 +315,7 @@ impl SimRobot {
         self.world.set_targets(&targets)?;
         let outcome = self.world.step();
         self.ticks += 1;
+        self.take_frame();
         let fused = self.world.sensors().fused;
         let tilted = fused.roll.abs() > FALL_THRESHOLD
             || fused.pitch.abs() > FALL_THRESHOLD

@@ -2,7 +2,7 @@
 //! simulated ones (thick) from above (x–y) and from the side (x–z), with the planned and the
 //! simulated footholds marked.
 
-use super::{FONT, plot_error, save_png};
+use crate::{FONT, Result, plot_error, save_png};
 use plotters::prelude::*;
 use std::path::Path;
 use walk::record::{BodySample, WalkRecord};
@@ -22,7 +22,7 @@ fn span(values: impl Iterator<Item = f64>, pad: f64, min: f64) -> (f64, f64) {
 }
 
 /// Draws `record` into a PNG at `out` under `title`: the top view above, the side view below.
-pub fn draw_walk(record: &WalkRecord, title: &str, out: &Path) -> anyhow::Result<()> {
+pub fn draw_walk(record: &WalkRecord, title: &str, out: &Path) -> Result<()> {
     let samples = || record.planned.iter().chain(&record.simulated);
     let points = |s: &BodySample| [s.trunk, s.left, s.right];
     let xs = span(samples().flat_map(|s| points(s).map(|p| p.x)), 0.1, 0.6);
@@ -106,7 +106,7 @@ type Chart<'a, 'b> = ChartContext<
 >;
 
 /// The planned footholds (crosses) and the simulated ones (dots) on the top view.
-fn draw_landings(chart: &mut Chart<'_, '_>, record: &WalkRecord) -> anyhow::Result<()> {
+fn draw_landings(chart: &mut Chart<'_, '_>, record: &WalkRecord) -> Result<()> {
     for l in &record.landings {
         let color = if l.foot == walk::Foot::Left {
             LEFT

@@ -1,7 +1,7 @@
 //! Learning curves: a run's training return and success rate (from `progress.csv`) and its
 //! deterministic evaluations (from `evaluations.csv`) over environment steps (Figure 6.8).
 
-use super::{FONT, plot_error, save_png};
+use crate::{FONT, PlotError, Result, plot_error, save_png};
 use plotters::prelude::*;
 use ppo::RunDir;
 use ppo::run_dir::CurvePoint;
@@ -20,19 +20,19 @@ pub struct RunCurves {
 
 impl RunCurves {
     /// Reads a run directory's `progress.csv` and `evaluations.csv`.
-    pub fn read(run: &Path, label: &str) -> anyhow::Result<RunCurves> {
+    pub fn read(run: &Path, label: &str) -> Result<RunCurves> {
         let run = RunDir::new(run);
         Ok(RunCurves {
             label: label.into(),
-            training: run.training_curve().map_err(anyhow::Error::msg)?,
-            evaluation: run.evaluation_curve().map_err(anyhow::Error::msg)?,
+            training: run.training_curve().map_err(PlotError::Input)?,
+            evaluation: run.evaluation_curve().map_err(PlotError::Input)?,
         })
     }
 }
 
 /// Draws the runs' curves — return above, success rate below; training as lines,
 /// evaluations as dots — into a PNG at `out`.
-pub fn draw_learning_curves(runs: &[RunCurves], out: &Path) -> anyhow::Result<()> {
+pub fn draw_learning_curves(runs: &[RunCurves], out: &Path) -> Result<()> {
     let all = || {
         runs.iter()
             .flat_map(|r| r.training.iter().chain(&r.evaluation))

@@ -2,7 +2,7 @@
 //! footsteps in two colours, the navigation poses as arrows, obstacles and ball, the ray
 //! measurements from the last pose (with obstacles), the goal (green if reached, red if not) and a 1 m bar.
 
-use super::{FONT, plot_error, save_png};
+use crate::{FONT, Result, plot_error, save_png};
 use env::Outcome;
 use env::footstep::Scenario;
 use env::footstep::rays::{NUM_RAYS, RAY_RANGE, cast_rays};
@@ -130,7 +130,7 @@ pub fn equal_scales(((x0, mut x1), (y0, mut y1)): Region) -> (Region, f64) {
 }
 
 /// Draws the episode into a PNG at `out` (about 900 pixels wide, axes to scale).
-pub fn draw_episode(trace: &EpisodeTrace, out: &Path) -> anyhow::Result<()> {
+pub fn draw_episode(trace: &EpisodeTrace, out: &Path) -> Result<()> {
     let (shown, ratio) = equal_scales(region(&[trace]));
     let width_px = 900u32;
     let height_px = (f64::from(width_px) * ratio) as u32 + 60;
@@ -141,11 +141,7 @@ pub fn draw_episode(trace: &EpisodeTrace, out: &Path) -> anyhow::Result<()> {
 
 /// Draws a grid of episodes (`rows[r][c]`) on equal, shared axes into a PNG at `out`, each
 /// panel about 560 pixels wide, under `title` (thesis Figure 6.4).
-pub fn draw_episode_grid(
-    rows: &[Vec<EpisodeTrace>],
-    title: &str,
-    out: &Path,
-) -> anyhow::Result<()> {
+pub fn draw_episode_grid(rows: &[Vec<EpisodeTrace>], title: &str, out: &Path) -> Result<()> {
     let all: Vec<&EpisodeTrace> = rows.iter().flatten().collect();
     let (shown, ratio) = equal_scales(region(&all));
     let columns = rows.iter().map(Vec::len).max().unwrap_or(0).max(1);
@@ -177,7 +173,7 @@ pub fn draw_episode_on(
     trace: &EpisodeTrace,
     ((x0, x1), (y0, y1)): Region,
     title_size: u32,
-) -> anyhow::Result<()> {
+) -> Result<()> {
     let mut chart: Chart<'_, '_> = ChartBuilder::on(area)
         .margin(10)
         .caption(&trace.title, (FONT, title_size))
@@ -206,7 +202,7 @@ pub fn draw_episode_on(
 }
 
 /// The planner's costmap under everything else.
-fn draw_costmap(chart: &mut Chart<'_, '_>, trace: &EpisodeTrace) -> anyhow::Result<()> {
+fn draw_costmap(chart: &mut Chart<'_, '_>, trace: &EpisodeTrace) -> Result<()> {
     if let Some(overlay) = &trace.overlay {
         chart
             .draw_series(
@@ -228,7 +224,7 @@ fn draw_costmap(chart: &mut Chart<'_, '_>, trace: &EpisodeTrace) -> anyhow::Resu
 }
 
 /// The obstacles and the ball.
-fn draw_scene(chart: &mut Chart<'_, '_>, scenario: &Scenario) -> anyhow::Result<()> {
+fn draw_scene(chart: &mut Chart<'_, '_>, scenario: &Scenario) -> Result<()> {
     let circle = |c: &env::footstep::scenario::Circle, color: RGBColor| {
         Polygon::new(
             (0..48)
@@ -261,7 +257,7 @@ fn draw_scene(chart: &mut Chart<'_, '_>, scenario: &Scenario) -> anyhow::Result<
 
 /// The rays from the last pose, up to where they hit (or their range), if there is anything
 /// to see.
-fn draw_rays(chart: &mut Chart<'_, '_>, trace: &EpisodeTrace) -> anyhow::Result<()> {
+fn draw_rays(chart: &mut Chart<'_, '_>, trace: &EpisodeTrace) -> Result<()> {
     let scenario = &trace.scenario;
     if let Some(last) = trace
         .poses
@@ -295,7 +291,7 @@ fn draw_rays(chart: &mut Chart<'_, '_>, trace: &EpisodeTrace) -> anyhow::Result<
 }
 
 /// Every footstep of both feet, and the navigation pose after every step.
-fn draw_feet_and_poses(chart: &mut Chart<'_, '_>, trace: &EpisodeTrace) -> anyhow::Result<()> {
+fn draw_feet_and_poses(chart: &mut Chart<'_, '_>, trace: &EpisodeTrace) -> Result<()> {
     for (feet, color) in [(true, LEFT), (false, RIGHT)] {
         chart
             .draw_series(trace.feet.iter().map(|f| {
@@ -319,7 +315,7 @@ fn draw_feet_and_poses(chart: &mut Chart<'_, '_>, trace: &EpisodeTrace) -> anyho
 }
 
 /// The goal, green if it was reached.
-fn draw_goal(chart: &mut Chart<'_, '_>, trace: &EpisodeTrace) -> anyhow::Result<()> {
+fn draw_goal(chart: &mut Chart<'_, '_>, trace: &EpisodeTrace) -> Result<()> {
     let scenario = &trace.scenario;
     let goal_color = if trace.outcome == Outcome::Success {
         REACHED
@@ -339,7 +335,7 @@ fn draw_goal(chart: &mut Chart<'_, '_>, trace: &EpisodeTrace) -> anyhow::Result<
 }
 
 /// The planner's path and carrot on top of the footsteps.
-fn draw_plan(chart: &mut Chart<'_, '_>, trace: &EpisodeTrace) -> anyhow::Result<()> {
+fn draw_plan(chart: &mut Chart<'_, '_>, trace: &EpisodeTrace) -> Result<()> {
     if let Some(overlay) = &trace.overlay {
         chart
             .draw_series(std::iter::once(PathElement::new(
@@ -361,11 +357,7 @@ fn draw_plan(chart: &mut Chart<'_, '_>, trace: &EpisodeTrace) -> anyhow::Result<
 }
 
 /// The 1 m scale bar in the lower left corner, and the legend.
-fn draw_scale_and_legend<'a, 'b: 'a>(
-    chart: &mut Chart<'a, 'b>,
-    x0: f64,
-    y0: f64,
-) -> anyhow::Result<()> {
+fn draw_scale_and_legend<'a, 'b: 'a>(chart: &mut Chart<'a, 'b>, x0: f64, y0: f64) -> Result<()> {
     let (bx, by) = (x0 + 0.15, y0 + 0.15);
     chart
         .draw_series([

@@ -2,7 +2,7 @@
 //! one panel per approach (thesis Figures 6.3 and 6.5): successes on a logarithmic colour
 //! scale, falls red, timeouts black, collisions cyan, simulation blow-ups magenta.
 
-use super::{FONT, plot_error, save_png};
+use crate::{FONT, Result, plot_error, save_png};
 use env::Outcome;
 use plotters::prelude::*;
 use plotters::style::colors::colormaps::ViridisRGB;
@@ -69,7 +69,7 @@ fn color(goal: &GoalResult, (lo, hi): (f64, f64)) -> RGBColor {
 
 /// Draws the panels side by side with a shared colour bar into a PNG at `out` (each panel
 /// 420 pixels wide).
-pub fn draw_goal_times(panels: &[GoalPanel], title: &str, out: &Path) -> anyhow::Result<()> {
+pub fn draw_goal_times(panels: &[GoalPanel], title: &str, out: &Path) -> Result<()> {
     let scale = time_range(panels);
     let (mut x0, mut x1, mut y0, mut y1) = (-0.5f64, 0.5f64, -0.5f64, 0.5f64);
     for g in panels.iter().flat_map(|p| &p.goals) {
@@ -127,7 +127,7 @@ pub fn draw_goal_times(panels: &[GoalPanel], title: &str, out: &Path) -> anyhow:
 fn draw_color_bar(
     area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
     (lo, hi): (f64, f64),
-) -> anyhow::Result<()> {
+) -> Result<()> {
     let (l0, l1) = (lo.ln(), hi.ln());
     let mut chart = ChartBuilder::on(area)
         .margin_top(40)
