@@ -27,6 +27,7 @@ pub mod costmap;
 pub mod local;
 pub mod params;
 pub mod planner;
+pub mod recorder;
 pub mod search;
 
 pub use controller::{BaselineController, LastPlan, Phase, PlanView, velocity_to_action};
@@ -34,3 +35,4 @@ pub use costmap::{Costmap, CostmapParams};
 pub use local::{CarrotPlanner, LocalCommand, LocalPlannerParams};
 pub use params::{ApproachParams, BaselineParams, ParamsError, Preset};
 pub use planner::{Algorithm, Planner, PlannerParams};
+pub use recorder::PlanRecorder;

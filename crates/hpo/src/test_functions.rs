@@ -23,6 +23,14 @@ pub fn by_name(name: &str) -> Option<TestFunction> {
     ALL.into_iter().find(|f| f.name == name)
 }
 
+/// The test function named `name`, or an error listing the names there are.
+pub fn named(name: &str) -> Result<TestFunction, String> {
+    by_name(name).ok_or_else(|| {
+        let names: Vec<&str> = ALL.iter().map(|f| f.name).collect();
+        format!("{name}: not one of {}", names.join(", "))
+    })
+}
+
 /// Sphere in 5 dimensions on [−5, 5]⁵: Σ xᵢ², minimum 0 at the origin.
 pub const SPHERE: TestFunction = TestFunction {
     name: "sphere",

@@ -112,6 +112,43 @@ pub struct Search {
 }
 
 impl Search {
+    /// The thesis' search on footstep2d with `choice`'s obstacles and noise from the tuned
+    /// defaults: `budget` steps and `evals` evaluations of `eval_episodes` episodes per trial,
+    /// minibatches from `min_batch_size` up. Refuses another environment (the thesis tuned in
+    /// 2D, §5.6), a zero count, or a smallest minibatch that is not a power of two from 4 to
+    /// 1024, naming the option.
+    pub fn new(
+        choice: crate::defaults::EnvChoice,
+        (budget, evals, eval_episodes): (u64, usize, usize),
+        min_batch_size: usize,
+        seed: u64,
+    ) -> Result<Search, String> {
+        if let Some(name) = choice.name.filter(|n| *n != env::EnvName::Footstep2d) {
+            return Err(format!(
+                "env {name}: the search runs on footstep2d (the thesis tuned in 2D, §5.6)"
+            ));
+        }
+        if budget == 0 || evals == 0 || eval_episodes == 0 {
+            return Err("budget, evals and eval episodes must all be at least 1".into());
+        }
+        if !min_batch_size.is_power_of_two() || !(4..=1024).contains(&min_batch_size) {
+            return Err(format!(
+                "min batch size {min_batch_size}: must be a power of two from 4 to 1024"
+            ));
+        }
+        let (mut base, env) = crate::defaults::resolve(choice, None)?;
+        base.n_timesteps = budget;
+        Ok(Search {
+            env,
+            base,
+            budget,
+            evals,
+            eval_episodes,
+            seed,
+            min_batch_pow: i64::from(min_batch_size.trailing_zeros()),
+        })
+    }
+
     /// rl-zoo's study in `storage`: TPE with 10 start-up trials, multivariate, seeded; the
     /// median pruner with 10 start-up trials and a third of the evaluations as warm-up;
     /// maximising, resumed if the storage already holds `name`; running trials beat every

@@ -32,6 +32,28 @@ pub struct PlanOverlay {
     pub carrot: Option<(f64, f64)>,
 }
 
+impl PlanOverlay {
+    /// The overlay of a baseline plan: the costmap's cells with a cost (scaled to [0, 1]),
+    /// the global path and the carrot.
+    pub fn of(view: &baseline::PlanView<'_>) -> Self {
+        let map = view.costmap;
+        let (nx, ny) = map.size();
+        let cells = (0..nx)
+            .flat_map(|i| (0..ny).map(move |j| (i, j)))
+            .filter(|&c| map.cost(c) > 0)
+            .map(|c| {
+                let (x, y) = map.cell_centre(c);
+                (x, y, map.resolution(), f64::from(map.cost(c)) / 254.0)
+            })
+            .collect();
+        PlanOverlay {
+            cells,
+            path: view.plan.path.clone(),
+            carrot: Some(view.plan.carrot),
+        }
+    }
+}
+
 /// One episode, recorded step by step.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EpisodeTrace {

@@ -354,6 +354,11 @@ pub fn write_glb(film: &Film, out: &Path) -> Result<()> {
         nodes: vec![root],
     });
     b.root.scene = Some(scene);
+    write_binary(b, out)
+}
+
+/// The document and its buffer as a glTF binary at `out` (atomically).
+fn write_binary(mut b: Builder, out: &Path) -> Result<()> {
     b.root.push(json::Buffer {
         byte_length: USize64::from(b.bin.len()),
         extensions: None,
@@ -540,6 +545,11 @@ fn animate(
             t,
         ));
     }
+    b.root.push(animation_of(channels));
+}
+
+/// The animation with one sampler per channel.
+fn animation_of(channels: Vec<ChannelSpec>) -> json::Animation {
     let mut animation = json::Animation {
         extensions: None,
         extras: Default::default(),
@@ -568,5 +578,5 @@ fn animate(
             extras: Default::default(),
         });
     }
-    b.root.push(animation);
+    animation
 }

@@ -9,6 +9,7 @@
 //! - [`episode`]: the top view of footstep episodes (thesis Figures 5.1 and 6.4).
 //! - [`goals`]: the goals of a scenario set coloured by the time taken (Figures 6.3, 6.5).
 //! - [`walk`]: a commanded walk, planned and simulated, from above and from the side.
+//! - [`report`]: the figures of an evaluation suite's report (`cli report`).
 //! - [`robot3d`]: a filmed footstep3d episode drawn as the simulated robot's link boxes from a
 //!   camera, as a GIF animation or one PNG frame; [`gltf`]: the same episode as an animated
 //!   glTF binary (`.glb`) that 3D viewers open.
@@ -17,6 +18,7 @@ pub mod episode;
 pub mod gltf;
 pub mod goals;
 pub mod learning;
+pub mod report;
 pub mod robot3d;
 pub mod walk;
 

@@ -46,6 +46,25 @@ pub enum View {
     Top,
 }
 
+/// An image size written `640x480`, each side 64 to 4096 pixels, as (640, 480).
+pub fn parse_size(text: &str) -> std::result::Result<(u32, u32), String> {
+    let parse = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|n| (64..=4096).contains(n))
+    };
+    match text.split_once(['x', 'X']) {
+        Some((w, h)) => match (parse(w), parse(h)) {
+            (Some(w), Some(h)) => Ok((w, h)),
+            _ => Err(format!(
+                "{text}: width and height must be whole numbers from 64 to 4096"
+            )),
+        },
+        None => Err(format!("{text}: expected WIDTHxHEIGHT, e.g. 640x480")),
+    }
+}
+
 /// A camera fitted to a film: projects world points to pixels of a `size` image.
 #[derive(Clone, Debug)]
 pub struct Camera {

@@ -46,14 +46,8 @@ pub struct TpeArgs {
 }
 
 fn bench_tpe(args: &TpeArgs, out: &mut dyn Write) -> anyhow::Result<()> {
-    let names: Vec<&str> = hpo::test_functions::ALL.iter().map(|f| f.name).collect();
-    let Some(function) = hpo::test_functions::by_name(&args.function) else {
-        anyhow::bail!(
-            "--function {}: not one of {}",
-            args.function,
-            names.join(", ")
-        );
-    };
+    let function = hpo::test_functions::named(&args.function)
+        .map_err(|e| anyhow::anyhow!("--function {e}"))?;
     if args.trials == 0 || args.seeds == 0 {
         anyhow::bail!("--trials and --seeds must be at least 1");
     }

@@ -18,7 +18,7 @@ use std::sync::atomic::Ordering;
 pub struct Args {
     /// The environment (the 2D model: the thesis tuned only there).
     #[arg(long, value_enum, default_value = "footstep2d")]
-    pub env: super::EnvName,
+    pub env: EnvName,
     /// The footstep task's options.
     #[command(flatten)]
     pub task: super::TaskArgs,
@@ -66,37 +66,17 @@ pub struct Args {
 impl Args {
     /// The search the options describe, once every count is known to be usable.
     fn search(&self) -> anyhow::Result<Search> {
-        if self.env != EnvName::Footstep2d {
-            bail!(
-                "--env {}: the search runs on footstep2d (the thesis tuned in 2D, §5.6)",
-                self.env
-            );
-        }
-        if self.evals == 0 || self.budget == 0 || self.trials == 0 || self.jobs == 0 {
-            bail!("--trials, --jobs, --budget and --evals must all be at least 1");
-        }
-        if !self.min_batch_size.is_power_of_two() || !(4..=1024).contains(&self.min_batch_size) {
-            bail!(
-                "--min-batch-size {}: must be a power of two from 4 to 1024",
-                self.min_batch_size
-            );
+        if self.trials == 0 || self.jobs == 0 {
+            bail!("--trials and --jobs must be at least 1");
         }
         let choice = EnvChoice {
             name: Some(self.env),
             obstacles: self.task.obstacles,
             noise: self.task.noise,
         };
-        let (mut base, env) = defaults::resolve(choice, None).map_err(anyhow::Error::msg)?;
-        base.n_timesteps = self.budget;
-        Ok(Search {
-            env,
-            base,
-            budget: self.budget,
-            evals: self.evals,
-            eval_episodes: self.eval_episodes,
-            seed: self.seed,
-            min_batch_pow: i64::from(self.min_batch_size.trailing_zeros()),
-        })
+        let counts = (self.budget, self.evals, self.eval_episodes);
+        Search::new(choice, counts, self.min_batch_size, self.seed)
+            .map_err(|e| anyhow::anyhow!("cli hpo: {e}"))
     }
 }
 

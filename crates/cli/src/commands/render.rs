@@ -4,10 +4,10 @@
 
 use super::eval::{ControllerKind, Loaded, RunArgs};
 use anyhow::bail;
-use baseline::{BaselineController, PlanView};
+use baseline::{BaselineController, PlanRecorder};
+use env::evaluation::Controller;
 use env::evaluation::film::film_episode;
 use env::evaluation::trace::trace_in;
-use env::evaluation::{Controller, Percept};
 use env::{EnvName, Outcome, ScenarioSet};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -52,66 +52,8 @@ pub struct ViewArgs {
     #[arg(long)]
     pub frame: Option<usize>,
     /// Image size of the 3D view in pixels, WIDTHxHEIGHT (each 64 to 4096).
-    #[arg(long, default_value = "640x480", value_parser = parse_size)]
+    #[arg(long, default_value = "640x480", value_parser = viz::robot3d::parse_size)]
     pub size: (u32, u32),
-}
-
-/// `640x480` as (640, 480).
-fn parse_size(text: &str) -> Result<(u32, u32), String> {
-    let parse = |v: &str| {
-        v.trim()
-            .parse::<u32>()
-            .ok()
-            .filter(|n| (64..=4096).contains(n))
-    };
-    match text.split_once(['x', 'X']) {
-        Some((w, h)) => match (parse(w), parse(h)) {
-            (Some(w), Some(h)) => Ok((w, h)),
-            _ => Err(format!(
-                "{text}: width and height must be whole numbers from 64 to 4096"
-            )),
-        },
-        None => Err(format!("{text}: expected WIDTHxHEIGHT, e.g. 640x480")),
-    }
-}
-
-/// The baseline, keeping a copy of the plan it made at one step for the figure.
-struct RecordingBaseline {
-    baseline: BaselineController,
-    at_step: u32,
-    overlay: Option<PlanOverlay>,
-}
-
-impl Controller for RecordingBaseline {
-    fn act(&mut self, percepts: &[Percept<'_>], actions: &mut [f32]) {
-        self.baseline.act(percepts, actions);
-        for p in percepts {
-            if p.task.is_some_and(|t| t.steps == self.at_step)
-                && let Some(view) = self.baseline.last_plan(p.episode)
-            {
-                self.overlay = Some(overlay(&view));
-            }
-        }
-    }
-}
-
-/// The costmap (cells with a cost, scaled to [0, 1]), the path and the carrot of a plan.
-fn overlay(view: &PlanView<'_>) -> PlanOverlay {
-    let map = view.costmap;
-    let (nx, ny) = map.size();
-    let cells = (0..nx)
-        .flat_map(|i| (0..ny).map(move |j| (i, j)))
-        .filter(|&c| map.cost(c) > 0)
-        .map(|c| {
-            let (x, y) = map.cell_centre(c);
-            (x, y, map.resolution(), f64::from(map.cost(c)) / 254.0)
-        })
-        .collect();
-    PlanOverlay {
-        cells,
-        path: view.plan.path.clone(),
-        carrot: Some(view.plan.carrot),
-    }
 }
 
 /// What a file extension asks for.
@@ -156,11 +98,9 @@ pub fn render_episode(
     out: &Path,
 ) -> anyhow::Result<(Outcome, usize)> {
     let picture = picture(out, view, loaded.env.name)?;
-    let mut recording = RecordingBaseline {
-        baseline: BaselineController::new(run.baseline.params()?, loaded.env.walk_params()),
-        at_step: plan_step,
-        overlay: None,
-    };
+    let baseline_controller =
+        BaselineController::new(run.baseline.params()?, loaded.env.walk_params());
+    let mut recording = PlanRecorder::new(baseline_controller, plan_step);
     let baseline = run.controller == ControllerKind::Baseline;
     let controller: &mut dyn Controller = if baseline {
         &mut recording
@@ -181,7 +121,10 @@ pub fn render_episode(
         let (outcome, steps) = (trace.outcome, trace.steps());
         let mut figure =
             EpisodeTrace::new(set.scenarios[index].clone(), trace, title(outcome, steps));
-        figure.overlay = recording.overlay.filter(|_| baseline);
+        figure.overlay = recording
+            .plan()
+            .filter(|_| baseline)
+            .map(|p| PlanOverlay::of(&p));
         draw_episode(&figure, out)?;
         return Ok((outcome, steps));
     }

@@ -7,15 +7,12 @@
 use super::EnvName;
 use super::eval::BaselineArgs;
 use anyhow::{Context, anyhow, bail};
-use env::evaluation::suite::{Approach, Evaluation, Suite, SuiteError, SuiteSet};
+use env::evaluation::suite::{Suite, SuiteError, SuiteSet};
 use env::files::write_atomic;
 use env::footstep::task::EVALUATION_MAX_STEPS;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::Write;
 use std::path::PathBuf;
-use viz::episode::{EpisodeTrace, draw_episode_grid};
-use viz::goals::{GoalPanel, GoalResult, draw_goal_times};
-use viz::learning::{RunCurves, draw_learning_curves};
 
 /// Which noise settings to run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -184,12 +181,17 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
         &args.out.join("episodes.csv"),
         &suite.episodes_csv(&evaluations),
     )?;
-    let mut figures = draw_goals(args, &suite, &evaluations)?;
-    figures.extend(draw_paths(args, &mut suite, &evaluations)?);
-    figures.extend(draw_learning(args, &suite.approaches)?);
+    let mut figures = viz::report::goal_figures(&suite, &evaluations, &args.out)?;
+    figures.extend(viz::report::path_figures(
+        &mut suite,
+        &evaluations,
+        &args.paths,
+        &args.out,
+    )?);
+    figures.extend(viz::report::learning_figures(&suite.approaches, &args.out)?);
     let mut text = header(args, &suite) + &tables;
     text += "## Figures\n\n";
-    for (file, caption) in &figures {
+    for viz::report::Figure { file, caption } in &figures {
         text += &format!("**{caption}**\n\n![{caption}]({file})\n\n");
     }
     write(&args.out.join("report.md"), text.as_bytes())?;
@@ -230,124 +232,4 @@ fn header(args: &Args, suite: &Suite) -> String {
              the baseline's in the same environment (for the thesis' rows, over its Webots \
              baseline's, as the thesis compares them).\n\n";
     text
-}
-
-/// The figure name's part for a set and noise setting: `set` or `set-noise`.
-fn kind_name(set: &SuiteSet, noise: bool) -> String {
-    format!("{}{}", set.name, if noise { "-noise" } else { "" })
-}
-
-/// `goals-*.png`: per set and noise setting, the goals coloured by each approach's time.
-fn draw_goals(
-    args: &Args,
-    suite: &Suite,
-    evaluations: &[Evaluation],
-) -> anyhow::Result<Vec<(String, String)>> {
-    let mut figures = Vec::new();
-    for (s, set) in suite.sets.iter().enumerate() {
-        for &noise in &suite.noise {
-            let panels: Vec<GoalPanel> = evaluations
-                .iter()
-                .filter(|e| e.set == s && e.noise == noise)
-                .map(|e| GoalPanel {
-                    title: format!("{} in {}", suite.approaches[e.approach].label, e.env),
-                    goals: e
-                        .results
-                        .iter()
-                        .map(|r| GoalResult {
-                            goal: set.set.scenarios[r.scenario].goal,
-                            outcome: r.outcome,
-                            time: r.time,
-                        })
-                        .collect(),
-                })
-                .collect();
-            let file = format!("goals-{}.png", kind_name(set, noise));
-            let caption = format!(
-                "Time to reach each goal of {}{} (log scale); red: fall, black: timeout, cyan: \
-                 collision",
-                set.path.display(),
-                if noise { ", with noise" } else { "" }
-            );
-            draw_goal_times(&panels, &caption, &args.out.join(&file))?;
-            figures.push((file, caption));
-        }
-    }
-    Ok(figures)
-}
-
-/// `paths-*.png`: per set and chosen scenario, every approach's episode (columns) without
-/// and with noise (rows).
-fn draw_paths(
-    args: &Args,
-    suite: &mut Suite,
-    evaluations: &[Evaluation],
-) -> anyhow::Result<Vec<(String, String)>> {
-    let mut figures = Vec::new();
-    for s in 0..suite.sets.len() {
-        for &index in &args.paths {
-            let mut rows = Vec::new();
-            for noise in suite.noise.clone() {
-                let mut row = Vec::new();
-                for e in evaluations
-                    .iter()
-                    .filter(|e| e.set == s && e.noise == noise)
-                {
-                    let trace = suite.trace(e, index)?;
-                    let title = format!(
-                        "{} in {}{}: {} after {} steps",
-                        suite.approaches[e.approach].label,
-                        e.env,
-                        if noise { ", noise" } else { "" },
-                        trace.outcome.name(),
-                        trace.steps()
-                    );
-                    row.push(EpisodeTrace::new(
-                        suite.sets[s].set.scenarios[index].clone(),
-                        trace,
-                        title,
-                    ));
-                }
-                rows.push(row);
-            }
-            let set = &suite.sets[s];
-            let file = format!("paths-{}-{index}.png", set.name);
-            let caption = format!(
-                "Paths to goal {index} of {} (rows: {})",
-                set.path.display(),
-                match args.noise {
-                    NoiseArg::Both => "without, with noise",
-                    NoiseArg::Off => "without noise",
-                    NoiseArg::On => "with noise",
-                }
-            );
-            draw_episode_grid(&rows, &caption, &args.out.join(&file))?;
-            figures.push((file, caption));
-        }
-    }
-    Ok(figures)
-}
-
-/// `learning-*.png`: the learning curves of the policies whose runs logged them, those
-/// trained without obstacles and those with apart.
-fn draw_learning(args: &Args, approaches: &[Approach]) -> anyhow::Result<Vec<(String, String)>> {
-    let mut figures = Vec::new();
-    for (obstacles, name) in [(false, "no-obstacles"), (true, "obstacles")] {
-        let runs = approaches
-            .iter()
-            .filter(|a| a.obstacles == Some(obstacles))
-            .filter_map(|a| a.run_dir.as_ref().map(|d| RunCurves::read(d, &a.label)))
-            .collect::<viz::Result<Vec<_>>>()?;
-        if runs.is_empty() {
-            continue;
-        }
-        let file = format!("learning-{name}.png");
-        let caption = format!(
-            "Learning curves of the policies trained {} obstacles",
-            if obstacles { "with" } else { "without" }
-        );
-        draw_learning_curves(&runs, &args.out.join(&file))?;
-        figures.push((file, caption));
-    }
-    Ok(figures)
 }
