@@ -37,8 +37,13 @@ struct MeshData {
 }
 
 impl Builder {
-    /// Appends `bytes` (padded to 4) as a buffer view and returns it.
-    fn view(&mut self, bytes: &[u8]) -> json::Index<json::buffer::View> {
+    /// Appends `bytes` (padded to 4) as a buffer view for `target` (vertices, indices, or
+    /// `None` for animation keys) and returns it.
+    fn view(
+        &mut self,
+        bytes: &[u8],
+        target: Option<json::buffer::Target>,
+    ) -> json::Index<json::buffer::View> {
         let offset = self.bin.len();
         self.bin.extend_from_slice(bytes);
         while !self.bin.len().is_multiple_of(4) {
@@ -52,19 +57,21 @@ impl Builder {
             extensions: None,
             extras: Default::default(),
             name: None,
-            target: None,
+            target: target.map(Valid),
         })
     }
 
-    /// An accessor of f32 values, `width` per element (1 scalar, 3 vec3, 4 vec4).
+    /// An accessor of f32 values, `width` per element (1 scalar, 3 vec3, 4 vec4), with its
+    /// bounds if `bounds`, in a view for `target`.
     fn floats(
         &mut self,
         values: &[f32],
         width: usize,
         bounds: bool,
+        target: Option<json::buffer::Target>,
     ) -> json::Index<json::Accessor> {
         let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
-        let view = self.view(&bytes);
+        let view = self.view(&bytes, target);
         let type_ = match width {
             1 => json::accessor::Type::Scalar,
             3 => json::accessor::Type::Vec3,
@@ -105,10 +112,11 @@ impl Builder {
         material: json::Index<json::Material>,
     ) -> json::Index<json::Mesh> {
         let flat = |v: &[[f32; 3]]| v.iter().flatten().copied().collect::<Vec<f32>>();
-        let positions = self.floats(&flat(&data.positions), 3, true);
-        let normals = self.floats(&flat(&data.normals), 3, false);
+        let vertices = Some(json::buffer::Target::ArrayBuffer);
+        let positions = self.floats(&flat(&data.positions), 3, true, vertices);
+        let normals = self.floats(&flat(&data.normals), 3, false, vertices);
         let bytes: Vec<u8> = data.indices.iter().flat_map(|i| i.to_le_bytes()).collect();
-        let view = self.view(&bytes);
+        let view = self.view(&bytes, Some(json::buffer::Target::ElementArrayBuffer));
         let indices = self.root.push(json::Accessor {
             buffer_view: Some(view),
             byte_offset: None,
@@ -393,7 +401,6 @@ fn static_nodes(
 ) -> Vec<json::Index<json::Node>> {
     let ground = b.material("ground", [0.85, 0.85, 0.85, 1.0]);
     let goal = b.material("goal", [0.17, 0.63, 0.17, 1.0]);
-    let obstacle = b.material("obstacle", [0.5, 0.5, 0.5, 0.4]);
     let ground_mesh = b.mesh(cube_mesh, ground);
     let goal_mesh = b.mesh(cube_mesh, goal);
     let g = film.scenario.goal;
@@ -417,6 +424,10 @@ fn static_nodes(
         &ground_pose(&arrow, 0.003),
         [0.25, 0.04, 0.006],
     ));
+    if film.scenario.obstacles.is_empty() {
+        return nodes;
+    }
+    let obstacle = b.material("obstacle", [0.5, 0.5, 0.5, 0.4]);
     let cylinder_mesh = b.mesh(&cylinder(), obstacle);
     for (k, o) in film.scenario.obstacles.iter().enumerate() {
         let pose = Isometry3::translation(o.x, o.y, 0.0);
@@ -465,8 +476,8 @@ fn footprints(
             continue;
         };
         let appear = film.frames[end].time as f32;
-        let times = b.floats(&[0.0, appear], 1, true);
-        let scales = b.floats(&[0.0, 0.0, 0.0, 1.0, 1.0, 1.0], 3, false);
+        let times = b.floats(&[0.0, appear], 1, true, None);
+        let scales = b.floats(&[0.0, 0.0, 0.0, 1.0, 1.0, 1.0], 3, false, None);
         for (k, pose) in [feet.left, feet.right].iter().enumerate() {
             let name = format!("step {step} {}", ["left", "right"][k]);
             let node = b.node(
@@ -497,7 +508,7 @@ fn animate(
     mut channels: Vec<ChannelSpec>,
 ) {
     let times: Vec<f32> = film.frames.iter().map(|f| f.time as f32).collect();
-    let input = b.floats(&times, 1, true);
+    let input = b.floats(&times, 1, true, None);
     let linear = json::animation::Interpolation::Linear;
     for &(k, node) in robot {
         // A blown-up simulation has non-finite poses: hold the last finite one.
@@ -517,7 +528,7 @@ fn animate(
             t.extend(translation(&last));
             r.extend(rotation(&last));
         }
-        let (t, r) = (b.floats(&t, 3, false), b.floats(&r, 4, false));
+        let (t, r) = (b.floats(&t, 3, false, None), b.floats(&r, 4, false, None));
         channels.push((
             node,
             json::animation::Property::Translation,
@@ -536,7 +547,7 @@ fn animate(
             }
             t.extend([last.x as f32, last.y as f32, last.z as f32]);
         }
-        let t = b.floats(&t, 3, false);
+        let t = b.floats(&t, 3, false, None);
         channels.push((
             node,
             json::animation::Property::Translation,
