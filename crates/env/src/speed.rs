@@ -28,13 +28,20 @@ pub fn single(config: &EnvConfig, steps: usize) -> Result<f64, EnvError> {
 }
 
 /// Steps per second (all environments' steps together) of a `VecEnv` of `envs` environments
-/// on `threads` threads, over at least `steps` steps.
+/// on `threads` threads, over at least `steps` steps. Refuses more than 1024 environments or
+/// 256 threads, and zero of anything.
 pub fn vectorised(
     config: &EnvConfig,
     envs: usize,
     threads: usize,
     steps: usize,
 ) -> Result<f64, EnvError> {
+    if !(1..=1024).contains(&envs) || !(1..=256).contains(&threads) || steps == 0 {
+        return Err(EnvError::Config(format!(
+            "{envs} environments on {threads} threads for {steps} steps: from 1 to 1024 \
+             environments on 1 to 256 threads, at least 1 step"
+        )));
+    }
     let mut vec_env = VecEnv::new(config.build_many(envs)?, 0)?
         .with_threads(threads)
         .map_err(|e| EnvError::Config(format!("{threads} threads: {e}")))?;

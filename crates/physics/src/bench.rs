@@ -57,10 +57,14 @@ pub fn real_time_factor(
     threads: usize,
     seconds: f64,
 ) -> Result<RealTimeFactor, PhysicsError> {
-    if worlds == 0 || threads == 0 || !(seconds.is_finite() && seconds > 0.0) {
+    let usable = (1..=1024).contains(&worlds)
+        && (1..=256).contains(&threads)
+        && seconds > 0.0
+        && seconds <= 3600.0;
+    if !usable {
         return Err(PhysicsError::Bench(format!(
-            "worlds = {worlds}, threads = {threads}, seconds = {seconds}: need worlds >= 1, \
-             threads >= 1, seconds > 0"
+            "worlds = {worlds}, threads = {threads}, seconds = {seconds}: from 1 to 1024 worlds \
+             on 1 to 256 threads, seconds from above 0 to 3600"
         )));
     }
     let pool = rayon::ThreadPoolBuilder::new()

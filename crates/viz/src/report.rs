@@ -133,3 +133,73 @@ pub fn learning_figures(approaches: &[Approach], dir: &Path) -> Result<Vec<Figur
     }
     Ok(figures)
 }
+
+/// How [`failure_pictures`] draws footstep3d episodes.
+#[derive(Clone, Copy, Debug)]
+pub struct FilmStyle {
+    /// The camera.
+    pub view: crate::robot3d::View,
+    /// Image size in pixels.
+    pub size: (u32, u32),
+    /// Simulated seconds between frames.
+    pub frame_interval: f64,
+}
+
+/// Every episode of `evaluations` that did not succeed, run again and drawn into `dir`: the
+/// top view (PNG) in footstep2d, the 3D animation (GIF) in footstep3d, named after the
+/// approach, set, environment, noise, scenario and outcome. Returns the files.
+pub fn failure_pictures(
+    suite: &mut Suite,
+    evaluations: &[Evaluation],
+    style: FilmStyle,
+    dir: &Path,
+) -> Result<Vec<std::path::PathBuf>> {
+    let slug = |text: &str| -> String {
+        let s: String = text
+            .chars()
+            .map(|c| if c.is_alphanumeric() { c } else { '-' })
+            .collect();
+        s.split('-')
+            .filter(|p| !p.is_empty())
+            .collect::<Vec<_>>()
+            .join("-")
+    };
+    let input = |e: env::EnvError| PlotError::Input(e.to_string());
+    let mut files = Vec::new();
+    for e in evaluations {
+        let failed = e
+            .results
+            .iter()
+            .filter(|r| r.outcome != env::Outcome::Success);
+        for r in failed {
+            let label = &suite.approaches[e.approach].label;
+            let title = format!("{label} in {}: {}", e.env, r.outcome.name());
+            let noise = if e.noise { "-noise" } else { "" };
+            let stem = format!(
+                "{}-{}-{}{noise}-scenario-{}-{}",
+                slug(label),
+                suite.sets[e.set].name,
+                e.env,
+                r.scenario,
+                r.outcome.name()
+            );
+            let file = if e.env == env::EnvName::Footstep3d {
+                let film = suite
+                    .film(e, r.scenario, style.frame_interval)
+                    .map_err(input)?;
+                let camera = crate::robot3d::Camera::new(style.view, &film, style.size);
+                let file = dir.join(format!("{stem}.gif"));
+                crate::robot3d::draw_film_gif(&film, &camera, &title, &file)?;
+                file
+            } else {
+                let trace = suite.trace(e, r.scenario).map_err(input)?;
+                let scenario = suite.sets[e.set].set.scenarios[r.scenario].clone();
+                let file = dir.join(format!("{stem}.png"));
+                crate::episode::draw_episode(&EpisodeTrace::new(scenario, trace, title), &file)?;
+                file
+            };
+            files.push(file);
+        }
+    }
+    Ok(files)
+}

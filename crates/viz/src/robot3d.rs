@@ -73,6 +73,8 @@ pub struct Camera {
     perspective: bool,
     scale: f64,
     offset: (f64, f64),
+    /// The ground grid's extent: x from, x to, y from, y to [m].
+    grid: (f64, f64, f64, f64),
     /// Image size in pixels.
     pub size: (u32, u32),
 }
@@ -95,11 +97,20 @@ impl Camera {
                 (centre + direction * 2.2 * reach, Vector3::z(), true)
             }
         };
+        // Whole half metres around everything, half a metre more on each side.
+        let snap = |v: f64| (v * 2.0).floor() / 2.0;
+        let grid = (
+            snap(lo.x) - 0.5,
+            snap(hi.x) + 1.0,
+            snap(lo.y) - 0.5,
+            snap(hi.y) + 1.0,
+        );
         let mut camera = Camera {
             view: Isometry3::look_at_rh(&eye, &centre, &up),
             perspective,
             scale: 1.0,
             offset: (0.0, 0.0),
+            grid,
             size,
         };
         let raw: Vec<(f64, f64)> = points.iter().map(|p| camera.image_plane(p)).collect();
@@ -345,17 +356,10 @@ fn draw_frame(
 
 /// The ground grid (0.5 m), the footprints left up to this frame's step, and the goal.
 fn draw_ground(area: &Area<'_>, film: &Film, index: usize, camera: &Camera) -> Result<()> {
-    let points = scene_points(film);
-    let (x0, x1, y0, y1) = points.iter().fold(
-        (f64::MAX, f64::MIN, f64::MAX, f64::MIN),
-        |(x0, x1, y0, y1), p| (x0.min(p.x), x1.max(p.x), y0.min(p.y), y1.max(p.y)),
-    );
-    let grid = |v: f64| (v * 2.0).floor() / 2.0;
     let line = |a: Point3<f64>, b: Point3<f64>| {
         PathElement::new(vec![pixel(camera, &a), pixel(camera, &b)], GRID)
     };
-    let (gx0, gy0) = (grid(x0) - 0.5, grid(y0) - 0.5);
-    let (gx1, gy1) = (grid(x1) + 1.0, grid(y1) + 1.0);
+    let (gx0, gx1, gy0, gy1) = camera.grid;
     let mut x = gx0;
     while x <= gx1 + 1e-9 {
         area.draw(&line(Point3::new(x, gy0, 0.0), Point3::new(x, gy1, 0.0)))

@@ -135,15 +135,6 @@ pub fn run(target: &Target, out: &mut dyn Write) -> anyhow::Result<()> {
                 config.model.variant = ModelVariant::Full20;
             }
             let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
-            if !(1..=1024).contains(&args.worlds) || !(1..=256).contains(&threads) {
-                anyhow::bail!(
-                    "--worlds {} / --threads {threads}: from 1 to 1024 worlds on 1 to 256 threads",
-                    args.worlds
-                );
-            }
-            if !(args.seconds > 0.0 && args.seconds <= 3600.0) {
-                anyhow::bail!("--seconds {}: from above 0 to 3600", args.seconds);
-            }
             let period = env::footstep::task::DOUBLE_STEP_PERIOD;
             writeln!(out, "{}", RealTimeFactor::markdown_header(period))?;
             for (worlds, threads) in [(1, 1), (args.worlds, threads)] {
@@ -225,20 +216,10 @@ fn bench_train(args: &TrainArgs, out: &mut dyn Write) -> anyhow::Result<()> {
 
 fn bench_footstep3d(args: &Footstep3dArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
-    if !(1..=ppo::config::MAX_ENVS).contains(&args.envs) || args.steps == 0 {
-        anyhow::bail!(
-            "--envs {} / --steps {}: from 1 to {} environments, at least 1 step",
-            args.envs,
-            args.steps,
-            ppo::config::MAX_ENVS
-        );
-    }
-    if !(1..=256).contains(&threads) {
-        anyhow::bail!("--threads {threads}: from 1 to 256");
-    }
     let config = super::eval::options_file(super::EnvName::Footstep3d, args.config.as_deref())?;
-    let one = env::speed::single(&config, args.steps)?;
+    // The VecEnv measurement checks the counts first.
     let many = env::speed::vectorised(&config, args.envs, threads, args.steps)?;
+    let one = env::speed::single(&config, args.steps)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;

@@ -210,27 +210,12 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
     }
     if let Some(dir) = &args.render_failures {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-        let extension = if loaded.env.name == EnvName::Footstep3d {
-            "gif"
-        } else {
-            "png"
-        };
-        let failed = results.iter().filter(|r| r.outcome != Outcome::Success);
-        for r in failed {
-            let file = dir.join(format!(
-                "scenario-{}-{}.{extension}",
-                r.scenario,
-                r.outcome.name()
-            ));
-            let view = (0, &args.view);
-            super::render::render_episode(run, &mut loaded, &set, r.scenario, view, &file)?;
-            writeln!(
-                out,
-                "drew scenario {} ({}) in {}",
-                r.scenario,
-                r.outcome.name(),
-                file.display()
-            )?;
+        let extension = [".png", ".gif"][usize::from(loaded.env.name == EnvName::Footstep3d)];
+        for r in results.iter().filter(|r| r.outcome != Outcome::Success) {
+            let (i, outcome) = (r.scenario, r.outcome.name());
+            let file = dir.join(format!("scenario-{i}-{outcome}{extension}"));
+            super::render::render_episode(run, &mut loaded, &set, i, (0, &args.view), &file)?;
+            writeln!(out, "drew scenario {i} ({outcome}) in {}", file.display())?;
         }
     }
     Ok(())

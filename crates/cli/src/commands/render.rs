@@ -56,6 +56,18 @@ pub struct ViewArgs {
     pub size: (u32, u32),
 }
 
+impl ViewArgs {
+    /// The options as a film style.
+    pub fn style(&self) -> viz::report::FilmStyle {
+        let view = self.view.unwrap_or(View::Perspective);
+        viz::report::FilmStyle {
+            view,
+            size: self.size,
+            frame_interval: self.frame_interval,
+        }
+    }
+}
+
 /// What a file extension asks for.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Picture {
@@ -137,7 +149,7 @@ pub fn render_episode(
         view.frame_interval,
     )?;
     let (outcome, steps) = (film.trace.outcome, film.trace.steps());
-    let camera = Camera::new(view.view.unwrap_or(View::Perspective), &film, view.size);
+    let camera = Camera::new(view.style().view, &film, view.size);
     let heading = format!("{} in footstep3d, scenario {index}", loaded.label);
     match picture {
         Picture::Gif => draw_film_gif(&film, &camera, &heading, out)?,

@@ -76,6 +76,13 @@ pub struct Args {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Also draw every episode that did not succeed into this directory, as `cli eval
+    /// --render-failures` does (not part of report.md).
+    #[arg(long)]
+    pub render_failures: Option<PathBuf>,
+    /// How --render-failures draws footstep3d episodes.
+    #[command(flatten)]
+    pub view: super::render::ViewArgs,
 }
 
 impl Args {
@@ -195,6 +202,17 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
         text += &format!("**{caption}**\n\n![{caption}]({file})\n\n");
     }
     write(&args.out.join("report.md"), text.as_bytes())?;
+    if let Some(dir) = &args.render_failures {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let style = args.view.style();
+        let files = viz::report::failure_pictures(&mut suite, &evaluations, style, dir)?;
+        writeln!(
+            out,
+            "{} failed episodes drawn in {}",
+            files.len(),
+            dir.display()
+        )?;
+    }
     writeln!(
         out,
         "{} evaluations, {} figures; report in {}",

@@ -3,6 +3,7 @@
 //! without and with noise; the results become the tables of Tables 6.1/6.2, `summary.json`
 //! and `episodes.csv`. `cli report` adds only the figures and the file layout.
 
+use super::film::{Film, film_episode};
 use super::tables::{self, Row};
 use super::trace::{Trace, trace_in};
 use super::{Controller, EpisodeResult, Percept, Summary, run_set};
@@ -311,6 +312,28 @@ impl Suite {
         let config = self.env(&self.approaches[e.approach], set, e.env, e.noise);
         let mut controller = (self.approaches[e.approach].controller)(&config);
         trace_in(&config, &set.set, index, self.seed, controller.as_mut())
+    }
+
+    /// Scenario `index` of set `set` as evaluation `e` ran it, filmed every `frame_interval`
+    /// seconds (footstep3d evaluations only; see [`super::film::film_episode`]).
+    pub fn film(
+        &mut self,
+        e: &Evaluation,
+        index: usize,
+        frame_interval: f64,
+    ) -> Result<Film, EnvError> {
+        let set = &self.sets[e.set];
+        let config = self.env(&self.approaches[e.approach], set, e.env, e.noise);
+        let mut controller = (self.approaches[e.approach].controller)(&config);
+        let controller = controller.as_mut();
+        film_episode(
+            &config,
+            &set.set,
+            index,
+            self.seed,
+            controller,
+            frame_interval,
+        )
     }
 
     /// The result tables, one section per set and one table per noise setting (the layout of
