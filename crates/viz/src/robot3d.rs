@@ -4,8 +4,9 @@
 //! outcome printed on each frame. A GIF has one frame per film frame, played at the film's
 //! own pace; a PNG is one frame.
 //!
-//! Solids are drawn far to near (the painter's algorithm) with back faces culled, which is
-//! exact for the separate convex boxes of a robot seen from outside.
+//! Faces are drawn far to near by their centres (the painter's algorithm) with back faces
+//! culled: right for the robot's separate boxes; where two boxes touch or overlap (a joint),
+//! a face may now and then cover a slightly nearer one.
 
 use crate::{FONT, PlotError, Result, finish, partial_path, plot_error, register_font};
 use env::evaluation::film::Film;

@@ -2,8 +2,8 @@
 //! [`ONNX_OPSET`]), for robot programs that run their networks through an ONNX runtime
 //! (onnxruntime, TensorRT, tract).
 //!
-//! The graph computes exactly what [`crate::saved::Policy::actions`] computes, in the same
-//! order and precision (the recipes in [`crate::export`]):
+//! The graph applies the operations of [`crate::saved::Policy::actions`] in the same precision
+//! (the recipes in [`crate::export`]); the parity test holds the two to 1e-5:
 //!
 //! ```text
 //!   observation [batch, obs_dim] f32
