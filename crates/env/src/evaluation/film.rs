@@ -62,13 +62,11 @@ pub fn film_episode(
         step_ends.push(env.frames().len());
     })?;
     let frames = env.frames().to_vec();
+    // Frame i > 0 was taken during the step after the last one that ended at or before it.
     let frame_steps = (0..frames.len())
-        .map(|i| {
-            if i == 0 {
-                0
-            } else {
-                1 + step_ends.iter().filter(|&&end| end <= i).count() as u32
-            }
+        .map(|i| match i {
+            0 => 0,
+            _ => 1 + step_ends.partition_point(|&end| end <= i) as u32,
         })
         .collect();
     Ok(Film {

@@ -33,7 +33,8 @@ use proto::{
 
 /// The ONNX file of an export.
 pub const ONNX_FILE: &str = "policy.onnx";
-/// The operator set the graph is written in (ONNX 1.12, read by every current runtime).
+/// The operator set the graph is written in (ONNX 1.12; checked with tract 0.23 and
+/// onnxruntime 1.32).
 pub const ONNX_OPSET: i64 = 17;
 /// The IR version that goes with [`ONNX_OPSET`].
 const IR_VERSION: i64 = 8;
