@@ -8,6 +8,7 @@
 
 use crate::api::{Env, EnvError, Outcome, Transition, check_action};
 use crate::seeding::derive_seed;
+use rayon::prelude::*;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -56,6 +57,9 @@ pub struct VecEnv<E> {
 /// Below this much work per batch, handing blocks to other threads costs more than it saves
 /// (a sleeping worker takes tens of microseconds to wake), so the batch runs on the caller.
 const PARALLEL_THRESHOLD: Duration = Duration::from_micros(100);
+
+/// From this much work per environment and step, each environment is its own task.
+const HEAVY_STEP: Duration = Duration::from_micros(200);
 
 impl<E: Env> VecEnv<E> {
     /// Wraps `envs` (at least one) and resets environment `i` with `derive_seed(seed, i)`.
@@ -228,6 +232,22 @@ impl<E: Env> VecEnv<E> {
             for (b, r) in blocks.zip(&mut results) {
                 *r = b.step();
             }
+        } else if self.last_batch / n as u32 >= HEAVY_STEP {
+            // Steps as long as footstep3d's vary (a fall ends one early, a reset rebuilds the
+            // world): one task per environment, so a thread that is done takes the next one
+            // instead of waiting for a fixed block.
+            drop(blocks);
+            let slots = self.slots.par_iter_mut();
+            let work = slots
+                .zip(self.observations.par_chunks_mut(obs_dim))
+                .zip(self.final_observations.par_chunks_mut(obs_dim))
+                .zip(actions.par_chunks(act_dim))
+                .with_max_len(1)
+                .map(|(((slot, obs), fin), action)| step_slot(slot, action, obs, fin));
+            results = match &self.pool {
+                Some(pool) => pool.install(|| work.collect()),
+                None => work.collect(),
+            };
         } else {
             let jobs = blocks.zip(results.iter_mut());
             match &self.pool {

@@ -6,14 +6,7 @@
 //! limits, no fall; position error mean 1.6 cm, largest 6.3 cm; yaw error std 0.10 rad,
 //! largest 0.37 rad (turns land short). The bounds leave about a quarter on top.
 
-use env::footstep3d::gap::measure_actions;
-
-/// 40 double steps, each component a fixed pseudo-random value in [−0.4, 0.4].
-fn moderate_actions() -> Vec<[f32; 6]> {
-    (0..40u32)
-        .map(|k| std::array::from_fn(|i| ((k * 7 + i as u32 * 13) % 17) as f32 / 20.0 - 0.4))
-        .collect()
-}
+use env::footstep3d::gap::{measure_actions, moderate_actions};
 
 #[test]
 fn moderate_footsteps_land_within_the_stated_bounds_of_the_2d_model() {

@@ -261,6 +261,33 @@ impl World {
             .zip(&self.model.bodies)
             .map(|(h, spec)| (*h, spec.name.as_str()))
             .chain(self.ball.map(|h| (h, "ball")));
+        if let JointHandles::Multibody(handles) = &self.joints {
+            for &h in handles {
+                if let Some((mb, _)) = self.physics.multibody_joints.get(h)
+                    && !mb.generalized_velocity().iter().all(|v| v.is_finite())
+                {
+                    return Some(BlowUp {
+                        body: "multibody".to_string(),
+                        reason: "non-finite state: generalised velocities".to_string(),
+                    });
+                }
+            }
+        }
+        let (v, w) = self.torso_velocity();
+        if let Some(reason) = [
+            (v.length(), MAX_LINEAR_SPEED, "speed", "m/s"),
+            (w.length(), MAX_ANGULAR_SPEED, "angular speed", "rad/s"),
+        ]
+        .into_iter()
+        .find_map(|(x, max, what, unit)| {
+            let x = f64::from(x);
+            (x.is_nan() || x > max).then(|| format!("{what} {x} {unit} > {max}"))
+        }) {
+            return Some(BlowUp {
+                body: self.model.bodies[0].name.clone(),
+                reason,
+            });
+        }
         for (h, name) in named {
             let rb = &self.physics.bodies[h];
             let (p, v, w) = (rb.translation(), rb.linvel(), rb.angvel());
@@ -372,7 +399,9 @@ impl World {
         let base_pose = iso(torso.position());
         let imu = *torso.position() * self.model.imu;
         let imu_orientation = quat(imu.rotation);
-        let w = vec3(torso.angvel());
+        let (v_com, angvel) = self.torso_velocity();
+        let w = vec3(angvel);
+        let v_base = v_com + angvel.cross(torso.translation() - torso.center_of_mass());
         let sole = |k: usize| {
             iso(
                 &(*self.physics.bodies[self.bodies[self.model.feet[k]]].position()
@@ -383,7 +412,7 @@ impl World {
         Sensors {
             time: self.time,
             base_pose,
-            base_linear_velocity: vec3(torso.velocity_at_point(torso.translation())),
+            base_linear_velocity: vec3(v_base),
             base_angular_velocity: w,
             imu_orientation,
             imu_angular_velocity: imu_orientation.inverse_transform_vector(&w),
@@ -393,6 +422,28 @@ impl World {
             joint_positions,
             joint_velocities,
         }
+    }
+
+    /// The torso's linear velocity (of its centre of mass) and angular velocity, both in the
+    /// world frame, at the end of the last step.
+    ///
+    /// rapier writes a multibody's velocities into its link bodies before the last substep of
+    /// a step, not after it: a link body's own velocity lags by one substep, a whole step with
+    /// one solver iteration. The multibody's generalised velocities are current; a free root's
+    /// first six are its body's linear and angular velocity.
+    fn torso_velocity(&self) -> (Vector, Vector) {
+        let torso = &self.physics.bodies[self.bodies[0]];
+        if let JointHandles::Multibody(handles) = &self.joints
+            && let Some((mb, _)) = handles
+                .first()
+                .and_then(|&h| self.physics.multibody_joints.get(h))
+            && mb.root().rigid_body_handle() == self.bodies[0]
+            && mb.root().joint().ndofs() == 6
+        {
+            let v = mb.joint_velocity(mb.root());
+            return (Vector::new(v[0], v[1], v[2]), Vector::new(v[3], v[4], v[5]));
+        }
+        (torso.linvel(), torso.angvel())
     }
 
     fn foot_contact(&self, foot: usize) -> FootContact {

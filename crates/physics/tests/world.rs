@@ -232,7 +232,8 @@ fn webots_servo_follows_the_velocity_law_of_webots_position_control() {
             assert!(top_speed < 0.6 * speed_limit, "{joint}: {top_speed} rad/s");
         }
         // Off the limit, the error decays by e^-1 per 1/P = 0.1 s (from 0.2 s to 0.3 s).
-        let (e1, e2) = (errors[24], errors[36]);
+        let at = |t: f64| errors[(t / dt).round() as usize - 1];
+        let (e1, e2) = (at(0.2), at(0.3));
         let decay = e2 / e1;
         assert!((decay - (-1.0f64).exp()).abs() < 0.04, "{joint}: {decay}");
         // By the law the knee is 0.387·e^-4.5 = 0.004 rad short after 0.5 s.

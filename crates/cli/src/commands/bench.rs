@@ -100,6 +100,9 @@ pub struct GapArgs {
     /// Random double steps to take.
     #[arg(long, default_value_t = 1000)]
     pub steps: usize,
+    /// Take the 40 moderate double steps the gap test bounds instead of random ones.
+    #[arg(long)]
+    pub moderate: bool,
     /// Seed of the actions and scenarios.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -246,11 +249,16 @@ fn bench_footstep3d(args: &Footstep3dArgs, out: &mut dyn Write) -> anyhow::Resul
 }
 
 fn bench_gap(args: &GapArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    use env::footstep3d::gap;
     if args.steps == 0 {
         anyhow::bail!("--steps must be at least 1");
     }
     let config = super::eval::options_file(super::EnvName::Footstep3d, args.config.as_deref())?;
     let options = config.footstep3d.unwrap_or_default();
-    let report = env::footstep3d::gap::measure(options, args.steps, args.seed)?;
+    let report = if args.moderate {
+        gap::measure_actions(options, &gap::moderate_actions(), args.seed)?
+    } else {
+        gap::measure(options, args.steps, args.seed)?
+    };
     Ok(write!(out, "{}", report.markdown())?)
 }

@@ -112,6 +112,15 @@ pub fn measure(
     measure_actions(options, &actions, seed)
 }
 
+/// The fixed set of moderate double steps the gap is bounded on (`crates/env/tests/
+/// footstep_gap.rs`, `cli bench gap --moderate`): 40 actions, each component a fixed
+/// pseudo-random value in [−0.4, 0.4], i.e. within 40 % of the limits around the middle.
+pub fn moderate_actions() -> Vec<[f32; ACTION_DIM]> {
+    (0..40u32)
+        .map(|k| std::array::from_fn(|i| ((k * 7 + i as u32 * 13) % 17) as f32 / 20.0 - 0.4))
+        .collect()
+}
+
 /// Takes the double steps `actions` in order (an episode seeded with `seed`, restarted on any
 /// end) and compares each single step with the 2D model.
 pub fn measure_actions(
