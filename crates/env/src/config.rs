@@ -17,6 +17,8 @@
 //! [env.footstep3d.physics]
 //! dt = 0.008
 //! ground_friction = 0.5
+//! [env.footstep3d.imu]
+//! observe = false            # fused roll/pitch, gyro and foot contacts appended (thesis §9)
 //! [env.footstep3d.randomisation]
 //! friction = [0.35, 0.65]
 //! pushes = { probability = 0.1, impulse_ns = [1.0, 3.0] }
@@ -247,7 +249,14 @@ impl EnvConfig {
     pub fn observation_labels(&self) -> Vec<String> {
         match self.name {
             EnvName::Pendulum => PENDULUM_OBSERVATION_LABELS.map(String::from).to_vec(),
-            _ => self.task().observation_labels(),
+            _ => {
+                let mut labels = self.task().observation_labels();
+                if let Some(options) = self.footstep3d.filter(|_| self.name == EnvName::Footstep3d)
+                {
+                    labels.extend(options.imu.labels());
+                }
+                labels
+            }
         }
     }
 

@@ -15,6 +15,7 @@
 //! run resumes bit for bit; a state is about 0.2 MB of JSON.
 
 pub mod gap;
+pub mod imu;
 pub mod options;
 pub mod randomisation;
 pub mod robot;
@@ -122,10 +123,14 @@ impl Footstep3d {
         let params = WalkParams::default();
         let world_config = config.options.physics.world_config();
         let robot = SimRobot::new(world_config.clone(), params).map_err(simulation)?;
+        let mut observation = config.task.observation_space();
+        let (low, high) = config.options.imu.bounds();
+        observation.low.extend(low);
+        observation.high.extend(high);
         Ok(Footstep3d {
             spec: EnvSpec {
                 name: "footstep3d".into(),
-                observation: config.task.observation_space(),
+                observation,
                 action: BoxSpace::uniform(ACTION_DIM, -1.0, 1.0),
                 max_episode_steps: config.task.max_steps,
             },
@@ -172,9 +177,25 @@ impl Footstep3d {
             .reset(&Scenario::START, &scene)
             .map_err(simulation)?;
         self.ball_start = scene.ball;
-        self.task.begin(scenario, &self.robot.pose(), obs);
+        let (task_obs, imu_obs) = obs.split_at_mut(self.config.task.observation_dim());
+        self.task.begin(scenario, &self.robot.pose(), task_obs);
+        let fused = self.robot.world().sensors().fused;
+        self.observe_imu([fused.roll, fused.pitch], imu_obs);
+        // No physics step has run since the reset, so no contact is known yet; the reset
+        // stands the robot on both feet.
+        if let Some(contacts) = imu_obs.get_mut(imu::CONTACTS) {
+            contacts.fill(1.0);
+        }
         self.over = false;
         Ok(())
+    }
+
+    /// Writes the IMU part of the observation, if the options ask for one.
+    fn observe_imu(&mut self, max_tilt: [f64; 2], out: &mut [f32]) {
+        let imu = self.config.options.imu;
+        if imu.observe {
+            imu.write(&self.robot.world().sensors(), max_tilt, &mut self.rng, out);
+        }
     }
 
     /// Where the simulated feet are: the sole frames projected onto the ground.
@@ -267,7 +288,9 @@ impl Env for Footstep3d {
             blew_up: report.blew_up,
             collision: self.config.options.terminate_on_ball_contact && self.ball_touched(),
         };
-        let t = self.task.step(&self.robot.pose(), &a, events, obs);
+        let (task_obs, imu_obs) = obs.split_at_mut(self.config.task.observation_dim());
+        let t = self.task.step(&self.robot.pose(), &a, events, task_obs);
+        self.observe_imu(report.max_tilt, imu_obs);
         self.over = t.done();
         Ok(t)
     }

@@ -1,6 +1,8 @@
 //! The options of the simulated robot beyond the task's (`[env.footstep3d]`): how the episode
-//! ends on ball contact, the physics settings, and their per-episode randomisation.
+//! ends on ball contact, the physics settings, their per-episode randomisation, and whether
+//! the policy also observes the IMU.
 
+use super::imu::ImuOptions;
 use super::randomisation::DomainRandomisation;
 use crate::api::EnvError;
 use physics::WorldConfig;
@@ -19,13 +21,17 @@ pub struct Footstep3dOptions {
     /// Per-episode randomisation of the simulation (thesis §9); all off by default.
     #[serde(default)]
     pub randomisation: DomainRandomisation,
+    /// The torso IMU and foot contacts in the observation (thesis §9); off by default.
+    #[serde(default)]
+    pub imu: ImuOptions,
 }
 
 impl Footstep3dOptions {
     /// Checks every option's range; the error names the key.
     pub fn validate(&self) -> Result<(), EnvError> {
         self.physics.validate()?;
-        self.randomisation.validate()
+        self.randomisation.validate()?;
+        self.imu.validate()
     }
 }
 
