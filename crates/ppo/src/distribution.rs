@@ -107,6 +107,21 @@ impl ActionDistribution {
         }
     }
 
+    /// The same distributions off the autodiff graph: what is computed from them records no
+    /// operations and takes no gradient.
+    pub fn detach(&self) -> Self {
+        match self {
+            ActionDistribution::Beta { alpha, beta } => ActionDistribution::Beta {
+                alpha: alpha.clone().detach(),
+                beta: beta.clone().detach(),
+            },
+            ActionDistribution::Gaussian { mean, log_std } => ActionDistribution::Gaussian {
+                mean: mean.clone().detach(),
+                log_std: log_std.clone().detach(),
+            },
+        }
+    }
+
     /// Differential entropy, summed over dimensions, `[batch]`.
     pub fn entropy(&self) -> Tensor<1> {
         match self {

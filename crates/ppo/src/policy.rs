@@ -5,7 +5,7 @@ use crate::distribution::{ActionDistribution, DistributionKind, to_vec};
 use crate::init::orthogonal;
 use burn::module::{Module, Param};
 use burn::nn::Linear;
-use burn::tensor::activation::relu;
+use burn::tensor::activation::{relu, sigmoid};
 use burn::tensor::{Device, Tensor, TensorData};
 use rand::SeedableRng;
 use serde::{Deserialize, Serialize};
@@ -31,7 +31,9 @@ impl Activation {
 
     fn apply<const D: usize>(self, x: Tensor<D>) -> Tensor<D> {
         match self {
-            Activation::Tanh => x.tanh(),
+            // tanh(x) = 2σ(2x) − 1: the CPU backend's tanh is libm's scalar tanhf (10 ns an
+            // element here, 57 % of a default training), its sigmoid an expf (4 ns).
+            Activation::Tanh => sigmoid(x.mul_scalar(2.0)).mul_scalar(2.0).sub_scalar(1.0),
             Activation::Relu => relu(x),
         }
     }

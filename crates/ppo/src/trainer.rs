@@ -342,9 +342,11 @@ impl<E: Env> Trainer<E> {
             for mb in indices.chunks(c.batch_size) {
                 let m = mb.len();
                 let gather = |src: &[f32], width: usize| -> Vec<f32> {
-                    mb.iter()
-                        .flat_map(|&i| src[i * width..(i + 1) * width].iter().copied())
-                        .collect()
+                    let mut rows = Vec::with_capacity(m * width);
+                    for &i in mb {
+                        rows.extend_from_slice(&src[i * width..(i + 1) * width]);
+                    }
+                    rows
                 };
                 let mut adv = gather(&self.buffer.advantages, 1);
                 if c.normalize_advantage && m > 1 {
@@ -371,7 +373,6 @@ impl<E: Env> Trainer<E> {
 
                 let dist = self.policy.distribution(obs.clone());
                 let log_prob = dist.log_prob(actions);
-                let entropy = dist.entropy();
                 let log_ratio = log_prob - old_log_prob;
                 let ratio = log_ratio.clone().exp();
                 let pg_loss = clipped_surrogate_loss(ratio.clone(), adv, clip);
@@ -381,10 +382,19 @@ impl<E: Env> Trainer<E> {
                     None => values,
                 };
                 let value_loss = (returns - values).square().mean();
-                let entropy_loss = entropy.mean().neg();
-                let loss = pg_loss.clone()
-                    + entropy_loss.clone().mul_scalar(c.ent_coef)
-                    + value_loss.clone().mul_scalar(c.vf_coef);
+                // Without an entropy bonus the entropy is only logged: computed off the graph,
+                // so the backward pass skips it (for a Beta head, lgamma and digamma made up
+                // more than half of the graph). The loss and its gradients are the same.
+                let entropy_loss = if c.ent_coef == 0.0 {
+                    dist.detach().entropy().mean().neg()
+                } else {
+                    dist.entropy().mean().neg()
+                };
+                let mut loss = pg_loss.clone();
+                if c.ent_coef != 0.0 {
+                    loss = loss + entropy_loss.clone().mul_scalar(c.ent_coef);
+                }
+                let loss = loss + value_loss.clone().mul_scalar(c.vf_coef);
 
                 // Backward first: reading values out of the graph before it would consume its tape.
                 let mut grads = GradientsParams::from_grads(loss.backward(), &self.policy);
