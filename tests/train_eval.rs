@@ -234,7 +234,8 @@ fn resume_continues_in_the_environment_the_run_started_in() {
 #[test]
 fn a_tiny_search_writes_a_configuration_train_accepts() {
     let dir = tempfile::tempdir().unwrap();
-    let journal = dir.path().join("study.log");
+    let db = dir.path().join("study.db");
+    let url = format!("sqlite:///{}", db.display());
     let best = dir.path().join("best.toml");
     let out = run_cli(&[
         "hpo",
@@ -249,14 +250,21 @@ fn a_tiny_search_writes_a_configuration_train_accepts() {
         "--min-batch-size",
         "64",
         "--storage",
-        p(&journal),
+        &url,
         "--out",
         p(&best),
     ])
     .unwrap();
     assert!(out.contains("configuration written to"), "{out}");
-    let journal_lines = std::fs::read_to_string(&journal).unwrap();
-    assert!(journal_lines.lines().count() > 4, "{journal_lines}");
+    // Both trials are in the database, each with its parameters and its evaluations.
+    let storage = hpo::storage::open(Some(&url)).unwrap();
+    let (study_id, _) = storage.find_study("footstep2d-ppo").unwrap().unwrap();
+    let trials = storage.trials(study_id).unwrap();
+    assert_eq!(trials.len(), 2);
+    for t in &trials {
+        assert!(t.params.len() >= 5, "{t:?}");
+        assert!(!t.intermediate_values.is_empty() || t.state != hpo::TrialState::Complete);
+    }
     let footstep2d = ppo::defaults::EnvChoice::default();
     let (config, _) = ppo::defaults::resolve(footstep2d, Some(&best)).unwrap();
     config.validate().unwrap();

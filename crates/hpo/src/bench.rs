@@ -20,6 +20,17 @@ pub enum SamplerKind {
     Random,
 }
 
+impl SamplerKind {
+    /// The sampler's name, as the command line spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Tpe => "tpe",
+            Self::TpeIndependent => "tpe-independent",
+            Self::Random => "random",
+        }
+    }
+}
+
 /// What one benchmark measured.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SamplerBench {

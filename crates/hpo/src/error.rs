@@ -36,6 +36,14 @@ pub enum Error {
         /// The operating-system error.
         source: std::io::Error,
     },
+    /// An SQL database could not be opened, read or written, or does not hold Optuna's schema.
+    #[error("database {url}: {reason}")]
+    Database {
+        /// The database's address, without its password.
+        url: String,
+        /// What went wrong.
+        reason: String,
+    },
     /// A line of a journal file is not a valid JournalStorage operation.
     #[error("journal {path}, line {line}: {reason}")]
     MalformedJournal {

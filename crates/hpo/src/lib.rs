@@ -4,8 +4,8 @@
 //! ```text
 //!   ppo::search, baseline::search, cli ──► hpo (depends on no crate of ours)
 //!
-//!   Study ──ask──► Trial ──suggest──► Sampler (TPE, random) ──reads──► Storage (memory, journal)
-//!     ▲              └──report──► Pruner (median)                          ▲
+//!   Study ──ask──► Trial ──suggest──► Sampler (TPE, random) ──reads──► Storage (memory,
+//!     ▲              └──report──► Pruner (median)                          ▲     journal, SQL)
 //!     └──────────────── tell (value, state) ───────────────────────────────┘
 //! ```
 //!
@@ -15,8 +15,10 @@
 //! - a [`sampler`] ([`RandomSampler`], or [`TpeSampler`] with Optuna's TPE algorithm and
 //!   defaults, including the multivariate and constant-liar variants),
 //! - a [`pruner`] ([`MedianPruner`] with Optuna's rule, or [`NopPruner`]),
-//! - a [`storage`] ([`InMemoryStorage`], or [`JournalStorage`]: an append-only file in Optuna's
-//!   JournalStorage format, shared by processes and read by Optuna's own tools).
+//! - a [`storage`] ([`InMemoryStorage`]; [`JournalStorage`], an append-only file in Optuna's
+//!   JournalStorage format, shared by processes; or [`SqlStorage`], a SQLite file or a
+//!   PostgreSQL server in Optuna's RDB schema, shared by processes on many hosts). Optuna's
+//!   own tools (`optuna-dashboard`, `RDBStorage`) read and write both shared storages.
 //!
 //! [`Study::optimize`] runs trials on threads; failures and panics of the objective fail their
 //! trial only. [`test_functions`] holds standard objectives for checking samplers, and
@@ -58,6 +60,22 @@
 //! assert!(study.best_value()?.unwrap() < 1.0);
 //! # Ok::<(), hpo::Error>(())
 //! ```
+//!
+//! # Where it differs from Optuna 5.1
+//! The samplers, the pruner and both shared storage formats follow Optuna 5.1 (its defaults
+//! included: TPE multivariate with the constant liar); a study written here loads in Optuna and
+//! the other way round. What differs:
+//! - one objective per study (no multi-objective samplers or Pareto fronts);
+//! - a running trial records its worker (`hpo:worker`, host and pid) as a system attribute, so a
+//!   worker on the same machine fails the trials of a dead process at once, heartbeats or not;
+//! - in a journal, heartbeats are the trial's system attribute `hpo:heartbeat` (Unix seconds by
+//!   the worker's clock); in an SQL storage they are Optuna's `trial_heartbeats` rows, by the
+//!   database's clock, as Optuna writes them;
+//! - an SQL storage lets one worker write at a time (SQLite's write lock; a PostgreSQL advisory
+//!   lock) where Optuna locks rows: a trial is created and numbered in one transaction either
+//!   way, and writes are short, so this costs nothing at the rates a training search writes;
+//! - SQLite and PostgreSQL only (no MySQL), and no schema migration: a database at another
+//!   schema revision than Optuna 3.2–5.1's `v3.2.0.a` is refused with the command that upgrades it.
 
 #![warn(missing_docs)]
 
@@ -80,6 +98,6 @@ pub use frozen::{Direction, FrozenTrial, TrialState};
 pub use pruner::{MedianPruner, NopPruner, Pruner};
 pub use sampler::{RandomSampler, Sampler, TpeOptions, TpeSampler};
 pub use space::{Param, Range, Value};
-pub use storage::{InMemoryStorage, JournalStorage, Storage};
+pub use storage::{InMemoryStorage, JournalStorage, SqlStorage, Storage};
 pub use study::{Heartbeat, Study, StudyBuilder};
 pub use trial::{Trial, TrialError};

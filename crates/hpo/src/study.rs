@@ -22,14 +22,15 @@ use crate::sampler::tpe::relative_params_attrs;
 use crate::sampler::{Context, Sampler};
 use crate::storage::{Committed, JournalOp, Storage, TrialTemplate, now_iso};
 use crate::trial::{Trial, TrialError};
-use run::host_name;
+use run::{host_name, pid_space};
 
-/// The system attribute naming the process that runs a trial (`{"host": …, "pid": …}`), by
-/// which a resumed study recognises trials whose worker died.
+/// The system attribute naming the process that runs a trial (`{"host": …, "pid": …,
+/// "pid_space": …}`), by which a resumed study recognises trials whose worker died.
 pub const WORKER_ATTR: &str = "hpo:worker";
 
 /// The system attribute a running trial's worker refreshes with the time (Unix seconds) every
-/// heartbeat interval, by which any worker, on any host, recognises a trial whose worker died.
+/// heartbeat interval, by which any worker, on any host, recognises a trial whose worker died
+/// (in storages without a heartbeat table: an SQL storage uses Optuna's `trial_heartbeats`).
 pub const HEARTBEAT_ATTR: &str = "hpo:heartbeat";
 
 /// How often running trials beat, and how long a silent one is still taken to be alive.
@@ -222,7 +223,11 @@ impl Study {
         storage.commit(JournalOp::SetTrialSystemAttr {
             trial_id,
             key: WORKER_ATTR.into(),
-            value: json!({ "host": host_name(), "pid": std::process::id() }),
+            value: json!({
+                "host": host_name(),
+                "pid": std::process::id(),
+                "pid_space": pid_space(),
+            }),
         })?;
         let trials = self.trials()?;
         let me = storage.trial(trial_id)?;

@@ -454,7 +454,8 @@ fn the_committed_footstep2d_study_replays_and_tpe_continues_it() {
 /// With heartbeats on, a running trial beats while its objective runs; a trial of another
 /// host whose last beat is older than the grace period is failed when the next trial starts,
 /// one with a fresh beat is left running, and one of a dead process on this machine is failed
-/// at once, beat or not.
+/// at once, beat or not — unless it ran in another process-id space (a container with the
+/// same host name), where its pid means nothing here.
 #[test]
 fn heartbeats_let_any_worker_fail_a_dead_workers_trial() {
     let dir = tempfile::tempdir().unwrap();
@@ -484,7 +485,8 @@ fn heartbeats_let_any_worker_fail_a_dead_workers_trial() {
     assert!((4..=8).contains(&beats), "{beats} beats in 260 ms at 50 ms");
 
     // Two running trials of a worker on another host, one silent for a minute and one
-    // beating; and a beating one of a process on this machine that no longer exists.
+    // beating; a beating one of a process on this machine that no longer exists; and a
+    // beating one of a process with that host name in another container.
     let storage: &dyn hpo::Storage = &JournalStorage::open(&path).unwrap();
     let now = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
@@ -495,10 +497,15 @@ fn heartbeats_let_any_worker_fail_a_dead_workers_trial() {
         .unwrap_or_default()
         .trim()
         .to_string();
-    for (trial_id, last, host, pid) in [
-        (1, now - 60.0, "elsewhere", 1),
-        (2, now, "elsewhere", 1),
-        (3, now, here.as_str(), 999_999_999),
+    for (trial_id, last, worker) in [
+        (1, now - 60.0, json!({"host": "elsewhere", "pid": 1})),
+        (2, now, json!({"host": "elsewhere", "pid": 1})),
+        (3, now, json!({"host": here, "pid": 999_999_999})),
+        (
+            4,
+            now,
+            json!({"host": here, "pid": 999_999_999, "pid_space": "b/pid:[1]"}),
+        ),
     ] {
         storage
             .commit(JournalOp::CreateTrial {
@@ -508,7 +515,7 @@ fn heartbeats_let_any_worker_fail_a_dead_workers_trial() {
             })
             .unwrap();
         for (key, value) in [
-            ("hpo:worker", serde_json::json!({"host": host, "pid": pid})),
+            ("hpo:worker", worker.clone()),
             ("hpo:heartbeat", serde_json::json!(last)),
         ] {
             storage
@@ -532,6 +539,7 @@ fn heartbeats_let_any_worker_fail_a_dead_workers_trial() {
             TrialState::Fail,
             TrialState::Running,
             TrialState::Fail,
+            TrialState::Running,
             TrialState::Complete
         ]
     );

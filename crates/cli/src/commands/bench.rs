@@ -64,9 +64,9 @@ fn bench_tpe(args: &TpeArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     writeln!(out, "|---|---|---|---|---|---|---|")?;
     writeln!(
         out,
-        "| {} | {:?} | {} | {} | {:.5} | {:.5} | {:.3} |\n\nbest per seed: {}",
+        "| {} | {} | {} | {} | {:.5} | {:.5} | {:.3} |\n\nbest per seed: {}",
         r.function,
-        r.sampler,
+        r.sampler.name(),
         r.trials,
         args.seeds,
         r.median_best,

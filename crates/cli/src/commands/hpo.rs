@@ -25,8 +25,9 @@ pub struct Args {
     /// Trials to run (in addition to those already in --storage).
     #[arg(long, default_value_t = 50)]
     pub trials: usize,
-    /// Trials trained at the same time: with a storage file, one worker process each (they
-    /// share the journal, as Optuna's workers do); in memory, threads of this process.
+    /// Trials trained at the same time: with a storage file or database, one worker process
+    /// each (they share the storage, as Optuna's workers do); in memory, threads of this
+    /// process.
     #[arg(long, default_value_t = 1)]
     pub jobs: usize,
     /// Environment steps per trial.
@@ -38,11 +39,13 @@ pub struct Args {
     /// Deterministic episodes per evaluation.
     #[arg(long, default_value_t = 5)]
     pub eval_episodes: usize,
-    /// Journal file (Optuna's JournalStorage format): a killed or interrupted search resumes
-    /// from it and several processes can share it [default: runs/hpo/<study name>.log];
-    /// `memory` keeps the study in memory only.
-    #[arg(long)]
-    pub storage: Option<PathBuf>,
+    /// Where the study lives, in Optuna's forms: `sqlite:///FILE.db`, `sqlite:////ABS.db`,
+    /// `postgresql://USER:PASSWORD@HOST:PORT/DB` (workers on many hosts share it), or the path
+    /// of a journal file (Optuna's JournalStorage). A killed or interrupted search resumes from
+    /// it, and optuna-dashboard and Python workers of Optuna 5.1 open it too [default:
+    /// sqlite:///runs/hpo/<study name>.db]; `memory` keeps the study in memory only.
+    #[arg(long, value_name = "URL|PATH")]
+    pub storage: Option<String>,
     /// Worker K (≥ 1) of a multi-process search started by `--jobs`: runs its trials only.
     #[arg(long, hide = true)]
     pub worker: Option<u64>,
@@ -80,23 +83,23 @@ impl Args {
     }
 }
 
-/// Where the study lives: the journal file, or `None` for memory.
-fn storage_path(args: &Args) -> anyhow::Result<Option<PathBuf>> {
-    Ok(match &args.storage {
-        Some(p) if p.as_os_str() == "memory" => None,
-        Some(p) => Some(p.clone()),
+/// Where the study lives: a storage URL or journal path, or `None` for memory.
+fn storage_address(args: &Args) -> anyhow::Result<Option<String>> {
+    Ok(match args.storage.as_deref() {
+        Some("memory") => None,
+        Some(address) => Some(address.to_owned()),
         None => {
             let dir = PathBuf::from("runs").join("hpo");
             std::fs::create_dir_all(&dir)
                 .with_context(|| format!("cannot create {}", dir.display()))?;
-            Some(dir.join(format!("{}.log", args.study_name)))
+            Some(format!("sqlite:///runs/hpo/{}.db", args.study_name))
         }
     })
 }
 
-/// Starts worker processes 1 to `jobs − 1` of this search on the journal `path`, each with
-/// its share of the trials (this process keeps the rest).
-fn spawn_workers(args: &Args, path: &std::path::Path) -> anyhow::Result<Vec<std::process::Child>> {
+/// Starts worker processes 1 to `jobs − 1` of this search on the storage at `address`, each
+/// with its share of the trials (this process keeps the rest).
+fn spawn_workers(args: &Args, address: &str) -> anyhow::Result<Vec<std::process::Child>> {
     let exe = std::env::current_exe().context("cannot find the cli executable")?;
     let share = |k: usize| args.trials / args.jobs + usize::from(k < args.trials % args.jobs);
     (1..args.jobs)
@@ -125,7 +128,7 @@ fn spawn_workers(args: &Args, path: &std::path::Path) -> anyhow::Result<Vec<std:
             for (flag, value) in values {
                 command.args([flag, &value]);
             }
-            command.arg("--storage").arg(path);
+            command.args(["--storage", address]);
             command
                 .stdout(std::process::Stdio::null())
                 .spawn()
@@ -137,8 +140,8 @@ fn spawn_workers(args: &Args, path: &std::path::Path) -> anyhow::Result<Vec<std:
 /// Runs the search and writes the best configuration.
 pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
     let search = args.search()?;
-    let path = storage_path(args)?;
-    let storage = hpo::storage::open(path.as_deref()).context("--storage")?;
+    let addr = storage_address(args)?;
+    let storage = hpo::storage::open(addr.as_deref()).context("--storage")?;
     let study = search.study(&args.study_name, storage, args.worker.unwrap_or(0))?;
     let flag = StopFlag::default();
     {
@@ -156,10 +159,10 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
     if args.worker.is_some() {
         return Ok(study.optimize(objective, args.trials, 1)?);
     }
-    if let Some(p) = &path {
-        eprintln!("study {:?} in {}", args.study_name, p.display());
+    if let Some(a) = &addr {
+        eprintln!("study {:?} in {a}", args.study_name);
     }
-    let workers = match &path {
+    let workers = match &addr {
         Some(p) if args.jobs > 1 => spawn_workers(args, p)?,
         _ => Vec::new(),
     };
@@ -204,7 +207,7 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
         }
     }
     bar.finish_and_clear();
-    report(args, &search, &study, flag.raised(), path.as_deref(), out)
+    report(args, &search, &study, flag.raised(), addr.as_deref(), out)
 }
 
 /// Says how the search ended: the interrupted study's place, or the best trials and the best
@@ -214,16 +217,15 @@ fn report(
     search: &Search,
     study: &Study,
     interrupted: bool,
-    path: Option<&std::path::Path>,
+    address: Option<&str>,
     out: &mut dyn Write,
 ) -> anyhow::Result<()> {
     if interrupted {
         let trials = study.trials()?.len();
-        match &path {
-            Some(p) => writeln!(
+        match address {
+            Some(a) => writeln!(
                 out,
-                "interrupted with {trials} trials in {}; the same command continues the study",
-                p.display()
+                "interrupted with {trials} trials in {a}; the same command continues the study"
             )?,
             None => writeln!(out, "interrupted; the study was in memory only")?,
         }

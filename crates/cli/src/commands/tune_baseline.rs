@@ -36,9 +36,10 @@ pub struct Args {
     /// Episode time limit in steps [default: 196, i.e. 100 s of walking].
     #[arg(long, default_value_t = EVALUATION_MAX_STEPS)]
     pub max_steps: u32,
-    /// Journal file (Optuna's format) to resume or share the search; in memory without it.
-    #[arg(long)]
-    pub storage: Option<PathBuf>,
+    /// Where to keep the search to resume or share it, in Optuna's forms: `sqlite:///FILE.db`,
+    /// `postgresql://USER:PASSWORD@HOST/DB` or a journal file's path; in memory without it.
+    #[arg(long, value_name = "URL|PATH")]
+    pub storage: Option<String>,
     /// Name of the study in the storage.
     #[arg(long, default_value = "footstep2d-baseline")]
     pub study_name: String,

@@ -1,13 +1,17 @@
 //! Where studies live. A [`Storage`] records [`JournalOp`]s and serves the [`Replay`] they build:
 //! [`InMemoryStorage`] for one process, [`JournalStorage`] for an append-only file in Optuna's
-//! JournalStorage format that survives kills and is shared between processes.
+//! JournalStorage format that survives kills and is shared between processes, [`SqlStorage`]
+//! for a database in Optuna's RDB schema (a SQLite file, or a PostgreSQL server that workers on
+//! many hosts share).
 
 mod format;
 mod journal;
 mod lock;
 mod memory;
 mod replay;
+mod sql;
 
+use std::collections::BTreeMap;
 use std::sync::Arc;
 
 use serde_json::{Map, Value};
@@ -16,13 +20,18 @@ pub use format::{decode as decode_line, encode as encode_line};
 pub use journal::JournalStorage;
 pub use memory::InMemoryStorage;
 pub use replay::{Committed, JournalOp, Replay, StudyRecord, TrialTemplate};
+pub use sql::SqlStorage;
 
-use crate::error::Result;
-use crate::frozen::{Direction, FrozenTrial};
+use crate::error::{Error, Result};
+use crate::frozen::{Direction, FrozenTrial, TrialState};
+use crate::study::HEARTBEAT_ATTR;
 
-/// The journal at `path`, or a fresh in-memory storage without one.
-pub fn open(path: Option<&std::path::Path>) -> Result<Arc<dyn Storage>> {
-    Ok(match path {
+/// The storage `address` names: an SQL database for a URL (`sqlite:///study.db`,
+/// `postgresql://user:password@host/db`), else the journal file at that path; a fresh
+/// in-memory storage without one.
+pub fn open(address: Option<&str>) -> Result<Arc<dyn Storage>> {
+    Ok(match address {
+        Some(url) if sql::is_url(url) => Arc::new(SqlStorage::open(url)?),
         Some(path) => Arc::new(JournalStorage::open(path)?),
         None => Arc::new(InMemoryStorage::new()),
     })
@@ -36,6 +45,45 @@ pub trait Storage: Send + Sync {
 
     /// Catches up with other writers and calls `f` with the current state.
     fn view(&self, f: &mut dyn FnMut(&Replay)) -> Result<()>;
+
+    /// Records that the worker of running trial `trial_id` is alive now. Storages without a
+    /// heartbeat table keep the time (by this machine's clock) as the trial's system
+    /// attribute [`HEARTBEAT_ATTR`]; a trial that has just finished refuses it, which is no
+    /// error.
+    fn record_heartbeat(&self, trial_id: usize) -> Result<()> {
+        let beat = JournalOp::SetTrialSystemAttr {
+            trial_id,
+            key: HEARTBEAT_ATTR.into(),
+            value: serde_json::json!(unix_now()),
+        };
+        match self.commit(beat) {
+            Ok(_) | Err(Error::TrialFinished(_)) => Ok(()),
+            Err(e) => Err(e),
+        }
+    }
+
+    /// Seconds since the last heartbeat of each running trial of study `study_id` that has
+    /// recorded one, by trial id.
+    fn heartbeat_silences(&self, study_id: usize) -> Result<BTreeMap<usize, f64>> {
+        let now = unix_now();
+        let mut out = BTreeMap::new();
+        self.view(&mut |r| {
+            for t in r.trials(study_id).unwrap_or_default() {
+                let last = t.system_attrs.get(HEARTBEAT_ATTR).and_then(|v| v.as_f64());
+                if let (TrialState::Running, Some(last)) = (t.state, last) {
+                    out.insert(t.trial_id, now - last);
+                }
+            }
+        })?;
+        Ok(out)
+    }
+}
+
+/// Seconds since the Unix epoch, by this machine's clock.
+pub(crate) fn unix_now() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64())
 }
 
 impl dyn Storage + '_ {

@@ -157,12 +157,16 @@ pub struct StudyRecord {
 /// The state a sequence of operations replays to, with Optuna's rules: ids are implicit (the
 /// order of creation lines), a finished trial cannot change, a parameter keeps the kind of
 /// distribution it first had in a study, and a second pop of a waiting trial is refused.
+///
+/// A state read from a database ([`Replay::from_records`]) keeps the database's ids, which
+/// need not be dense (deleted studies leave gaps).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Replay {
     studies: BTreeMap<usize, StudyRecord>,
     next_study_id: usize,
-    trials: Vec<Arc<FrozenTrial>>,
-    trial_study: Vec<usize>,
+    trials: BTreeMap<usize, Arc<FrozenTrial>>,
+    trial_study: BTreeMap<usize, usize>,
+    next_trial_id: usize,
 }
 
 impl Replay {
@@ -181,8 +185,27 @@ impl Replay {
     /// A trial by id.
     pub fn trial(&self, trial_id: usize) -> Result<&Arc<FrozenTrial>> {
         self.trials
-            .get(trial_id)
+            .get(&trial_id)
             .ok_or(Error::TrialNotFound(trial_id))
+    }
+
+    /// A state made of records read from a database: `studies` with their trial ids in number
+    /// order, and every trial with its study's id.
+    pub fn from_records(
+        studies: Vec<StudyRecord>,
+        trials: impl IntoIterator<Item = (usize, Arc<FrozenTrial>)>,
+    ) -> Self {
+        let mut r = Replay::default();
+        for (study_id, t) in trials {
+            r.trial_study.insert(t.trial_id, study_id);
+            r.next_trial_id = r.next_trial_id.max(t.trial_id + 1);
+            r.trials.insert(t.trial_id, t);
+        }
+        for s in studies {
+            r.next_study_id = r.next_study_id.max(s.study_id + 1);
+            r.studies.insert(s.study_id, s);
+        }
+        r
     }
 
     /// A study's trials, by number (cheap: the trials are shared).
@@ -190,7 +213,7 @@ impl Replay {
         let s = self.study(study_id)?;
         Ok(s.trial_ids
             .iter()
-            .map(|&id| Arc::clone(&self.trials[id]))
+            .filter_map(|id| self.trials.get(id).map(Arc::clone))
             .collect())
     }
 
@@ -229,11 +252,12 @@ impl Replay {
                         distribution.to_optuna_json()
                     )));
                 }
-                let study = self.study(self.trial_study[*trial_id])?;
+                let study = self.study(self.trial_study[trial_id])?;
                 let earlier = study
                     .trial_ids
                     .iter()
-                    .find_map(|&id| self.trials[id].distributions.get(name));
+                    .filter_map(|id| self.trials.get(id))
+                    .find_map(|t| t.distributions.get(name));
                 if let Some(old) = earlier
                     && !old.compatible(distribution)
                 {
@@ -311,7 +335,8 @@ impl Replay {
                 datetime_start,
                 template,
             } => {
-                let trial_id = self.trials.len();
+                let trial_id = self.next_trial_id;
+                self.next_trial_id += 1;
                 let s = self.studies.get_mut(study_id).expect("checked");
                 let mut t = FrozenTrial::new(trial_id, s.trial_ids.len(), TrialState::Running);
                 t.datetime_start = datetime_start.clone();
@@ -326,8 +351,8 @@ impl Replay {
                     t.datetime_complete = tpl.datetime_complete.clone();
                 }
                 s.trial_ids.push(trial_id);
-                self.trials.push(Arc::new(t));
-                self.trial_study.push(*study_id);
+                self.trials.insert(trial_id, Arc::new(t));
+                self.trial_study.insert(trial_id, *study_id);
                 Committed::Trial(trial_id)
             }
             JournalOp::SetParam {
@@ -336,7 +361,7 @@ impl Replay {
                 internal,
                 distribution,
             } => {
-                let t = Arc::make_mut(&mut self.trials[*trial_id]);
+                let t = Arc::make_mut(self.trials.get_mut(trial_id).expect("checked"));
                 t.params.insert(name.clone(), *internal);
                 t.distributions.insert(name.clone(), distribution.clone());
                 Committed::Updated
@@ -347,7 +372,7 @@ impl Replay {
                 values,
                 datetime,
             } => {
-                let t = Arc::make_mut(&mut self.trials[*trial_id]);
+                let t = Arc::make_mut(self.trials.get_mut(trial_id).expect("checked"));
                 if *state == TrialState::Running {
                     t.datetime_start = datetime.clone();
                 } else if state.is_finished() {
@@ -364,7 +389,7 @@ impl Replay {
                 step,
                 value,
             } => {
-                let t = Arc::make_mut(&mut self.trials[*trial_id]);
+                let t = Arc::make_mut(self.trials.get_mut(trial_id).expect("checked"));
                 t.intermediate_values.insert(*step, *value);
                 Committed::Updated
             }
@@ -373,7 +398,7 @@ impl Replay {
                 key,
                 value,
             } => {
-                let t = Arc::make_mut(&mut self.trials[*trial_id]);
+                let t = Arc::make_mut(self.trials.get_mut(trial_id).expect("checked"));
                 t.user_attrs.insert(key.clone(), value.clone());
                 Committed::Updated
             }
@@ -382,7 +407,7 @@ impl Replay {
                 key,
                 value,
             } => {
-                let t = Arc::make_mut(&mut self.trials[*trial_id]);
+                let t = Arc::make_mut(self.trials.get_mut(trial_id).expect("checked"));
                 t.system_attrs.insert(key.clone(), value.clone());
                 Committed::Updated
             }

@@ -6,10 +6,9 @@ use std::path::Path;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-use super::{Callback, HEARTBEAT_ATTR, Study, WORKER_ATTR};
+use super::{Callback, Study, WORKER_ATTR};
 use crate::error::{Error, Result};
 use crate::frozen::TrialState;
-use crate::storage::JournalOp;
 use crate::trial::{Trial, TrialError};
 
 impl Study {
@@ -20,28 +19,29 @@ impl Study {
     /// With heartbeats on, a running trial whose last beat is older than the grace period is
     /// failed too, whatever host ran it.
     pub fn fail_stale_trials(&self) -> Result<Vec<usize>> {
-        let host = host_name();
+        let (host, space) = (host_name(), pid_space());
         let mut failed = Vec::new();
+        let silences = match self.inner.heartbeat {
+            Some(_) => self.storage().heartbeat_silences(self.study_id())?,
+            None => Default::default(),
+        };
         for t in self.trials()? {
             if t.state != TrialState::Running {
                 continue;
             }
-            if let (Some(beat), Some(last)) = (
-                self.inner.heartbeat,
-                t.system_attrs.get(HEARTBEAT_ATTR).and_then(|v| v.as_f64()),
-            ) {
-                let silent = unix_now() - last;
-                if silent > beat.grace.as_secs_f64() {
-                    let reason =
-                        format!("no heartbeat for {silent:.0} s while the trial was running");
-                    match self.finish(t.trial_id, TrialState::Fail, None, Some(reason)) {
-                        Ok(()) => failed.push(t.number),
-                        Err(Error::TrialFinished(_)) => {}
-                        Err(e) => return Err(e),
-                    }
-                    continue;
+            // Silent past its grace: failed, whatever host ran it. Within its grace, a dead
+            // worker on this machine is still known at once below.
+            let grace = self.inner.heartbeat.map(|b| b.grace.as_secs_f64());
+            if let (Some(grace), Some(&silent)) = (grace, silences.get(&t.trial_id))
+                && silent > grace
+            {
+                let reason = format!("no heartbeat for {silent:.0} s while the trial was running");
+                match self.finish(t.trial_id, TrialState::Fail, None, Some(reason)) {
+                    Ok(()) => failed.push(t.number),
+                    Err(Error::TrialFinished(_)) => {}
+                    Err(e) => return Err(e),
                 }
-                // Still within its grace: a dead worker on this machine is known at once below.
+                continue;
             }
             let Some(w) = t.system_attrs.get(WORKER_ATTR) else {
                 continue;
@@ -49,7 +49,15 @@ impl Study {
             let (Some(h), Some(pid)) = (w["host"].as_str(), w["pid"].as_u64()) else {
                 continue;
             };
-            if h != host || pid == u64::from(std::process::id()) || process_alive(pid) {
+            // Containers may share a host name but not their process ids: a pid is only
+            // looked up where it means the same process (attributes of older versions have
+            // no pid space, and the host name decides).
+            let same_space = w["pid_space"].as_str().is_none_or(|s| s == space);
+            if h != host
+                || !same_space
+                || pid == u64::from(std::process::id())
+                || process_alive(pid)
+            {
                 continue;
             }
             let reason = format!("worker process {pid} on {h} died while the trial was running");
@@ -146,25 +154,13 @@ impl Study {
         let mut last = None::<std::time::Instant>;
         while !done.load(Ordering::SeqCst) {
             if last.is_none_or(|t| t.elapsed() >= interval) {
-                let beat = JournalOp::SetTrialSystemAttr {
-                    trial_id,
-                    key: HEARTBEAT_ATTR.into(),
-                    value: serde_json::json!(unix_now()),
-                };
-                // A trial that has just finished refuses the beat; nothing to do then.
-                let _ = self.inner.storage.commit(beat);
+                // A failed beat is no reason to stop the trial; the next one may get through.
+                let _ = self.inner.storage.record_heartbeat(trial_id);
                 last = Some(std::time::Instant::now());
             }
             std::thread::sleep(tick);
         }
     }
-}
-
-/// Seconds since the Unix epoch.
-fn unix_now() -> f64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0.0, |d| d.as_secs_f64())
 }
 
 fn panic_message(panic: &Box<dyn std::any::Any + Send>) -> String {
@@ -182,6 +178,15 @@ pub(super) fn host_name() -> String {
         .or_else(|_| std::fs::read_to_string("/etc/hostname"))
         .map(|s| s.trim().to_owned())
         .unwrap_or_else(|_| "unknown-host".into())
+}
+
+/// Which process-id space this process lives in: the kernel's boot id and the pid namespace
+/// (two containers with one host name differ in the namespace, two machines in the boot id);
+/// empty where the system does not tell.
+pub(super) fn pid_space() -> String {
+    let boot = std::fs::read_to_string("/proc/sys/kernel/random/boot_id").unwrap_or_default();
+    let namespace = std::fs::read_link("/proc/self/ns/pid").unwrap_or_default();
+    format!("{}/{}", boot.trim(), namespace.display())
 }
 
 /// Whether process `pid` exists and is not a zombie. Without `/proc` every process is taken to
