@@ -1,0 +1,66 @@
+//! `cli bench tpe`: the sampler benchmark's table and JSON agree with what they claim, TPE
+//! beats random search on a smooth function, and bad names are refused with the choices.
+
+mod common;
+
+use common::cli;
+
+/// The JSON result of `cli bench tpe` with `args`.
+fn bench(args: &[&str]) -> serde_json::Value {
+    let dir = tempfile::tempdir().unwrap();
+    let mut all = vec!["bench", "tpe", "--json"];
+    all.extend_from_slice(args);
+    let (ok, out, err) = cli(dir.path(), &all);
+    assert!(ok, "{err}");
+    serde_json::from_str(&out).unwrap()
+}
+
+#[test]
+fn the_median_regret_is_the_median_best_less_the_minimum_and_tpe_beats_random() {
+    let tpe = bench(&["--function", "branin", "--trials", "40", "--seeds", "5"]);
+    let best: Vec<f64> = serde_json::from_value(tpe["best"].clone()).unwrap();
+    assert_eq!(best.len(), 5);
+    let mut sorted = best.clone();
+    sorted.sort_by(f64::total_cmp);
+    assert_eq!(tpe["median_best"].as_f64().unwrap(), sorted[2]);
+    let regret = tpe["median_regret"].as_f64().unwrap();
+    assert!((regret - (sorted[2] - 0.397_887_357_729_738)).abs() < 1e-12);
+    assert_eq!(tpe["sampler"], "tpe");
+    assert!(tpe["ms_per_trial"].as_f64().unwrap() > 0.0);
+    let random = bench(&[
+        "--function",
+        "branin",
+        "--trials",
+        "40",
+        "--seeds",
+        "5",
+        "--sampler",
+        "random",
+    ]);
+    let random_regret = random["median_regret"].as_f64().unwrap();
+    assert!(
+        regret < random_regret,
+        "tpe {regret} against random {random_regret}"
+    );
+}
+
+#[test]
+fn the_table_names_the_sampler_and_bad_functions_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = [
+        "bench",
+        "tpe",
+        "--function",
+        "sphere",
+        "--trials",
+        "12",
+        "--seeds",
+        "2",
+    ];
+    let (ok, out, err) = cli(dir.path(), &args);
+    assert!(ok, "{err}");
+    assert!(out.contains("| sphere | tpe | 12 | 2 |"), "{out}");
+    let (ok, _, err) = cli(dir.path(), &["bench", "tpe", "--function", "ackley"]);
+    assert!(!ok);
+    assert!(err.contains("ackley") && err.contains("hartmann6"), "{err}");
+}
