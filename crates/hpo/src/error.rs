@@ -73,6 +73,9 @@ pub enum Error {
     /// No trial with this id exists in the storage.
     #[error("no trial with id {0} in the storage")]
     TrialNotFound(usize),
+    /// A trial was not created because the study holds its limit of trials already.
+    #[error("the study holds {0} trials already, its limit")]
+    TrialLimit(usize),
     /// The trial is finished and cannot be changed any more.
     #[error("trial {0} has already finished and cannot be updated")]
     TrialFinished(usize),

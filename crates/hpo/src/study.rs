@@ -10,7 +10,7 @@ pub use builder::StudyBuilder;
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use serde_json::{Map, Value, json};
 
@@ -51,6 +51,8 @@ struct Inner {
     pruner: Arc<dyn Pruner>,
     stop: AtomicBool,
     heartbeat: Option<Heartbeat>,
+    /// The cap of [`Study::limit_trials`]; `usize::MAX` for none.
+    limit: AtomicUsize,
 }
 
 /// A study; cheap to clone (clones share everything).
@@ -170,8 +172,26 @@ impl Study {
                 system_attrs,
                 datetime_complete: None,
             })),
+            limit: None,
         })?;
         Ok(())
+    }
+
+    /// Caps the study at `total` trials of any state, as the storage counts them: once it
+    /// holds that many, [`Study::ask`] refuses with [`Error::TrialLimit`] and
+    /// [`Study::optimize`] ends, in every worker that sets the same cap — Optuna's
+    /// `MaxTrialsCallback` without its overshoot, since the count is checked in the same
+    /// commit that creates the trial. Workers sharing a study thus split its trials by speed,
+    /// not in fixed shares. `None` lifts the cap.
+    pub fn limit_trials(&self, total: Option<usize>) {
+        self.inner
+            .limit
+            .store(total.unwrap_or(usize::MAX), Ordering::SeqCst);
+    }
+
+    /// The cap set by [`Study::limit_trials`].
+    fn trial_limit(&self) -> Option<usize> {
+        Some(self.inner.limit.load(Ordering::SeqCst)).filter(|&l| l != usize::MAX)
     }
 
     /// Asks the stop of [`Study::optimize`]: trials under way finish, no new one starts.
@@ -211,6 +231,7 @@ impl Study {
                 study_id: self.study_id(),
                 datetime_start: Some(now_iso()),
                 template: None,
+                limit: self.trial_limit(),
             })? {
                 Committed::Trial(id) => id,
                 other => {

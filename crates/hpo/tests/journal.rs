@@ -380,6 +380,7 @@ fn a_stale_lock_is_broken_after_the_grace_period() {
         study_id: 0,
         datetime_start: None,
         template: None,
+        limit: None,
     })
     .unwrap();
     assert_eq!(s.trials(0).unwrap().len(), 1);
@@ -512,6 +513,7 @@ fn heartbeats_let_any_worker_fail_a_dead_workers_trial() {
                 study_id: 0,
                 datetime_start: None,
                 template: None,
+                limit: None,
             })
             .unwrap();
         for (key, value) in [
@@ -543,4 +545,31 @@ fn heartbeats_let_any_worker_fail_a_dead_workers_trial() {
             TrialState::Complete
         ]
     );
+}
+
+/// Workers capped at one total fill the study to exactly that many trials between them, each
+/// taking trials as it frees up (two study handles on one journal, two threads each, up to
+/// 5 trials per thread against a cap of 7); lifting the cap lets the study grow again.
+#[test]
+fn workers_capped_at_a_total_stop_there_together() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("cap.log");
+    let (a, b) = (open_study(&path, "cap"), open_study(&path, "cap"));
+    let objective = |t: &mut hpo::Trial| {
+        std::thread::sleep(Duration::from_millis(5));
+        Ok(t.suggest_float("x", 0.0, 1.0)?)
+    };
+    std::thread::scope(|s| {
+        for study in [&a, &b] {
+            study.limit_trials(Some(7));
+            s.spawn(move || study.optimize(objective, 5, 2).unwrap());
+        }
+    });
+    let trials = a.trials().unwrap();
+    assert_eq!(trials.len(), 7);
+    assert!(trials.iter().all(|t| t.state == TrialState::Complete));
+    assert!(matches!(a.ask(), Err(Error::TrialLimit(7))));
+    a.limit_trials(None);
+    a.optimize(objective, 2, 1).unwrap();
+    assert_eq!(b.trials().unwrap().len(), 9);
 }

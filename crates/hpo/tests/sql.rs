@@ -121,6 +121,7 @@ fn operations(name: &str) -> Vec<JournalOp> {
         study_id: 0,
         datetime_start: None,
         template: Some(Box::new(template.clone())),
+        limit: None,
     };
     template.state = TrialState::Complete;
     template.values = Some(vec![f64::NEG_INFINITY]);
@@ -130,11 +131,13 @@ fn operations(name: &str) -> Vec<JournalOp> {
         study_id: 0,
         datetime_start: Some(t.into()),
         template: Some(Box::new(template)),
+        limit: None,
     };
     let create = JournalOp::CreateTrial {
         study_id: 0,
         datetime_start: Some(t.into()),
         template: None,
+        limit: None,
     };
     let finish = |trial_id, state, values| JournalOp::SetState {
         trial_id,
@@ -211,7 +214,14 @@ fn operations(name: &str) -> Vec<JournalOp> {
         finish(2, TrialState::Fail, None),
         waiting,
         added,
-        create,
+        create.clone(),
+        // Refused: the study holds 6 trials, a worker capped at 6 creates no 7th.
+        JournalOp::CreateTrial {
+            study_id: 0,
+            datetime_start: Some(t.into()),
+            template: None,
+            limit: Some(6),
+        },
         finish(3, TrialState::Running, None),
         finish(3, TrialState::Running, None),
         set_param(5, "x", -0.5, &x),
@@ -232,7 +242,11 @@ fn operations_leave_the_same_study_as_in_memory_and_survive_a_reopen() {
             assert_eq!(w.is_ok(), g.is_ok(), "{url}: operation {i}: {w:?} vs {g:?}");
         }
         let refused = got.iter().filter(|r| r.is_err()).count();
-        assert_eq!(refused, 6, "{url}: {got:?}");
+        assert_eq!(refused, 7, "{url}: {got:?}");
+        assert!(
+            matches!(got[got.len() - 4], Err(Error::TrialLimit(6))),
+            "{url}"
+        );
         let memory: &dyn Storage = &memory;
         let want = memory.trials(0).unwrap();
         for storage in [sql, SqlStorage::open(&url).unwrap()] {
@@ -403,6 +417,7 @@ fn a_trial_whose_heartbeat_stopped_is_failed_by_the_next_worker_anywhere() {
                     study_id: first.study_id(),
                     datetime_start: None,
                     template: None,
+                    limit: None,
                 })
                 .unwrap()
             else {

@@ -121,6 +121,7 @@ pub fn encode(op: &JournalOp, worker_id: &str) -> String {
             study_id,
             datetime_start,
             template,
+            ..
         } => {
             fields.push(("study_id", json!(study_id)));
             fields.push(("datetime_start", json!(datetime_start)));
@@ -431,6 +432,7 @@ pub fn decode(line: &str) -> Result<(Option<JournalOp>, String), String> {
                 study_id,
                 datetime_start,
                 template,
+                limit: None,
             }
         }
         5 => {

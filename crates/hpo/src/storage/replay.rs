@@ -74,6 +74,10 @@ pub enum JournalOp {
         datetime_start: Option<String>,
         /// Fields of a trial created whole.
         template: Option<Box<TrialTemplate>>,
+        /// Refused (with [`Error::TrialLimit`]) if the study already holds this many trials:
+        /// workers sharing a study stop at a total count without ever overshooting it. A
+        /// precondition of the commit only, not written to the journal or the database.
+        limit: Option<usize>,
     },
     /// 5: set a parameter.
     SetParam {
@@ -235,9 +239,18 @@ impl Replay {
             }
             JournalOp::DeleteStudy { study_id }
             | JournalOp::SetStudyUserAttr { study_id, .. }
-            | JournalOp::SetStudySystemAttr { study_id, .. }
-            | JournalOp::CreateTrial { study_id, .. } => {
+            | JournalOp::SetStudySystemAttr { study_id, .. } => {
                 self.study(*study_id)?;
+            }
+            JournalOp::CreateTrial {
+                study_id, limit, ..
+            } => {
+                let held = self.study(*study_id)?.trial_ids.len();
+                if let Some(limit) = *limit
+                    && held >= limit
+                {
+                    return Err(Error::TrialLimit(limit));
+                }
             }
             JournalOp::SetParam {
                 trial_id,
@@ -334,6 +347,7 @@ impl Replay {
                 study_id,
                 datetime_start,
                 template,
+                ..
             } => {
                 let trial_id = self.next_trial_id;
                 self.next_trial_id += 1;

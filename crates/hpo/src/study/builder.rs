@@ -2,7 +2,7 @@
 //! Optuna's defaults for what is left unsaid.
 
 use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, AtomicUsize};
 
 use super::{Heartbeat, Inner, Study};
 use crate::error::{Error, Result};
@@ -172,6 +172,7 @@ impl StudyBuilder {
                 pruner: pruner.unwrap_or_else(|| Arc::new(MedianPruner::default())),
                 stop: AtomicBool::new(false),
                 heartbeat,
+                limit: AtomicUsize::new(usize::MAX),
             }),
         }
     }

@@ -71,8 +71,9 @@ impl Study {
     }
 
     /// Runs `n_trials` trials of `objective` on `n_jobs` threads (1 is deterministic for a seeded
-    /// sampler). A trial whose objective fails, panics or returns NaN is marked failed and the
-    /// search goes on; a storage error stops it and is returned.
+    /// sampler), fewer if the study reaches its cap ([`Study::limit_trials`]) first. A trial
+    /// whose objective fails, panics or returns NaN is marked failed and the search goes on; a
+    /// storage error stops it and is returned.
     pub fn optimize<F>(&self, objective: F, n_trials: usize, n_jobs: usize) -> Result<()>
     where
         F: Fn(&mut Trial) -> Result<f64, TrialError> + Sync,
@@ -99,12 +100,17 @@ impl Study {
             while !self.inner.stop.load(Ordering::SeqCst)
                 && started.fetch_add(1, Ordering::SeqCst) < n_trials
             {
-                if let Err(e) = self.run_one(&objective, callback) {
-                    self.stop();
-                    error
-                        .lock()
-                        .unwrap_or_else(|p| p.into_inner())
-                        .get_or_insert(e);
+                match self.run_one(&objective, callback) {
+                    Ok(()) => {}
+                    // The study is full (see `limit_trials`): this worker is done.
+                    Err(Error::TrialLimit(_)) => break,
+                    Err(e) => {
+                        self.stop();
+                        error
+                            .lock()
+                            .unwrap_or_else(|p| p.into_inner())
+                            .get_or_insert(e);
+                    }
                 }
             }
         };

@@ -70,6 +70,7 @@ pub(super) fn write(db: &mut Db, op: &JournalOp) -> DbResult<Committed> {
             study_id,
             datetime_start,
             template,
+            ..
         } => Committed::Trial(create_trial(
             db,
             *study_id,
