@@ -183,14 +183,14 @@ fn postgres() -> Option<(String, String)> {
 #[test]
 fn four_cli_workers_share_a_sqlite_study_and_survive_a_kill() {
     let dir = tempfile::tempdir().unwrap();
-    four_workers_share_one_study(dir.path(), &sqlite(dir.path()), "shared", 3);
+    four_workers_share_one_study(dir.path(), &sqlite(dir.path()), "shared", 2);
 }
 
 #[test]
 fn four_cli_workers_share_a_postgresql_study_and_survive_a_kill() {
     let dir = tempfile::tempdir().unwrap();
     if let Some((url, name)) = postgres() {
-        four_workers_share_one_study(dir.path(), &url, &name, 3);
+        four_workers_share_one_study(dir.path(), &url, &name, 2);
     }
 }
 

@@ -11,7 +11,7 @@ use crate::trainer::{TrainError, Trainer};
 use env::EnvConfig;
 use hpo::{
     Direction, FrozenTrial, MedianPruner, Param, Range, Storage, Study, TpeOptions, TpeSampler,
-    Trial, TrialError,
+    Trial, TrialError, TrialState,
 };
 use std::cell::Cell;
 use std::sync::Arc;
@@ -154,17 +154,16 @@ impl Search {
     /// maximising, resumed if the storage already holds `name`; running trials beat every
     /// minute, and one silent for two minutes (its worker killed, on any host) is failed.
     ///
-    /// Worker `worker` of several sharing the storage seeds its sampler apart from the others
-    /// (worker 0 with `seed`); the constant liar keeps their suggestions apart.
-    pub fn study(&self, name: &str, storage: Arc<dyn Storage>, worker: u64) -> hpo::Result<Study> {
+    /// Workers sharing the storage all use `seed`: the sampler's random decisions are keyed by
+    /// trial number, which the storage hands out once, so workers never repeat each other's
+    /// draws, and the start-up trials are those a single process would run. The constant liar
+    /// keeps their TPE suggestions apart.
+    pub fn study(&self, name: &str, storage: Arc<dyn Storage>) -> hpo::Result<Study> {
         let sampler = TpeSampler::new(TpeOptions {
             n_startup_trials: 10,
             multivariate: true,
             constant_liar: true,
-            seed: Some(match worker {
-                0 => self.seed,
-                k => env::seeding::derive_seed(self.seed, k),
-            }),
+            seed: Some(self.seed),
             ..TpeOptions::default()
         });
         let pruner = MedianPruner {
@@ -226,19 +225,67 @@ impl Search {
 
     /// The best trial of `study` and its configuration (recorded by [`sample`]), with the
     /// environment's tuned training length in place of the search's budget; `None` if no
-    /// trial completed.
+    /// trial with a configuration completed. Trials without one (added by Optuna from Python,
+    /// say) are passed over: their parameters alone do not say how they trained.
     pub fn best(&self, study: &Study) -> Result<Option<(Arc<FrozenTrial>, PpoConfig)>, String> {
-        let Some(best) = study.best_trial().map_err(|e| e.to_string())? else {
+        let trials = study.trials().map_err(|e| e.to_string())?;
+        let best = trials
+            .iter()
+            .filter(|t| t.state == TrialState::Complete && t.user_attrs.contains_key("config"))
+            .filter_map(|t| Some((t.value()?, t)))
+            .max_by(|a, b| a.0.total_cmp(&b.0));
+        let Some((_, best)) = best else {
             return Ok(None);
         };
-        let json = best
-            .user_attrs
-            .get("config")
-            .cloned()
-            .ok_or("the best trial has no configuration attribute")?;
+        let json = best.user_attrs["config"].clone();
         let mut config: PpoConfig = serde_json::from_value(json)
             .map_err(|e| format!("the best trial's configuration attribute: {e}"))?;
         config.n_timesteps = crate::defaults::tuned(&self.env).n_timesteps;
-        Ok(Some((best, config)))
+        Ok(Some((best.clone(), config)))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hpo::storage::{InMemoryStorage, JournalOp, TrialTemplate};
+
+    /// A trial another tool added (no configuration attribute) is passed over even when its
+    /// value is higher: the best is the best trial this search trained.
+    #[test]
+    fn the_best_is_the_best_trial_with_a_configuration() {
+        let search = Search::new(Default::default(), (1000, 1, 1), 64, 0).unwrap();
+        let study = search.study("s", Arc::new(InMemoryStorage::new())).unwrap();
+        let storage = study.storage();
+        for (value, config) in [(1.0, true), (3.0, true), (9.0, false), (2.0, true)] {
+            let mut user_attrs = serde_json::Map::new();
+            if config {
+                let mut c = search.base.clone();
+                c.gamma = value / 10.0;
+                user_attrs.insert("config".into(), serde_json::to_value(c).unwrap());
+            }
+            let template = TrialTemplate {
+                state: TrialState::Complete,
+                values: Some(vec![value]),
+                params: Default::default(),
+                distributions: Default::default(),
+                intermediate_values: Default::default(),
+                user_attrs,
+                system_attrs: Default::default(),
+                datetime_complete: None,
+            };
+            storage
+                .commit(JournalOp::CreateTrial {
+                    study_id: study.study_id(),
+                    datetime_start: None,
+                    template: Some(Box::new(template)),
+                    limit: None,
+                })
+                .unwrap();
+        }
+        let (best, config) = search.best(&study).unwrap().unwrap();
+        assert_eq!((best.number, config.gamma), (1, 0.3));
+        let tuned = crate::defaults::tuned(&search.env).n_timesteps;
+        assert_eq!(config.n_timesteps, tuned);
     }
 }

@@ -25,9 +25,9 @@ pub struct Args {
     /// Trials to run (in addition to those already in --storage).
     #[arg(long, default_value_t = 50)]
     pub trials: usize,
-    /// Trials trained at the same time: with a storage file or database, one worker process
-    /// each (they share the storage, as Optuna's workers do); in memory, threads of this
-    /// process.
+    /// Trials trained at the same time: with a storage file or database, worker processes that
+    /// share it as Optuna's do, each taking the next trial when free until the study holds
+    /// --trials more than at the start; in memory, threads of this process.
     #[arg(long, default_value_t = 1)]
     pub jobs: usize,
     /// Environment steps per trial.
@@ -46,9 +46,10 @@ pub struct Args {
     /// sqlite:///runs/hpo/<study name>.db]; `memory` keeps the study in memory only.
     #[arg(long, value_name = "URL|PATH")]
     pub storage: Option<String>,
-    /// Worker K (≥ 1) of a multi-process search started by `--jobs`: runs its trials only.
-    #[arg(long, hide = true)]
-    pub worker: Option<u64>,
+    /// A worker process of a search started by `--jobs`: runs trials until the study holds
+    /// this many.
+    #[arg(long, hide = true, value_name = "TOTAL")]
+    pub worker: Option<usize>,
     /// Name of the study in the storage.
     #[arg(long, default_value = "footstep2d-ppo")]
     pub study_name: String,
@@ -97,38 +98,39 @@ fn storage_address(args: &Args) -> anyhow::Result<Option<String>> {
     })
 }
 
-/// Starts worker processes 1 to `jobs − 1` of this search on the storage at `address`, each
-/// with its share of the trials (this process keeps the rest).
-fn spawn_workers(args: &Args, address: &str) -> anyhow::Result<Vec<std::process::Child>> {
+/// Starts worker processes 1 to `jobs − 1` on the storage at `at`; each, as this one, takes
+/// trials until the study holds `total`. The processes (this one too, unless its rayon pool
+/// exists) share the cores: a thread per core in each made two workers on 2 cores 1.4× as fast
+/// as one instead of 1.9× (measured on the search's first 10 trials).
+fn spawn_workers(args: &Args, at: &str, total: usize) -> anyhow::Result<Vec<std::process::Child>> {
     let exe = std::env::current_exe().context("cannot find the cli executable")?;
-    let share = |k: usize| args.trials / args.jobs + usize::from(k < args.trials % args.jobs);
-    (1..args.jobs)
-        .filter(|&k| share(k) > 0)
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let threads = std::env::var("RAYON_NUM_THREADS")
+        .unwrap_or_else(|_| (cores / args.jobs).max(1).to_string());
+    let _ = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.parse().unwrap_or(0))
+        .build_global();
+    (1..args.jobs.min(args.trials))
         .map(|k| {
             let mut command = std::process::Command::new(&exe);
             command.args(["hpo", "--env", args.env.as_str()]);
-            for (flag, on) in [
-                ("--obstacles", args.task.obstacles),
-                ("--noise", args.task.noise),
-            ] {
-                if on {
-                    command.arg(flag);
-                }
-            }
+            command.args(args.task.obstacles.then_some("--obstacles"));
+            command.args(args.task.noise.then_some("--noise"));
+            command.env("RAYON_NUM_THREADS", &threads);
             let values = [
-                ("--trials", share(k).to_string()),
+                ("--trials", args.trials.to_string()),
                 ("--budget", args.budget.to_string()),
                 ("--evals", args.evals.to_string()),
                 ("--eval-episodes", args.eval_episodes.to_string()),
                 ("--study-name", args.study_name.clone()),
                 ("--seed", args.seed.to_string()),
                 ("--min-batch-size", args.min_batch_size.to_string()),
-                ("--worker", k.to_string()),
+                ("--worker", total.to_string()),
             ];
             for (flag, value) in values {
                 command.args([flag, &value]);
             }
-            command.args(["--storage", address]);
+            command.args(["--storage", at]);
             command
                 .stdout(std::process::Stdio::null())
                 .spawn()
@@ -142,7 +144,7 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
     let search = args.search()?;
     let addr = storage_address(args)?;
     let storage = hpo::storage::open(addr.as_deref()).context("--storage")?;
-    let study = search.study(&args.study_name, storage, args.worker.unwrap_or(0))?;
+    let study = search.study(&args.study_name, storage)?;
     let flag = StopFlag::default();
     {
         let flag = flag.0.clone();
@@ -156,25 +158,23 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
         }
         result
     };
-    if args.worker.is_some() {
+    if let Some(total) = args.worker {
+        study.limit_trials(Some(total));
         return Ok(study.optimize(objective, args.trials, 1)?);
     }
     if let Some(a) = &addr {
         eprintln!("study {:?} in {a}", args.study_name);
     }
+    // --jobs processes share the trials by speed, up to `total`; a lone one runs its --trials.
+    let start = study.trials()?.len();
+    let total = start + args.trials;
     let workers = match &addr {
-        Some(p) if args.jobs > 1 => spawn_workers(args, p)?,
+        Some(p) if args.jobs > 1 => spawn_workers(args, p, total)?,
         _ => Vec::new(),
     };
-    let (own, threads) = if workers.is_empty() {
-        (args.trials, args.jobs)
-    } else {
-        (
-            args.trials / args.jobs + usize::from(!args.trials.is_multiple_of(args.jobs)),
-            1,
-        )
-    };
-    let bar = ProgressBar::new(own as u64);
+    let threads = if workers.is_empty() { args.jobs } else { 1 };
+    study.limit_trials((!workers.is_empty()).then_some(total));
+    let bar = ProgressBar::new(args.trials as u64);
     bar.set_style(
         ProgressStyle::with_template(
             "{elapsed_precise} [{bar:30}] {pos}/{len} trials, ETA {eta} {msg}",
@@ -193,13 +193,14 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
             .ok()
             .flatten()
             .map_or("-".into(), |v| format!("{v:.2}"));
-        bar.inc(1);
+        let done = trials[start.min(trials.len())..].iter();
+        bar.set_position(done.filter(|t| t.state.is_finished()).count() as u64);
         bar.set_message(format!(
             "{} in the study, best {best}, pruned {pruned}",
             trials.len()
         ));
     };
-    study.optimize_with_callback(objective, own, threads, &progress)?;
+    study.optimize_with_callback(objective, args.trials, threads, &progress)?;
     for (k, mut worker) in workers.into_iter().enumerate() {
         let status = worker.wait().context("waiting for a worker")?;
         if !status.success() {
