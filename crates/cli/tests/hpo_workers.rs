@@ -63,7 +63,8 @@ fn two_worker_processes_share_one_journal() {
     assert_eq!(processes.len(), 2, "{journal}");
 }
 
-/// A `cli hpo` process on the study `name` at `url` running `trials` trials of `budget` steps.
+/// A `cli hpo` process on the study `name` at `url` running `trials` trials of `budget` steps
+/// (all with the default seed, as workers should: draws are keyed by trial number).
 fn worker(dir: &Path, url: &str, name: &str, k: usize, trials: usize, budget: usize) -> Child {
     let (trials, budget) = (trials.to_string(), budget.to_string());
     let out = format!("best-{k}.toml");
@@ -71,14 +72,7 @@ fn worker(dir: &Path, url: &str, name: &str, k: usize, trials: usize, budget: us
         .args([
             "hpo", "--trials", &trials, "--budget", &budget, "--evals", "1",
         ])
-        .args([
-            "--eval-episodes",
-            "1",
-            "--min-batch-size",
-            "64",
-            "--seed",
-            &k.to_string(),
-        ])
+        .args(["--eval-episodes", "1", "--min-batch-size", "256"])
         .args(["--storage", url, "--study-name", name, "--out", &out])
         .current_dir(dir)
         .stdout(Stdio::null())
@@ -194,8 +188,8 @@ fn four_cli_workers_share_a_postgresql_study_and_survive_a_kill() {
     }
 }
 
-/// Issue 20's figure: 40 trials, numbers 0–39, on SQLite and on PostgreSQL (about 6 minutes
-/// on 2 cores).
+/// Issue 20's figure: 40 trials, numbers 0–39, on SQLite and on PostgreSQL (1.5 to 8 minutes
+/// on 2 cores, by the configurations the trials draw).
 #[test]
 #[ignore = "long: 40 trainings on each storage"]
 fn forty_trials_of_four_cli_workers_on_sqlite_and_postgresql() {
