@@ -34,7 +34,12 @@ start_postgres() {
   PG_PORT=${PG_PORT:-54329}
   "${as[@]}" "$bin/initdb" -D "$PG_DIR/data" -A trust -U hpo >"$PG_DIR/initdb.log" 2>&1
   "${as[@]}" "$bin/pg_ctl" -D "$PG_DIR/data" -l "$PG_DIR/server.log" -w \
-    -o "-p $PG_PORT -k $PG_DIR -c listen_addresses=127.0.0.1" start >/dev/null
+    -o "-p $PG_PORT -k $PG_DIR -c listen_addresses=127.0.0.1" start >/dev/null || {
+    echo "PostgreSQL did not start on port $PG_PORT (in use? set PG_PORT); its log:" >&2
+    cat "$PG_DIR/server.log" >&2
+    rm -rf "$PG_DIR"
+    return 1
+  }
   PG_STOP=("${as[@]}" "$bin/pg_ctl" -D "$PG_DIR/data" -m fast -w stop)
   trap stop_postgres EXIT
   "$bin/createdb" -h 127.0.0.1 -p "$PG_PORT" -U hpo hpo_test

@@ -101,7 +101,7 @@ fn storage_address(args: &Args) -> anyhow::Result<Option<String>> {
 /// Starts worker processes 1 to `jobs − 1` on the storage at `at`; each, as this one, takes
 /// trials until the study holds `total`. The processes (this one too, unless its rayon pool
 /// exists) share the cores: a thread per core in each made two workers on 2 cores 1.4× as fast
-/// as one instead of 1.9× (measured on the search's first 10 trials).
+/// as one instead of 1.85× (measured on the search's first 10 trials).
 fn spawn_workers(args: &Args, at: &str, total: usize) -> anyhow::Result<Vec<std::process::Child>> {
     let exe = std::env::current_exe().context("cannot find the cli executable")?;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());

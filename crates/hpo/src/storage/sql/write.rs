@@ -36,34 +36,12 @@ pub(super) fn write(db: &mut Db, op: &JournalOp) -> DbResult<Committed> {
             delete_study(db, *study_id)?;
             Committed::Updated
         }
-        JournalOp::SetStudyUserAttr {
-            study_id,
-            key,
-            value,
-        } => {
-            set_attr(
-                db,
-                "study_user_attributes",
-                "study_id",
-                *study_id,
-                key,
-                value,
-            )?;
-            Committed::Updated
-        }
-        JournalOp::SetStudySystemAttr {
-            study_id,
-            key,
-            value,
-        } => {
-            set_attr(
-                db,
-                "study_system_attributes",
-                "study_id",
-                *study_id,
-                key,
-                value,
-            )?;
+        JournalOp::SetStudyUserAttr { .. }
+        | JournalOp::SetStudySystemAttr { .. }
+        | JournalOp::SetTrialUserAttr { .. }
+        | JournalOp::SetTrialSystemAttr { .. } => {
+            let (table, column, id, key, value) = attribute(op).expect("an attribute operation");
+            set_attr(db, table, column, id, key, value)?;
             Committed::Updated
         }
         JournalOp::CreateTrial {
@@ -122,36 +100,34 @@ pub(super) fn write(db: &mut Db, op: &JournalOp) -> DbResult<Committed> {
             set_intermediate(db, *trial_id, *step, *value)?;
             Committed::Updated
         }
+    })
+}
+
+/// Where an attribute operation writes: its table, the owner's id column and id, and the
+/// key and value; `None` for the other operations.
+fn attribute(op: &JournalOp) -> Option<(&'static str, &'static str, usize, &str, &Value)> {
+    Some(match op {
+        JournalOp::SetStudyUserAttr {
+            study_id,
+            key,
+            value,
+        } => ("study_user_attributes", "study_id", *study_id, key, value),
+        JournalOp::SetStudySystemAttr {
+            study_id,
+            key,
+            value,
+        } => ("study_system_attributes", "study_id", *study_id, key, value),
         JournalOp::SetTrialUserAttr {
             trial_id,
             key,
             value,
-        } => {
-            set_attr(
-                db,
-                "trial_user_attributes",
-                "trial_id",
-                *trial_id,
-                key,
-                value,
-            )?;
-            Committed::Updated
-        }
+        } => ("trial_user_attributes", "trial_id", *trial_id, key, value),
         JournalOp::SetTrialSystemAttr {
             trial_id,
             key,
             value,
-        } => {
-            set_attr(
-                db,
-                "trial_system_attributes",
-                "trial_id",
-                *trial_id,
-                key,
-                value,
-            )?;
-            Committed::Updated
-        }
+        } => ("trial_system_attributes", "trial_id", *trial_id, key, value),
+        _ => return None,
     })
 }
 
