@@ -12,11 +12,15 @@ const TRACE_FILE: &str = concat!(
     "/tests/data/footstep3d-trace.txt"
 );
 
-/// One line per step of footstep3d under `speed::action`'s fixed actions from seed 7 (reset
+/// One line per step of footstep3d (8 ms steps of two 4 ms substeps, 4 PGS iterations) under `speed::action`'s fixed actions from seed 7 (reset
 /// after each episode): the step, its transition and the observation, every float printed so
 /// that it reads back to the same bits.
 fn trace(steps: usize) -> Vec<String> {
-    let config: EnvConfig = toml::from_str("name = \"footstep3d\"").unwrap();
+    // The physics settings the trace was recorded with, whatever the defaults are.
+    let config: EnvConfig = toml::from_str(
+        "name = \"footstep3d\"\n[footstep3d.physics]\ndt = 0.008\nsolver_iterations = 2\npgs_iterations = 4",
+    )
+    .unwrap();
     let mut env = config.build().unwrap();
     let mut obs = vec![0.0; env.spec().observation.dim()];
     env.reset(Some(7), &mut obs).unwrap();
