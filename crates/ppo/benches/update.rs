@@ -46,12 +46,7 @@ fn minibatch_step(c: &mut Criterion) {
 fn sb3_default_iteration(c: &mut Criterion) {
     let mut group = c.benchmark_group("ppo/sb3_default");
     group.sample_size(10);
-    let config = PpoConfig {
-        n_envs: 8,
-        n_steps: 256,
-        distribution: DistributionKind::Gaussian,
-        ..PpoConfig::default()
-    };
+    let config = ppo::bench::sb3_default();
     group.throughput(Throughput::Elements(
         (config.n_envs * config.n_steps) as u64,
     ));

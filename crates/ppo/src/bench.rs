@@ -22,10 +22,62 @@ pub struct TrainingBench {
     pub rollout: f64,
     /// Seconds in updates.
     pub update: f64,
+    /// Minibatch steps the updates took.
+    pub minibatches: u64,
     /// Steps and seconds when the training episodes first reached the target success rate.
     pub learned: Option<(u64, f64)>,
     /// The final deterministic policy on the scenario set (100 s limit).
     pub evaluation: Summary,
+}
+
+/// stable-baselines3's default PPO, the workload issue 19 timed stable-baselines3 2.9.2 on
+/// (2 077 steps/s on the 2-core machine): 8 environments × 256 steps, minibatches of 64,
+/// 10 epochs, 2×64 tanh, a Gaussian head, learning rate 3e-4, every other field SB3's default.
+pub fn sb3_default() -> PpoConfig {
+    PpoConfig {
+        n_envs: 8,
+        n_steps: 256,
+        distribution: crate::DistributionKind::Gaussian,
+        ..PpoConfig::default()
+    }
+}
+
+/// Steps of the stable-baselines3-default workload: 25 iterations of [`sb3_default`].
+pub const SB3_DEFAULT_STEPS: u64 = 51_200;
+
+impl TrainingBench {
+    /// The header of [`TrainingBench::markdown_row`]'s table, whose time-to-success column
+    /// names the `target` success rate.
+    pub fn markdown_header(target: f64) -> String {
+        format!(
+            "| workload | backend | steps | wall s | steps/s | rollout s | update s (share) | \
+             update ms per minibatch | steps to {target} training success | s to it | \
+             eval success | eval time [s] |\n{}|",
+            "|---".repeat(12)
+        )
+    }
+
+    /// This run as a markdown table row after the cells in `label` (workload and backend).
+    pub fn markdown_row(&self, label: &str) -> String {
+        let (to_steps, to_secs) = self.learned.map_or(("never".into(), "–".into()), |(s, t)| {
+            (s.to_string(), format!("{t:.1}"))
+        });
+        let e = &self.evaluation;
+        format!(
+            "| {label} | {} | {:.1} | {:.0} | {:.1} | {:.1} ({:.0} %) | {:.2} | {to_steps} | \
+             {to_secs} | {:.3} | {:.2} ± {:.2} |",
+            self.steps,
+            self.wall,
+            self.steps as f64 / self.wall,
+            self.rollout,
+            self.update,
+            100.0 * self.update / self.wall,
+            1e3 * self.update / self.minibatches.max(1) as f64,
+            e.success_rate(),
+            e.success_time.0,
+            e.success_time.1,
+        )
+    }
 }
 
 /// Adds up where a run's time went.
@@ -33,6 +85,7 @@ pub struct TrainingBench {
 struct Times {
     rollout: f64,
     update: f64,
+    minibatches: u64,
 }
 
 impl<E: Env> Callback<E> for Times {
@@ -44,6 +97,7 @@ impl<E: Env> Callback<E> for Times {
     ) -> Result<Control, LearnError> {
         self.rollout += log.time_rollout;
         self.update += log.time_update;
+        self.minibatches += log.minibatches;
         Ok(Control::Continue)
     }
 }
@@ -80,6 +134,7 @@ pub fn training(
         wall,
         rollout: times.rollout,
         update: times.update,
+        minibatches: times.minibatches,
         learned: learned.reached,
         evaluation: Summary::new(&results),
     })
@@ -104,4 +159,31 @@ pub fn rollout_rate(
     let start = std::time::Instant::now();
     trainer.collect_rollout()?;
     Ok((n_envs * n_steps) as f64 / start.elapsed().as_secs_f64())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn training_rows_fill_every_column_of_the_header() {
+        let cells = |line: &str| line.matches('|').count();
+        let header = TrainingBench::markdown_header(0.99);
+        let bench = TrainingBench {
+            steps: 51_200,
+            wall: 4.0,
+            rollout: 1.0,
+            update: 3.0,
+            minibatches: 8_000,
+            learned: None,
+            evaluation: Summary::new(&[]),
+        };
+        let row = bench.markdown_row("SB3 default | Flex");
+        let mut lines = header.lines();
+        let (names, rule) = (lines.next().unwrap(), lines.next().unwrap());
+        assert_eq!(cells(names), cells(rule));
+        assert_eq!(cells(row.as_str()), cells(names), "{row}");
+        // 3 s of 4 in the update, 3 000 ms over 8 000 minibatches.
+        assert!(row.contains("| 3.0 (75 %) | 0.38 |"), "{row}");
+    }
 }

@@ -70,6 +70,8 @@ pub struct IterationLog {
     pub grad_norm: f64,
     /// Whether the target KL stopped the epochs early.
     pub early_stopped: bool,
+    /// Minibatch steps this update took.
+    pub minibatches: u64,
 }
 
 /// Failure of a training run.
@@ -467,6 +469,7 @@ impl<E: Env> Trainer<E> {
             clip_range: f64::from(clip),
             grad_norm: per(sums[5]),
             early_stopped,
+            minibatches: batches as u64,
             ..Default::default()
         })
     }

@@ -180,9 +180,9 @@ const LEARNED_SUCCESS: f64 = 0.99;
 fn bench_train(args: &TrainArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     writeln!(
         out,
-        "| backend | steps | wall s | steps/s | rollout s | update s | steps to {LEARNED_SUCCESS} training success | s to it | eval success | eval time [s] |"
+        "{}",
+        ppo::bench::TrainingBench::markdown_header(LEARNED_SUCCESS)
     )?;
-    writeln!(out, "|---|---|---|---|---|---|---|---|---|---|")?;
     let choice = ppo::defaults::EnvChoice {
         name: Some(super::EnvName::Footstep2d),
         obstacles: args.task.obstacles,
@@ -193,26 +193,26 @@ fn bench_train(args: &TrainArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         super::scenarios::DEFAULT_SEED,
         args.task.obstacles,
     );
-    for &backend in &args.backends {
-        let (mut config, env) = ppo::defaults::resolve(choice, None).map_err(anyhow::Error::msg)?;
-        config.backend = backend;
-        let r = ppo::bench::training(config, &env, args.steps, args.seed, LEARNED_SUCCESS, &set)?;
-        let (to_steps, to_secs) = r.learned.map_or(("never".into(), "–".into()), |(s, t)| {
-            (s.to_string(), format!("{t:.1}"))
-        });
-        let e = &r.evaluation;
-        writeln!(
-            out,
-            "| {backend:?} | {} | {:.1} | {:.0} | {:.1} | {:.1} | {to_steps} | {to_secs} | {:.3} | {:.2} ± {:.2} |",
-            r.steps,
-            r.wall,
-            r.steps as f64 / r.wall,
-            r.rollout,
-            r.update,
-            e.success_rate(),
-            e.success_time.0,
-            e.success_time.1,
-        )?;
+    let (tuned, env) = ppo::defaults::resolve(choice, None).map_err(anyhow::Error::msg)?;
+    let sb3 = (ppo::bench::sb3_default(), ppo::bench::SB3_DEFAULT_STEPS);
+    for (workload, (mut config, steps)) in [("default", (tuned, args.steps)), ("SB3 default", sb3)]
+    {
+        for &backend in &args.backends {
+            config.backend = backend;
+            let r = ppo::bench::training(
+                config.clone(),
+                &env,
+                steps,
+                args.seed,
+                LEARNED_SUCCESS,
+                &set,
+            )?;
+            writeln!(
+                out,
+                "{}",
+                r.markdown_row(&format!("{workload} | {backend:?}"))
+            )?;
+        }
     }
     Ok(())
 }
