@@ -7,7 +7,7 @@
 //! Actions live in the *distribution space*: u ∈ (0, 1) for Beta, a ∈ ℝ for Gaussian, and are
 //! mapped to the environment's box by [`DistributionKind::to_env`].
 
-use crate::special::{digamma, lgamma};
+use crate::special::{digamma, lgamma, trigamma};
 use burn::tensor::Tensor;
 use burn::tensor::activation::softplus;
 use rand::RngExt;
@@ -91,12 +91,12 @@ impl ActionDistribution {
     pub fn log_prob(&self, actions: Tensor<2>) -> Tensor<1> {
         match self {
             ActionDistribution::Beta { alpha, beta } => {
-                let u = actions.clamp(BETA_EPS, 1.0 - BETA_EPS);
-                let one_minus = u.clone().neg().add_scalar(1.0);
-                let density = alpha.clone().sub_scalar(1.0) * u.log()
-                    + beta.clone().sub_scalar(1.0) * one_minus.log()
-                    - ln_beta(alpha.clone(), beta.clone());
-                density.sum_dim(1).squeeze_dim::<1>(1)
+                if alpha.is_tracked() || beta.is_tracked() {
+                    beta_log_prob_fused(alpha, beta, actions)
+                } else {
+                    let (density, _) = beta_log_density(alpha.clone(), beta.clone(), actions);
+                    sum_dims(density)
+                }
             }
             ActionDistribution::Gaussian { mean, log_std } => {
                 let z = (actions - mean.clone()) * log_std.clone().neg().exp();
@@ -107,17 +107,17 @@ impl ActionDistribution {
         }
     }
 
-    /// The same distributions off the autodiff graph: what is computed from them records no
-    /// operations and takes no gradient.
-    pub fn detach(&self) -> Self {
+    /// The same distributions without autodiff: what is computed from them records no
+    /// operations and takes no gradient (`detach` would still record every operation).
+    pub fn without_autodiff(&self) -> Self {
         match self {
             ActionDistribution::Beta { alpha, beta } => ActionDistribution::Beta {
-                alpha: alpha.clone().detach(),
-                beta: beta.clone().detach(),
+                alpha: alpha.clone().without_autodiff(),
+                beta: beta.clone().without_autodiff(),
             },
             ActionDistribution::Gaussian { mean, log_std } => ActionDistribution::Gaussian {
-                mean: mean.clone().detach(),
-                log_std: log_std.clone().detach(),
+                mean: mean.clone().without_autodiff(),
+                log_std: log_std.clone().without_autodiff(),
             },
         }
     }
@@ -126,12 +126,11 @@ impl ActionDistribution {
     pub fn entropy(&self) -> Tensor<1> {
         match self {
             ActionDistribution::Beta { alpha, beta } => {
-                let total = alpha.clone() + beta.clone();
-                let h = ln_beta(alpha.clone(), beta.clone())
-                    - alpha.clone().sub_scalar(1.0) * digamma(alpha.clone())
-                    - beta.clone().sub_scalar(1.0) * digamma(beta.clone())
-                    + total.clone().sub_scalar(2.0) * digamma(total);
-                h.sum_dim(1).squeeze_dim::<1>(1)
+                if alpha.is_tracked() || beta.is_tracked() {
+                    beta_entropy_fused(alpha, beta)
+                } else {
+                    sum_dims(beta_entropy(alpha.clone(), beta.clone()))
+                }
             }
             ActionDistribution::Gaussian { mean, log_std } => {
                 let batch = mean.dims()[0];
@@ -185,6 +184,82 @@ impl ActionDistribution {
 }
 
 const HALF_LN_TWO_PI: f64 = 0.918_938_533_204_672_8;
+
+/// Sums `[batch, act_dim]` over the action dimensions.
+fn sum_dims(t: Tensor<2>) -> Tensor<1> {
+    t.sum_dim(1).squeeze_dim::<1>(1)
+}
+
+/// The Beta log-density per dimension of distribution-space `actions` (clamped to [ε, 1 − ε]),
+/// composed of tensor operations (autodiff differentiates it through ln Γ's series), with
+/// (ln u, ln(1 − u)).
+fn beta_log_density(
+    alpha: Tensor<2>,
+    beta: Tensor<2>,
+    actions: Tensor<2>,
+) -> (Tensor<2>, [Tensor<2>; 2]) {
+    let u = actions.clamp(BETA_EPS, 1.0 - BETA_EPS);
+    let ln_one_minus = u.clone().neg().add_scalar(1.0).log();
+    let ln_u = u.log();
+    let density = alpha.clone().sub_scalar(1.0) * ln_u.clone()
+        + beta.clone().sub_scalar(1.0) * ln_one_minus.clone()
+        - ln_beta(alpha, beta);
+    (density, [ln_u, ln_one_minus])
+}
+
+/// The Beta entropy per dimension, ln B(α, β) − (α−1)ψ(α) − (β−1)ψ(β) + (α+β−2)ψ(α+β).
+fn beta_entropy(alpha: Tensor<2>, beta: Tensor<2>) -> Tensor<2> {
+    let total = alpha.clone() + beta.clone();
+    ln_beta(alpha.clone(), beta.clone())
+        - alpha.clone().sub_scalar(1.0) * digamma(alpha)
+        - beta.clone().sub_scalar(1.0) * digamma(beta)
+        + total.clone().sub_scalar(2.0) * digamma(total)
+}
+
+/// `value` (computed off the graph) with the first derivatives `d_alpha`, `d_beta` (off the
+/// graph) with respect to the tracked `alpha`, `beta`: value + Σ (α − α₀)·∂α + (β − β₀)·∂β,
+/// where α − α₀ is exactly zero, so the sum is `value` to the bit and autodiff records five
+/// operations instead of the hundreds of ln Γ's and ψ's series.
+fn with_gradients(
+    value: Tensor<2>,
+    [alpha, beta]: [&Tensor<2>; 2],
+    [alpha0, beta0]: [Tensor<2>; 2],
+    [d_alpha, d_beta]: [Tensor<2>; 2],
+) -> Tensor<1> {
+    let tangent = (alpha.clone() - alpha0) * d_alpha + (beta.clone() - beta0) * d_beta;
+    sum_dims(tangent) + sum_dims(value)
+}
+
+/// The Beta log-probability of tracked parameters as one fused step: the composed density
+/// evaluated off the graph (so its value is the untracked path's to the bit) and its
+/// gradients ∂/∂α = ln u − ψ(α) + ψ(α+β), ∂/∂β = ln(1 − u) − ψ(β) + ψ(α+β).
+fn beta_log_prob_fused(alpha: &Tensor<2>, beta: &Tensor<2>, actions: Tensor<2>) -> Tensor<1> {
+    let (a, b) = (
+        alpha.clone().without_autodiff(),
+        beta.clone().without_autodiff(),
+    );
+    let (density, [ln_u, ln_one_minus]) =
+        beta_log_density(a.clone(), b.clone(), actions.without_autodiff());
+    let psi_total = digamma(a.clone() + b.clone());
+    let d_alpha = ln_u - digamma(a.clone()) + psi_total.clone();
+    let d_beta = ln_one_minus - digamma(b.clone()) + psi_total;
+    with_gradients(density, [alpha, beta], [a, b], [d_alpha, d_beta])
+}
+
+/// The Beta entropy of tracked parameters as one fused step, with its gradients
+/// ∂H/∂α = (α+β−2)ψ′(α+β) − (α−1)ψ′(α) and ∂H/∂β = (α+β−2)ψ′(α+β) − (β−1)ψ′(β).
+fn beta_entropy_fused(alpha: &Tensor<2>, beta: &Tensor<2>) -> Tensor<1> {
+    let (a, b) = (
+        alpha.clone().without_autodiff(),
+        beta.clone().without_autodiff(),
+    );
+    let total = a.clone() + b.clone();
+    let shared = total.clone().sub_scalar(2.0) * trigamma(total);
+    let d_alpha = shared.clone() - a.clone().sub_scalar(1.0) * trigamma(a.clone());
+    let d_beta = shared - b.clone().sub_scalar(1.0) * trigamma(b.clone());
+    let value = beta_entropy(a.clone(), b.clone());
+    with_gradients(value, [alpha, beta], [a, b], [d_alpha, d_beta])
+}
 
 /// ln B(α, β) = ln Γ(α) + ln Γ(β) − ln Γ(α + β).
 fn ln_beta(alpha: Tensor<2>, beta: Tensor<2>) -> Tensor<2> {
@@ -240,6 +315,73 @@ mod tests {
         let beta = t2(BETA_CASES.iter().map(|c| c.1).collect(), 3, 1);
         let u = t2(BETA_CASES.iter().map(|c| c.2).collect(), 3, 1);
         (ActionDistribution::Beta { alpha, beta }, u)
+    }
+
+    /// The fused log-probability and entropy of tracked parameters against the composed
+    /// expressions differentiated by autodiff: the same values to the bit, gradients (with
+    /// respect to the actor's logits, through softplus) within 1e-5, from α = β = 1 to 31 and
+    /// actions at and beyond the ends.
+    #[test]
+    fn fused_beta_log_prob_and_entropy_match_the_composed_expressions_and_their_gradients() {
+        let ad = Device::flex().autodiff();
+        let (rows, act_dim) = (40, 3);
+        let z: Vec<f32> = (0..rows * 2 * act_dim)
+            .map(|i| match i % 17 {
+                0 => -40.0,
+                1 => 40.0,
+                k => ((i * 7919) % 1000) as f32 / 1000.0 * 24.0 - 12.0 + k as f32 * 0.01,
+            })
+            .collect();
+        let u: Vec<f32> = (0..rows * act_dim)
+            .map(|i| match i % 13 {
+                0 => 0.0,
+                1 => 1.0,
+                2 => -0.5,
+                _ => ((i * 104_729) % 997) as f32 / 997.0,
+            })
+            .collect();
+        let weights: Vec<f32> = (0..rows)
+            .map(|i| ((i * 31) % 11) as f32 / 5.0 - 1.0)
+            .collect();
+        type Head = fn(&Tensor<2>, &Tensor<2>, Tensor<2>) -> Tensor<1>;
+        let fused_lp: Head = |a, b, u| beta_log_prob_fused(a, b, u);
+        let composed_lp: Head = |a, b, u| sum_dims(beta_log_density(a.clone(), b.clone(), u).0);
+        let fused_h: Head = |a, b, _| beta_entropy_fused(a, b);
+        let composed_h: Head = |a, b, _| sum_dims(beta_entropy(a.clone(), b.clone()));
+        let run = |head: Head| {
+            let logits =
+                Tensor::<2>::from_data(TensorData::new(z.clone(), [rows, 2 * act_dim]), &ad)
+                    .require_grad();
+            let ActionDistribution::Beta { alpha, beta } =
+                ActionDistribution::beta_from_logits(logits.clone())
+            else {
+                unreachable!()
+            };
+            assert!(alpha.is_tracked());
+            let actions = Tensor::<2>::from_data(TensorData::new(u.clone(), [rows, act_dim]), &ad);
+            let value = head(&alpha, &beta, actions);
+            let w = Tensor::<1>::from_data(TensorData::new(weights.clone(), [rows]), &ad);
+            let grads = (value.clone() * w).sum().backward();
+            (to_vec(&value), to_vec(&logits.grad(&grads).unwrap()))
+        };
+        for (what, fused, composed) in [
+            ("log-probability", fused_lp, composed_lp),
+            ("entropy", fused_h, composed_h),
+        ] {
+            let (value, grad) = run(fused);
+            let (want_value, want_grad) = run(composed);
+            assert_eq!(value, want_value, "{what}");
+            let worst = grad
+                .iter()
+                .zip(&want_grad)
+                .map(|(g, w)| (g - w).abs() / w.abs().max(1.0))
+                .fold(0.0f32, f32::max);
+            assert!(worst < 1e-5, "{what}: gradients differ by {worst}");
+            assert!(
+                want_grad.iter().any(|g| g.abs() > 0.1),
+                "{what}: a real gradient"
+            );
+        }
     }
 
     #[test]

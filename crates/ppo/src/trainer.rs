@@ -388,7 +388,7 @@ impl<E: Env> Trainer<E> {
                 // so the backward pass skips it (for a Beta head, lgamma and digamma made up
                 // more than half of the graph). The loss and its gradients are the same.
                 let entropy_loss = if c.ent_coef == 0.0 {
-                    dist.detach().entropy().mean().neg()
+                    dist.without_autodiff().entropy().mean().neg()
                 } else {
                     dist.entropy().mean().neg()
                 };
