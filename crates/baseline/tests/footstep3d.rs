@@ -18,7 +18,14 @@ fn the_tuned_baseline_reaches_49_of_50_goals_in_footstep3d() {
     let results = run_set(&env, &set.scenarios, 0, &mut controller).unwrap();
     let summary = Summary::new(&results);
     assert_eq!(summary.episodes, 50);
-    assert!(summary.success_rate() >= 0.98, "{}", summary.markdown_row("baseline"));
-    let falls = results.iter().filter(|r| r.outcome == Outcome::Fall).count();
+    assert!(
+        summary.success_rate() >= 0.98,
+        "{}",
+        summary.markdown_row("baseline")
+    );
+    let falls = results
+        .iter()
+        .filter(|r| r.outcome == Outcome::Fall)
+        .count();
     assert!(falls <= 1, "{falls} falls");
 }
