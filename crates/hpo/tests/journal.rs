@@ -400,7 +400,9 @@ fn the_committed_footstep2d_study_replays_and_tpe_continues_it() {
     let path = dir.path().join("study.log");
     let committed =
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../docs/hpo/footstep2d-study.log");
-    std::fs::copy(&committed, &path).unwrap();
+    // Read and written rather than `fs::copy`: once in a full `cargo test` the copy failed.
+    let log = std::fs::read(&committed).unwrap_or_else(|e| panic!("{}: {e}", committed.display()));
+    std::fs::write(&path, log).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let study = Study::builder()
         .name("footstep2d-s3")
         .direction(Direction::Maximize)
