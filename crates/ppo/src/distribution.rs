@@ -218,7 +218,7 @@ fn beta_entropy(alpha: Tensor<2>, beta: Tensor<2>) -> Tensor<2> {
 
 /// `value` (computed off the graph) with the first derivatives `d_alpha`, `d_beta` (off the
 /// graph) with respect to the tracked `alpha`, `beta`: value + Σ (α − α₀)·∂α + (β − β₀)·∂β,
-/// where α − α₀ is exactly zero, so the sum is `value` to the bit and autodiff records five
+/// where α − α₀ is exactly zero, so the sum is `value` to the bit and autodiff records eight
 /// operations instead of the hundreds of ln Γ's and ψ's series.
 fn with_gradients(
     value: Tensor<2>,
