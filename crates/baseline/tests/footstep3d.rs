@@ -12,7 +12,7 @@ use env::{EnvConfig, EnvName, Outcome, ScenarioSet, Summary};
 fn the_tuned_baseline_reaches_49_of_50_goals_in_footstep3d() {
     let env =
         EnvConfig::new(EnvName::Footstep3d, false, false).with_max_steps(EVALUATION_MAX_STEPS);
-    let set = ScenarioSet::generate(50, 2022, false);
+    let set = ScenarioSet::generate(50, ScenarioSet::EVALUATION_SEED, false);
     let mut controller =
         BaselineController::new(BaselineParams::preset(Preset::Tuned), env.walk_params());
     let results = run_set(&env, &set.scenarios, 0, &mut controller).unwrap();

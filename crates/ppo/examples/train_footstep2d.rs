@@ -38,7 +38,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     trainer.save_policy(&run.final_policy(), &env)?;
 
     // The final policy on 100 scenarios of the evaluation set, with the 100 s limit (spec §8).
-    let set = ScenarioSet::generate(100, 2022, false);
+    let set = ScenarioSet::generate(100, ScenarioSet::EVALUATION_SEED, false);
     let (mut policy, _) = Policy::load(&run.final_policy(), &config.backend.device())?;
     let results = run_set(
         &env.with_max_steps(EVALUATION_MAX_STEPS),

@@ -6,7 +6,7 @@ use std::io::Write;
 use std::path::PathBuf;
 
 /// The seed of the default evaluation set.
-pub const DEFAULT_SEED: u64 = 2022;
+pub const DEFAULT_SEED: u64 = env::ScenarioSet::EVALUATION_SEED;
 
 /// Options of `cli scenarios`.
 #[derive(Debug, clap::Args)]

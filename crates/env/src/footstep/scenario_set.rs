@@ -103,6 +103,9 @@ impl ScenarioSet {
             .any(|s| s.ball.is_some() || !s.obstacles.is_empty())
     }
 
+    /// The seed of the default evaluation set (`cli scenarios`' default; the thesis' year).
+    pub const EVALUATION_SEED: u64 = 2022;
+
     /// `n` scenarios from `seed`; scenario `i` is sampled from stream `i` of the seed.
     pub fn generate(n: usize, seed: u64, obstacles: bool) -> Self {
         ScenarioSet {
