@@ -130,7 +130,7 @@ fn footstep2d_reaches_the_thesis_2d_figure() {
 #[test]
 #[ignore = "trains 15 M steps, about 80 minutes on 2 cores; run with --ignored"]
 fn footstep2d_with_obstacles_reaches_the_thesis_figure() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = Path::new(".");
     let dir = tempfile::tempdir().unwrap();
     let mut from = root.join("docs/policies/footstep2d-obstacles-finetuned/final");
     for stage in [

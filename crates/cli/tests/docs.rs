@@ -2,7 +2,7 @@
 
 #[test]
 fn the_usage_page_shows_both_search_spaces_as_the_code_has_them() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/usage.md");
+    let path = "../../docs/usage.md";
     let page = std::fs::read_to_string(path).unwrap();
     for (name, table) in [
         (

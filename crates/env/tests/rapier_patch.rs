@@ -7,10 +7,7 @@
 
 use env::{Env, EnvConfig, speed};
 
-const TRACE_FILE: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/tests/data/footstep3d-trace.txt"
-);
+const TRACE_FILE: &str = "tests/data/footstep3d-trace.txt";
 
 /// One line per step of footstep3d (8 ms steps of two 4 ms substeps, 4 PGS iterations) under `speed::action`'s fixed actions from seed 7 (reset
 /// after each episode): the step, its transition and the observation, every float printed so

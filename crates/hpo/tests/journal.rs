@@ -398,9 +398,10 @@ fn the_committed_footstep2d_study_replays_and_tpe_continues_it() {
 
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("study.log");
-    let committed =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../docs/hpo/footstep2d-study.log");
-    // Read and written rather than `fs::copy`: once in a full `cargo test` the copy failed.
+    // Relative to the package, where cargo runs its tests: an `env!("CARGO_MANIFEST_DIR")`
+    // path names the checkout that built the binary, and a target directory shared by two
+    // clones hands one's binary to the other (the cause of this test's earlier failures).
+    let committed = PathBuf::from("../../docs/hpo/footstep2d-study.log");
     let log = std::fs::read(&committed).unwrap_or_else(|e| panic!("{}: {e}", committed.display()));
     std::fs::write(&path, log).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let study = Study::builder()

@@ -13,7 +13,7 @@ use hpo::{
 use serde_json::Value;
 
 fn reference(file: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/optuna");
+    let dir = PathBuf::from("tests/data/optuna");
     let path = dir.join(file);
     assert!(
         path.exists(),

@@ -451,9 +451,7 @@ fn a_trial_whose_heartbeat_stopped_is_failed_by_the_next_worker_anywhere() {
 }
 
 fn optuna_file(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data/optuna")
-        .join(name)
+    PathBuf::from("tests/data/optuna").join(name)
 }
 
 #[test]

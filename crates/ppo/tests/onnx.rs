@@ -126,8 +126,8 @@ fn onnx_actions_match_the_burn_policy_for_every_head_activation_and_normalisatio
 
 #[test]
 fn onnx_of_the_committed_2d_policy_matches_it() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/policies/footstep2d/final");
-    let (policy, meta) = Policy::load(&dir, &ppo::config::Backend::Flex.device()).unwrap();
+    let dir = Path::new("../../docs/policies/footstep2d/final");
+    let (policy, meta) = Policy::load(dir, &ppo::config::Backend::Flex.device()).unwrap();
     let obs = episode_observations(&policy, &meta.env);
     check_parity(&policy, &meta, &obs, "docs/policies/footstep2d");
 }
