@@ -103,8 +103,9 @@ pub struct ModelConfig {
     /// Which joints move.
     pub variant: ModelVariant,
     /// Mass added on top of the URDF's 6.117 kg, spread over all links in proportion to their
-    /// mass (inertias scale alike). The real robot with cables weighs 7.5 kg (thesis §3.2.1), i.e.
-    /// an extra 1.383 kg; the default is 0 (the URDF as published).
+    /// mass (inertias scale alike); negative takes mass away, down to half the URDF's. The real
+    /// robot with cables weighs 7.5 kg (thesis §3.2.1), i.e. an extra 1.383 kg; the default is 0
+    /// (the URDF as published).
     pub extra_mass_kg: f64,
 }
 
@@ -312,14 +313,16 @@ impl RobotModel {
     /// Builds the model from the shipped URDF. `stand` gives the angles at which welded joints
     /// are frozen ([`ModelVariant::Legs12`]).
     pub fn build(config: &ModelConfig, stand: &[f64; NUM_JOINTS]) -> Result<Self, PhysicsError> {
-        if !config.extra_mass_kg.is_finite() || config.extra_mass_kg < 0.0 {
-            return Err(PhysicsError::InvalidConfig(format!(
-                "model.extra_mass_kg = {}: must be finite and >= 0",
-                config.extra_mass_kg
-            )));
-        }
         let robot = parse_urdf()?;
         let urdf_mass: f64 = robot.links.iter().map(|l| l.inertial.mass.value).sum();
+        if !config.extra_mass_kg.is_finite() || config.extra_mass_kg < -0.5 * urdf_mass {
+            return Err(PhysicsError::InvalidConfig(format!(
+                "model.extra_mass_kg = {}: must be finite and >= {:.3} (half the URDF's \
+                 {urdf_mass:.3} kg taken away)",
+                config.extra_mass_kg,
+                -0.5 * urdf_mass
+            )));
+        }
         let mass_scale = (urdf_mass + config.extra_mass_kg) / urdf_mass;
 
         let link_index: HashMap<&str, usize> = robot
@@ -538,9 +541,15 @@ mod tests {
         assert_eq!((legs.bodies.len(), full.bodies.len()), (13, 21));
         // Torso + arms + head in the 12-joint model: 2.0839 + 2·0.4777 + 0.1482 + 0.3014 kg.
         assert!((legs.bodies[0].mass.mass() - 3.489).abs() < 2e-3);
+        let lighter = ModelConfig {
+            variant: ModelVariant::Legs12,
+            extra_mass_kg: -0.61,
+        };
+        let lighter = RobotModel::build(&lighter, &STAND_POSE).unwrap();
+        assert!((mass(&lighter) - (mass(&legs) - 0.61)).abs() < 1e-3);
         let bad = ModelConfig {
             variant: ModelVariant::Legs12,
-            extra_mass_kg: -1.0,
+            extra_mass_kg: -3.1,
         };
         let err = RobotModel::build(&bad, &STAND_POSE)
             .err()

@@ -18,8 +18,9 @@ pub type Range = [f64; 2];
 pub struct DomainRandomisation {
     /// Ground friction coefficient (default 0.5, the HLVS turf).
     pub friction: Option<Range>,
-    /// Mass added to the robot, spread over its links in proportion to their mass [kg]
-    /// (default 0; the real robot carries about 1.4 kg more than the URDF, thesis §3.2.1).
+    /// Mass added to the robot, spread over its links in proportion to their mass [kg];
+    /// negative takes mass away (default 0; the real robot carries about 1.4 kg more than the
+    /// URDF, thesis §3.2.1; ±10 % of the URDF's 6.117 kg is [-0.61, 0.61]).
     pub extra_mass_kg: Option<Range>,
     /// Factor on the servo gains (default 1): Webots' P and velocity gain, or a PD servo's kp
     /// and kd.
@@ -91,7 +92,7 @@ impl DomainRandomisation {
             (
                 "env.footstep3d.randomisation.extra_mass_kg",
                 self.extra_mass_kg,
-                0.0,
+                -3.0,
                 10.0,
             ),
             (
