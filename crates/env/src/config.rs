@@ -15,7 +15,7 @@
 //! [env.footstep3d]
 //! terminate_on_ball_contact = false
 //! [env.footstep3d.physics]
-//! dt = 0.008
+//! dt = 0.012
 //! ground_friction = 0.5
 //! [env.footstep3d.imu]
 //! observe = false            # fused roll/pitch, gyro and foot contacts appended (thesis §9)

@@ -40,10 +40,12 @@ fn a_push_acts_at_its_phase_for_its_duration() {
         early.abs() < 0.5 * late,
         "early push: {early} m/s, late {late} m/s"
     );
-    // A 0.1 s push is 12–13 physics steps of 8 ms; one starting near the end is cut short.
-    assert_eq!(sideways_velocity_after(0.2, 0.1).1, 13);
+    // A 0.1 s push lasts 0.1 s rounded to whole physics steps (8 of the default 12 ms); one
+    // starting near the end is cut short.
+    let full = (0.1 / WorldConfig::default().dt).round() as u32;
+    assert_eq!(sideways_velocity_after(0.2, 0.1).1, full);
     let (_, cut) = sideways_velocity_after(0.95, 0.1);
-    assert!((1..13).contains(&cut), "{cut}");
+    assert!((1..full).contains(&cut), "{cut}");
 }
 
 #[test]

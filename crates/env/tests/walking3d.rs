@@ -25,7 +25,10 @@ struct Walked {
 
 /// Walks `cycles` double steps of `step` for each foot from standing at the origin.
 fn walk(step: Footstep, cycles: usize) -> Walked {
-    let mut robot = SimRobot::new(WorldConfig::default(), WalkParams::default()).unwrap();
+    let world = WorldConfig::default();
+    // A double step is 0.509 s: 42–43 physics steps of the default 12 ms.
+    let min_ticks = (0.509 / world.dt).floor() as u32;
+    let mut robot = SimRobot::new(world, WalkParams::default()).unwrap();
     robot.reset(&Pose2::IDENTITY, &Scene::default()).unwrap();
     let mut tilt = [0.0f64; 2];
     let mut turned = 0.0;
@@ -34,10 +37,7 @@ fn walk(step: Footstep, cycles: usize) -> Walked {
         let r = robot.double_step(step, step, None).unwrap();
         tilt = [tilt[0].max(r.max_tilt[0]), tilt[1].max(r.max_tilt[1])];
         assert!(!r.fell, "fell in cycle {c}: {r:?}");
-        assert!(
-            r.ticks >= 63,
-            "a double step is 0.509 s = 63–64 ticks of 8 ms: {r:?}"
-        );
+        assert!(r.ticks >= min_ticks, "a double step is 0.509 s: {r:?}");
         let now = robot.pose().theta;
         turned += wrap_angle(now - heading);
         heading = now;

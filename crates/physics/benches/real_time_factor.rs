@@ -1,7 +1,7 @@
 //! Simulated seconds per wall second: one standing world, and 8 worlds on 2 rayon threads.
 //!
 //! `cargo bench -p physics --bench real_time_factor`. Each iteration simulates 0.5 s per world
-//! (63 steps at the default 8 ms); criterion's throughput is in steps, so
+//! (42 steps at the default 12 ms); criterion's throughput is in steps, so
 //! "elem/s" × dt = simulated seconds per wall second. The 8-world case also reports the
 //! real-time factor summed over all worlds.
 

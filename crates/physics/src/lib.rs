@@ -22,7 +22,7 @@
 //! - [`bench`]: real-time factor of one or many worlds on rayon.
 //!
 //! rapier speaks glam (f32); this crate's public API speaks nalgebra (f64) and converts at the
-//! boundary. Defaults (multibody joints, dt 8 ms, 2 solver iterations with 4 internal PGS
+//! boundary. Defaults (multibody joints, dt 12 ms, 2 solver iterations with 4 internal PGS
 //! iterations, 12 moving joints) are the cheapest settings measured to stand still and track
 //! servo steps stably; the measurements are in the crate's `README.md`.
 

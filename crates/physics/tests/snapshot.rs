@@ -151,7 +151,10 @@ fn a_snapshot_of_another_configuration_or_damaged_data_is_refused_with_the_reaso
     let e = other.restore(&snapshot).unwrap_err().to_string();
     assert!(
         e.contains("another configuration")
-            && e.contains("dt: saved 0.008, this world 0.004")
+            && e.contains(&format!(
+                "dt: saved {}, this world 0.004",
+                WorldConfig::default().dt
+            ))
             && e.contains("ground_friction: saved 0.5, this world 0.7")
             && !e.contains("solver_iterations"),
         "{e}"

@@ -160,7 +160,7 @@ fn stands_ten_seconds_without_falling_or_drifting() {
         }
     }
     let end = world.sensors();
-    assert!((end.time - 10.0).abs() < 1e-9);
+    assert!((end.time - steps as f64 * world.config().dt).abs() < 1e-9 && end.time > 9.99);
     assert!(
         max_tilt_change < 0.01,
         "tilt changed by {max_tilt_change} rad"

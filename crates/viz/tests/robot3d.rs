@@ -161,10 +161,13 @@ fn check_torso(
 fn the_gif_has_a_frame_per_interval_and_draws_the_torso_where_it_is() {
     let film = film();
     assert_eq!(film.trace.steps(), 6);
-    // One frame every 5 physics steps of 8 ms, from the reset to the last tick.
-    assert!((film.frame_interval - 0.04).abs() < 1e-12);
+    // One frame every 0.04 s rounded to whole physics steps (3 of the default 12 ms), from
+    // the reset to the last tick.
+    let dt = physics::WorldConfig::default().dt;
+    let every = (0.04 / dt).round();
+    assert!((film.frame_interval - every * dt).abs() < 1e-12);
     let last = film.frames.last().unwrap();
-    assert_eq!(film.frames.len() as u64, last.tick / 5 + 1);
+    assert_eq!(film.frames.len() as u64, last.tick / every as u64 + 1);
     assert!(film.frame_steps.windows(2).all(|w| w[0] <= w[1]));
     assert_eq!(*film.frame_steps.last().unwrap(), 6);
 

@@ -44,7 +44,7 @@ pub struct ViewArgs {
     /// view instead of the top view.
     #[arg(long, value_enum)]
     pub view: Option<View>,
-    /// Simulated seconds between frames (rounded to whole 8 ms physics steps); the GIF plays
+    /// Simulated seconds between frames (rounded to whole physics steps, 12 ms by default); the GIF plays
     /// in real time.
     #[arg(long, default_value_t = 0.04)]
     pub frame_interval: f64,

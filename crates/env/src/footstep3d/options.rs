@@ -40,7 +40,8 @@ impl Footstep3dOptions {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PhysicsOptions {
-    /// Physics time step [s] (default 0.008, the reference Webots world's).
+    /// Physics time step and control period [s] (default 0.012; the reference Webots world's
+    /// is 0.008).
     pub dt: f64,
     /// rapier solver iterations (TGS substeps) per step (default 2).
     pub solver_iterations: usize,
@@ -48,8 +49,9 @@ pub struct PhysicsOptions {
     pub pgs_iterations: usize,
     /// Ground friction coefficient (default 0.5, the turf).
     pub ground_friction: f64,
-    /// Mass added to the robot, spread over its links in proportion to their mass [kg]
-    /// (default 0: the URDF's 6.1 kg; the real robot carries about 1.4 kg more).
+    /// Mass added to the robot, spread over its links in proportion to their mass [kg];
+    /// negative takes mass away (default 0: the URDF's 6.1 kg; the real robot carries about
+    /// 1.4 kg more).
     pub extra_mass_kg: f64,
     /// Factor on the servo gains (default 1).
     pub servo_gain_scale: f64,
@@ -75,7 +77,7 @@ impl PhysicsOptions {
         let reals = [
             ("dt", self.dt, 1e-4, 0.05),
             ("ground_friction", self.ground_friction, 0.0, 10.0),
-            ("extra_mass_kg", self.extra_mass_kg, 0.0, 10.0),
+            ("extra_mass_kg", self.extra_mass_kg, -3.0, 10.0),
             ("servo_gain_scale", self.servo_gain_scale, 0.01, 10.0),
         ];
         for (key, value, low, high) in reals {

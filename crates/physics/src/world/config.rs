@@ -52,10 +52,12 @@ pub struct WorldConfig {
     pub model: ModelConfig,
     /// Joint simulation method.
     pub joint_solver: JointSolver,
-    /// Time step (s). Default 8 ms, the reference Webots world's basic time step; a step costs
-    /// about as much as one of 4 ms (the cost is per solver substep), so this doubles the
-    /// real-time factor. 4 ms (same iterations) slips the feet less under sustained motion
-    /// (3.5 vs 8.7 mm in 10 s of squats) — see the crate README.
+    /// Time step (s), also the walking engine's control period. Default 12 ms (6 ms substeps):
+    /// a step costs about as much as one of 8 ms or 4 ms (the cost is per solver substep), so
+    /// this is 1.5× the real-time factor of the reference Webots world's 8 ms, at the same
+    /// footstep gap and walking drift (`docs/footstep3d.md`). 8 ms or 4 ms (same iterations)
+    /// slip the feet less under sustained motion (5.6 and 3.0 vs 8.1 mm in 10 s of squats) —
+    /// see the crate README.
     pub dt: f64,
     /// rapier solver iterations per step (= TGS substeps of `dt / iterations`). Default 2,
     /// i.e. 4 ms substeps.
@@ -83,7 +85,7 @@ impl Default for WorldConfig {
         Self {
             model: ModelConfig::default(),
             joint_solver: JointSolver::Multibody,
-            dt: 0.008,
+            dt: 0.012,
             solver_iterations: 2,
             pgs_iterations: 4,
             servo: ServoConfig::default(),
