@@ -51,6 +51,27 @@ pub struct SamplerBench {
     pub ms_per_trial: f64,
 }
 
+impl SamplerBench {
+    /// The result as a one-row markdown table (its header included) and the best value of
+    /// each seed.
+    pub fn markdown(&self) -> String {
+        let best: Vec<String> = self.best.iter().map(|b| format!("{b:.4}")).collect();
+        format!(
+            "| function | sampler | trials | seeds | median best | median regret | ms per trial |\n\
+             |---|---|---|---|---|---|---|\n\
+             | {} | {} | {} | {} | {:.5} | {:.5} | {:.3} |\n\nbest per seed: {}\n",
+            self.function,
+            self.sampler.name(),
+            self.trials,
+            self.best.len(),
+            self.median_best,
+            self.median_regret,
+            self.ms_per_trial,
+            best.join(", ")
+        )
+    }
+}
+
 /// The median of `values` (NaN for none).
 fn median(mut values: Vec<f64>) -> f64 {
     values.sort_by(f64::total_cmp);

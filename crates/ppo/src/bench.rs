@@ -161,6 +161,69 @@ pub fn rollout_rate(
     Ok((n_envs * n_steps) as f64 / start.elapsed().as_secs_f64())
 }
 
+/// Steps per second of footstep3d three ways ([`footstep3d_speed`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Footstep3dSpeed {
+    /// Environments of the `VecEnv` and the rollout.
+    pub envs: usize,
+    /// Their threads.
+    pub threads: usize,
+    /// One environment on one thread.
+    pub single: f64,
+    /// A `VecEnv` of `envs` on `threads` threads.
+    pub vectorised: f64,
+    /// A PPO training rollout of that `VecEnv`, the policy sampling every action.
+    pub rollout: f64,
+}
+
+impl Footstep3dSpeed {
+    /// The three rates as a markdown table, with simulated seconds per wall second.
+    pub fn markdown(&self) -> String {
+        let mut table = "| footstep3d | envs | threads | env steps/s | simulated s per wall s |\n\
+                         |---|---|---|---|---|\n"
+            .to_string();
+        for (label, envs, threads, rate) in [
+            ("Env", 1, 1, self.single),
+            ("VecEnv", self.envs, self.threads, self.vectorised),
+            (
+                "PPO rollout (policy sampling)",
+                self.envs,
+                self.threads,
+                self.rollout,
+            ),
+        ] {
+            let simulated = rate * env::footstep::task::DOUBLE_STEP_PERIOD;
+            table += &format!("| {label} | {envs} | {threads} | {rate:.0} | {simulated:.1} |\n");
+        }
+        table
+    }
+}
+
+/// Measures footstep3d built from `config` ([`env::speed`] and [`rollout_rate`]), each over
+/// about `steps` environment steps.
+pub fn footstep3d_speed(
+    config: &EnvConfig,
+    envs: usize,
+    threads: usize,
+    steps: usize,
+) -> Result<Footstep3dSpeed, crate::TrainError> {
+    // The VecEnv measurement checks the counts first.
+    let vectorised = env::speed::vectorised(config, envs, threads, steps)?;
+    let single = env::speed::single(config, steps)?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| env::EnvError::Config(format!("thread pool: {e}")))?;
+    let rollout = pool.install(|| rollout_rate(config, envs, steps.div_ceil(envs), 0))?;
+    Ok(Footstep3dSpeed {
+        envs,
+        threads,
+        single,
+        vectorised,
+        rollout,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -55,17 +55,33 @@ pub struct EnvChoice {
 /// file's `[env]` table, the hyperparameters from the environment's tuned defaults with the
 /// file's keys replacing theirs. Errors name the file and the key.
 pub fn resolve(choice: EnvChoice, user: Option<&Path>) -> Result<(PpoConfig, EnvConfig), String> {
-    let in_file = |what: &str| match user {
-        Some(path) => format!("{}: {what}", path.display()),
-        None => what.to_string(),
-    };
-    let mut user_table = match user {
+    match user {
         Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-            toml::from_str::<toml::Table>(&text).map_err(|e| in_file(e.to_string().trim_end()))?
+            let origin = path.display().to_string();
+            resolve_table(choice, read_table(path)?, &origin)
         }
-        None => toml::Table::new(),
+        None => resolve_table(choice, toml::Table::new(), ""),
+    }
+}
+
+/// A training file's TOML table; errors name the file.
+pub fn read_table(path: &Path) -> Result<toml::Table, String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    toml::from_str::<toml::Table>(&text)
+        .map_err(|e| format!("{}: {}", path.display(), e.to_string().trim_end()))
+}
+
+/// [`resolve`] of a training file already read; errors start with `origin` (the file, or
+/// the file and its stage) unless it is empty.
+pub fn resolve_table(
+    choice: EnvChoice,
+    mut user_table: toml::Table,
+    origin: &str,
+) -> Result<(PpoConfig, EnvConfig), String> {
+    let in_file = |what: &str| match origin {
+        "" => what.to_string(),
+        origin => format!("{origin}: {what}"),
     };
     let mut env: EnvConfig = match user_table.remove("env") {
         Some(table) => table

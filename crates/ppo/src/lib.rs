@@ -39,6 +39,7 @@ pub mod learn;
 pub mod normalize;
 pub mod onnx;
 pub mod policy;
+pub mod recipe;
 pub mod run_dir;
 pub mod saved;
 pub mod search;

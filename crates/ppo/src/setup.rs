@@ -28,6 +28,18 @@ pub struct NewRun<'a> {
     pub init_from: Option<&'a Path>,
 }
 
+impl NewRun<'_> {
+    /// Whether anything but the environment, the seed and the directory is asked for: a
+    /// training file, a starting policy, the steps or the environments (what a resumed run
+    /// keeps as it was).
+    pub fn overrides(&self) -> bool {
+        self.config_file.is_some()
+            || self.init_from.is_some()
+            || self.steps.is_some()
+            || self.envs.is_some()
+    }
+}
+
 /// Why a run could not be set up.
 #[derive(Debug, thiserror::Error)]
 pub enum SetupError {
@@ -71,11 +83,35 @@ pub struct Started {
     pub replaced_network: Option<String>,
 }
 
+impl Started {
+    /// A note for the user if the starting policy's network replaced the configuration's.
+    pub fn replaced_network_note(&self) -> Option<String> {
+        let c = self.trainer.config();
+        self.replaced_network.as_ref().map(|replaced| {
+            format!(
+                "note: the starting policy keeps its net_arch {:?}, activation_fn {} and distribution {} (not {replaced})",
+                c.net_arch,
+                c.activation_fn.name(),
+                c.distribution.name()
+            )
+        })
+    }
+}
+
 /// A new run: the configuration resolved, validated and recorded in `config.toml`, the
 /// trainer fresh or from `init_from` (whose architecture it keeps).
 pub fn start(run: &NewRun) -> Result<Started, SetupError> {
-    let (mut config, env) =
-        defaults::resolve(run.env, run.config_file).map_err(SetupError::Config)?;
+    let (config, env) = defaults::resolve(run.env, run.config_file).map_err(SetupError::Config)?;
+    start_resolved(config, env, run)
+}
+
+/// [`start`] with the configuration and environment already resolved (a stage of a
+/// [`crate::recipe::Recipe`]); `run.env` and `run.config_file` are not read.
+pub fn start_resolved(
+    mut config: crate::PpoConfig,
+    env: EnvConfig,
+    run: &NewRun,
+) -> Result<Started, SetupError> {
     let dir = match run.out {
         Some(dir) => RunDir::new(dir),
         None => RunDir::first_free(&env.slug()),

@@ -74,6 +74,20 @@ pub struct IterationLog {
     pub minibatches: u64,
 }
 
+impl IterationLog {
+    /// The last training episodes (up to 100) in words.
+    pub fn episodes_summary(&self) -> String {
+        if self.ep_rew_mean.is_finite() {
+            format!(
+                "last 100 episodes: return {:.2}, success {:.3}",
+                self.ep_rew_mean, self.success_rate
+            )
+        } else {
+            "no training episode finished".to_string()
+        }
+    }
+}
+
 /// Failure of a training run.
 #[derive(Debug, thiserror::Error)]
 pub enum TrainError {

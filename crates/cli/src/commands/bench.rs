@@ -56,25 +56,7 @@ fn bench_tpe(args: &TpeArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         writeln!(out, "{}", serde_json::to_string(&r)?)?;
         return Ok(());
     }
-    let best: Vec<String> = r.best.iter().map(|b| format!("{b:.4}")).collect();
-    writeln!(
-        out,
-        "| function | sampler | trials | seeds | median best | median regret | ms per trial |"
-    )?;
-    writeln!(out, "|---|---|---|---|---|---|---|")?;
-    writeln!(
-        out,
-        "| {} | {} | {} | {} | {:.5} | {:.5} | {:.3} |\n\nbest per seed: {}",
-        r.function,
-        r.sampler.name(),
-        r.trials,
-        args.seeds,
-        r.median_best,
-        r.median_regret,
-        r.ms_per_trial,
-        best.join(", ")
-    )?;
-    Ok(())
+    Ok(write!(out, "{}", r.markdown())?)
 }
 
 /// Options of `cli bench footstep3d`.
@@ -220,32 +202,8 @@ fn bench_train(args: &TrainArgs, out: &mut dyn Write) -> anyhow::Result<()> {
 fn bench_footstep3d(args: &Footstep3dArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
     let config = super::eval::options_file(super::EnvName::Footstep3d, args.config.as_deref())?;
-    // The VecEnv measurement checks the counts first.
-    let many = env::speed::vectorised(&config, args.envs, threads, args.steps)?;
-    let one = env::speed::single(&config, args.steps)?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()?;
-    let rollout = pool.install(|| {
-        ppo::bench::rollout_rate(&config, args.envs, args.steps.div_ceil(args.envs), 0)
-    })?;
-    writeln!(
-        out,
-        "| footstep3d | envs | threads | env steps/s | simulated s per wall s |"
-    )?;
-    writeln!(out, "|---|---|---|---|---|")?;
-    for (label, envs, threads, rate) in [
-        ("Env", 1, 1, one),
-        ("VecEnv", args.envs, threads, many),
-        ("PPO rollout (policy sampling)", args.envs, threads, rollout),
-    ] {
-        writeln!(
-            out,
-            "| {label} | {envs} | {threads} | {rate:.0} | {:.1} |",
-            rate * env::footstep::task::DOUBLE_STEP_PERIOD
-        )?;
-    }
-    Ok(())
+    let speed = ppo::bench::footstep3d_speed(&config, args.envs, threads, args.steps)?;
+    Ok(write!(out, "{}", speed.markdown())?)
 }
 
 fn bench_gap(args: &GapArgs, out: &mut dyn Write) -> anyhow::Result<()> {

@@ -6,12 +6,10 @@ use super::EnvName;
 use anyhow::{Context, bail};
 use hpo::{Study, TrialState};
 use indicatif::{ProgressBar, ProgressStyle};
-use ppo::StopFlag;
 use ppo::defaults::{self, EnvChoice};
 use ppo::search::Search;
 use std::io::Write;
 use std::path::PathBuf;
-use std::sync::atomic::Ordering;
 
 /// Options of `cli hpo`.
 #[derive(Debug, clap::Args)]
@@ -145,12 +143,7 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
     let addr = storage_address(args)?;
     let storage = hpo::storage::open(addr.as_deref()).context("--storage")?;
     let study = search.study(&args.study_name, storage)?;
-    let flag = StopFlag::default();
-    {
-        let flag = flag.0.clone();
-        // One handler per process (tests run commands in-process more than once).
-        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
-    }
+    let flag = super::stop_flag();
     let objective = |t: &mut hpo::Trial| {
         let result = search.trial(t, &flag);
         if flag.raised() {

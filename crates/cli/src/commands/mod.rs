@@ -13,6 +13,21 @@ pub mod tune_baseline;
 pub mod walk;
 
 pub use env::EnvName;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, OnceLock};
+
+/// The process's Ctrl-C flag, for `cli train` and `cli hpo`: one handler for the process's
+/// lifetime (a second cannot be installed; tests and recipes run several in one process).
+pub fn stop_flag() -> ppo::StopFlag {
+    static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
+    let flag = FLAG.get_or_init(|| {
+        let flag = Arc::new(AtomicBool::new(false));
+        let set = flag.clone();
+        let _ = ctrlc::set_handler(move || set.store(true, Ordering::SeqCst));
+        flag
+    });
+    ppo::StopFlag(flag.clone())
+}
 
 /// The footstep task's options, shared by every command that builds a footstep environment.
 #[derive(Clone, Copy, Debug, clap::Args)]

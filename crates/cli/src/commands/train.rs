@@ -4,6 +4,7 @@
 //! A run directory (`ppo::RunDir`) holds `config.toml` (the resolved hyperparameters and
 //! `[env]`), `progress.csv`, `evaluations.csv`, `checkpoint/`, `best/`, `final/` and
 //! `learning-curve.png` (return and success rate over steps, redrawn when training stops).
+//! A staged recipe's run directory (`ppo::recipe`) holds one such directory per stage.
 
 use super::EnvName;
 use anyhow::{Context, anyhow, bail};
@@ -12,16 +13,16 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use ppo::checkpoint::saved_run;
 use ppo::defaults::EnvChoice;
 use ppo::learn::{Callback, Control, LearnError, Stop};
+use ppo::recipe::StagedRun;
 use ppo::setup::{self, NewRun};
 use ppo::tensorboard::TensorBoardLog;
 use ppo::{
     CheckpointCallback, EvalCallback, EvalSchedule, Evaluator, IterationLog, ProgressLog, RunDir,
-    StopFlag, Trainer,
+    Trainer,
 };
 use std::io::Write;
+use std::path::Path;
 use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 use viz::learning::{RunCurves, draw_learning_curves};
 
@@ -47,6 +48,10 @@ pub struct Args {
     /// keep the environment's tuned defaults (`crates/ppo/configs/`). An `[env]` table sets
     /// the environment and every option it has (name, obstacles, noise, max_steps, and
     /// `[env.footstep3d]` ball contact, `physics` and `randomisation`; see `docs/usage.md`).
+    /// A file of `[[stage]]` tables is a staged recipe: each stage a training file of its own,
+    /// started from the previous stage's policy. `--env footstep3d` without --config and
+    /// --init-from runs the embedded 3D recipe (`crates/ppo/configs/footstep3d-recipe.toml`:
+    /// 2D pre-training, 3D fine-tune, domain randomisation; a few hours on 2 cores).
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Total environment steps (overrides the configuration's n_timesteps).
@@ -83,22 +88,62 @@ pub struct Args {
     pub tensorboard: bool,
 }
 
-/// Trains: sets the run up (or resumes it), runs `ppo::learn` with its callbacks, and saves
-/// the final policy.
+/// Trains: sets the run (or each stage of a recipe) up or resumes it, runs `ppo::learn` with
+/// its callbacks, and saves the final policy.
 pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
-    let (mut trainer, env, run) = if args.resume {
+    if args.resume && new_run(args).overrides() {
+        bail!(
+            "--resume continues a run as it was configured: leave out --config, --init-from, --steps and --envs"
+        );
+    }
+    if let Some(staged) = staged_run(args)? {
+        return run_stages(&staged, args, out);
+    }
+    let (trainer, env, run) = if args.resume {
         resume(args)?
     } else {
         start(args)?
     };
-    let total = trainer.config().n_timesteps;
-    let flag = StopFlag(Arc::new(AtomicBool::new(false)));
-    {
-        let flag = flag.0.clone();
-        // A second handler cannot be installed in the same process (tests train twice); the
-        // first one keeps working for the process's lifetime.
-        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    train(trainer, env, &run, &run.root, args, out).map(|_| ())
+}
+
+/// The staged run the arguments ask for: --resume of a recipe's run directory, or a new run
+/// of a recipe (`ppo::recipe::StagedRun::for_new_run`).
+fn staged_run(args: &Args) -> anyhow::Result<Option<StagedRun>> {
+    Ok(match (&args.out, args.resume) {
+        (Some(root), true) => StagedRun::open(root)?,
+        _ => StagedRun::for_new_run(&new_run(args))?,
+    })
+}
+
+/// Trains the stages of a recipe that have not finished, each in its own run directory.
+fn run_stages(staged: &StagedRun, args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
+    let root = &staged.dir.root;
+    let policy = staged.run(args.seed, |stage| {
+        stage.note.iter().for_each(|note| eprintln!("{note}"));
+        writeln!(out, "{}", staged.banner(&stage))?;
+        train(stage.trainer, stage.env, &stage.dir, root, args, out)
+    })?;
+    if let Some(policy) = policy {
+        let steps = staged.recipe.total_timesteps();
+        let policy = policy.display();
+        writeln!(out, "recipe finished: {steps} steps; policy in {policy}")?;
     }
+    Ok(())
+}
+
+/// Trains one run to its end or until stopped; says how to continue (`--resume` of
+/// `resume_root`) if stopped. Returns whether the run finished.
+fn train(
+    mut trainer: Trainer<AnyEnv>,
+    env: EnvConfig,
+    run: &RunDir,
+    resume_root: &Path,
+    args: &Args,
+    out: &mut dyn Write,
+) -> anyhow::Result<bool> {
+    let total = trainer.config().n_timesteps;
+    let flag = super::stop_flag();
     let mut bar = Bar::new(total, trainer.num_timesteps(), args.quiet);
     let learned = {
         let mut progress = ProgressLog::open(&run.progress())?;
@@ -143,15 +188,15 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
         ))
     })?;
     bar.0.finish_and_clear();
-    draw_curve(&run);
+    draw_curve(run);
     if learned.stop == Stop::Requested {
         writeln!(
             out,
             "interrupted at {} steps; checkpoint saved. Continue with: cli train --out {} --resume",
             trainer.num_timesteps(),
-            run.root.display()
+            resume_root.display()
         )?;
-        return Ok(());
+        return Ok(false);
     }
     trainer.save_policy(&run.final_policy(), &env)?;
     writeln!(
@@ -160,15 +205,24 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
         trainer.num_timesteps(),
         trainer.elapsed(),
         learned.last.fps,
-        episodes_line(&learned.last),
+        learned.last.episodes_summary(),
         run.final_policy().display()
     )?;
-    Ok(())
+    Ok(true)
 }
 
 /// A new run: the configuration resolved and recorded, the trainer fresh or from --init-from.
 fn start(args: &Args) -> anyhow::Result<(Trainer<AnyEnv>, EnvConfig, RunDir)> {
-    let started = setup::start(&NewRun {
+    let started = setup::start(&new_run(args))?;
+    if let Some(note) = started.replaced_network_note() {
+        eprintln!("{note}");
+    }
+    Ok((started.trainer, started.env, started.dir))
+}
+
+/// The new run the arguments describe.
+fn new_run(args: &Args) -> NewRun<'_> {
+    NewRun {
         env: EnvChoice {
             name: args.env,
             obstacles: args.task.obstacles,
@@ -180,17 +234,7 @@ fn start(args: &Args) -> anyhow::Result<(Trainer<AnyEnv>, EnvConfig, RunDir)> {
         seed: args.seed,
         out: args.out.as_deref(),
         init_from: args.init_from.as_deref(),
-    })?;
-    if let Some(replaced) = started.replaced_network {
-        let c = started.trainer.config();
-        eprintln!(
-            "note: --init-from keeps the policy's net_arch {:?}, activation_fn {} and distribution {} (not {replaced})",
-            c.net_arch,
-            c.activation_fn.name(),
-            c.distribution.name()
-        );
     }
-    Ok((started.trainer, started.env, started.dir))
 }
 
 /// A resumed run: the environment and hyperparameters from its checkpoint, the logs cut back
@@ -201,15 +245,6 @@ fn resume(args: &Args) -> anyhow::Result<(Trainer<AnyEnv>, EnvConfig, RunDir)> {
             .as_ref()
             .expect("clap requires --out with --resume"),
     );
-    if args.config.is_some()
-        || args.init_from.is_some()
-        || args.steps.is_some()
-        || args.envs.is_some()
-    {
-        bail!(
-            "--resume continues a run as it was configured: leave out --config, --init-from, --steps and --envs"
-        );
-    }
     let no_checkpoint = || format!("{} has no checkpoint to resume", run.root.display());
     let (_, saved) = saved_run(&run.checkpoint()).with_context(no_checkpoint)?;
     let differs = args.env.is_some_and(|e| e != saved.name)
@@ -233,18 +268,6 @@ fn draw_curve(run: &RunDir) {
         .and_then(|c| draw_learning_curves(&[c], &curve))
     {
         eprintln!("note: no learning curve drawn: {e}");
-    }
-}
-
-/// The last training episodes in words.
-fn episodes_line(last: &IterationLog) -> String {
-    if last.ep_rew_mean.is_finite() {
-        format!(
-            "last 100 episodes: return {:.2}, success {:.3}",
-            last.ep_rew_mean, last.success_rate
-        )
-    } else {
-        "no training episode finished".to_string()
     }
 }
 

@@ -1,0 +1,104 @@
+//! A staged recipe end to end: two stages in one run directory, each a run of its own in its
+//! own environment, the second starting from the first's best policy; the recipe's policy at
+//! the run's root; a resume of the finished recipe trains nothing.
+
+mod common;
+
+use common::{p, run_cli};
+
+const RECIPE: &str = r#"
+[[stage]]
+name = "first"
+n_timesteps = 256
+n_envs = 4
+n_steps = 64
+batch_size = 128
+n_epochs = 2
+[stage.env]
+name = "footstep2d"
+
+[[stage]]
+name = "noisy"
+start = "best"
+# So small a step that no weight moves: the second stage's policy is the one it started from.
+learning_rate = 1e-15
+n_timesteps = 128
+n_envs = 2
+n_steps = 64
+batch_size = 64
+n_epochs = 1
+[stage.env]
+name = "footstep2d"
+noise = true
+"#;
+
+#[test]
+fn a_recipe_trains_its_stages_in_order_each_from_the_previous_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let (recipe, run) = (dir.path().join("recipe.toml"), dir.path().join("run"));
+    std::fs::write(&recipe, RECIPE).unwrap();
+    let train = |extra: &[&str]| {
+        let mut args = vec!["train", "--out", p(&run), "--eval-freq", "128"];
+        args.extend(["--eval-episodes", "2", "--quiet"]);
+        args.extend(extra);
+        run_cli(&args)
+    };
+    let out = train(&["--config", p(&recipe)]).unwrap();
+    assert!(
+        out.contains("stage 1/2 (first): footstep2d")
+            && out.contains("stage 2/2 (noisy): footstep2d with noise")
+            && out.contains("recipe finished: 384 steps"),
+        "{out}"
+    );
+    let (first, second) = (run.join("stage-1-first"), run.join("stage-2-noisy"));
+    let config = |d: &std::path::Path| std::fs::read_to_string(d.join("config.toml")).unwrap();
+    assert!(config(&first).contains("n_envs = 4") && config(&second).contains("n_envs = 2"));
+    assert!(config(&second).contains("noise = true") && !config(&first).contains("noise = true"));
+    // The recorded recipe holds both stages, resolved.
+    let recorded = config(&run);
+    assert!(recorded.matches("[[stage]]").count() == 2 && recorded.contains("start = \"best\""));
+    // The policies' actions on a few observations tell them apart.
+    let device = ppo::config::Backend::Flex.device();
+    let acts = |d: std::path::PathBuf| {
+        let (policy, _) = ppo::saved::Policy::load(&d, &device).unwrap();
+        let dim = policy.spec().obs_dim;
+        let obs: Vec<f32> = (0..4 * dim)
+            .map(|i| ((i * 7) % 11) as f32 / 11.0 - 0.5)
+            .collect();
+        policy.actions(&obs)
+    };
+    let started_from = acts(second.join("final"));
+    assert!(
+        started_from == acts(first.join("best")),
+        "stage 2 starts from stage 1's best policy"
+    );
+    assert!(
+        acts(run.join("final")) == started_from,
+        "the recipe's policy is the last stage's"
+    );
+
+    // Finished: a resume trains nothing; the recipe's options cannot be changed on resume.
+    let again = train(&["--resume"]).unwrap();
+    assert!(again.starts_with("recipe finished"), "{again}");
+    let e = train(&["--resume", "--steps", "10"])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("leave out --config, --init-from, --steps"),
+        "{e}"
+    );
+    let e = run_cli(&[
+        "train",
+        "--config",
+        p(&recipe),
+        "--steps",
+        "10",
+        "--out",
+        p(&dir.path().join("x")),
+    ]);
+    assert!(
+        e.unwrap_err()
+            .to_string()
+            .contains("stages set their own n_timesteps")
+    );
+}
