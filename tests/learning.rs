@@ -10,7 +10,7 @@
 use clap::Parser;
 use env::evaluation::{Summary, run_scenarios, run_seeded};
 use env::footstep::task::EVALUATION_MAX_STEPS;
-use env::{Footstep2d, Footstep2dConfig, Pendulum, ScenarioSet};
+use env::{EnvConfig, EnvName, Footstep2d, Footstep2dConfig, Pendulum, ScenarioSet};
 use ppo::saved::Policy;
 use std::path::Path;
 use std::time::Instant;
@@ -161,4 +161,55 @@ fn footstep2d_with_obstacles_reaches_the_thesis_figure() {
     let summary = footstep_summary(&from, true);
     // Thesis Table 6.2, 2D policy with obstacles: success 0.968.
     assert!(summary.success_rate() >= 0.968, "{summary:?}");
+}
+
+/// Issue 17: the one-command 3D recipe (`cli train --env footstep3d`, the embedded
+/// `crates/ppo/configs/footstep3d-recipe.toml`: 2D pre-training, 3D fine-tune, domain
+/// randomisation) beats the thesis' Webots policy on the default 500 scenarios in footstep3d:
+/// success ≥ 0.98 with falls ≤ 0.02 in ≤ 0.55× the tuned baseline's time, ≥ 0.97 / ≤ 0.03 with
+/// localization noise, ≥ 0.95 under the recipe's own randomisation.
+#[test]
+#[ignore = "trains the 3.26 M-step 3D recipe, about 3 hours on 2 cores; run with --ignored"]
+fn footstep3d_recipe_beats_the_thesis_3d_policy() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    train(&["--env", "footstep3d", "--eval-freq", "50000"], &run);
+    let recipe = ppo::recipe::Recipe::from_table(
+        ppo::defaults::read_table(&run.join("config.toml")).unwrap(),
+        ppo::defaults::EnvChoice::default(),
+        "config.toml",
+    )
+    .unwrap();
+    let randomised = recipe.stages.last().unwrap().env;
+    let set = ScenarioSet::generate(500, cli::commands::scenarios::DEFAULT_SEED, false);
+    // The tuned baseline in footstep3d at the default physics: 11.47 s (docs/footstep3d.md).
+    let baseline_time = 11.47;
+    for (label, env, success, falls) in [
+        (
+            "footstep3d",
+            EnvConfig::new(EnvName::Footstep3d, false, false),
+            0.98,
+            0.02,
+        ),
+        (
+            "with noise",
+            EnvConfig::new(EnvName::Footstep3d, false, true),
+            0.97,
+            0.03,
+        ),
+        ("randomised", randomised, 0.95, 1.0),
+    ] {
+        let env = env.with_max_steps(EVALUATION_MAX_STEPS);
+        let results = env::evaluation::run_set(&env, &set.scenarios, 0, &mut policy(&run)).unwrap();
+        let summary = Summary::new(&results);
+        eprintln!("{label}: {}", summary.markdown_row("recipe"));
+        assert!(summary.success_rate() >= success, "{label}: {summary:?}");
+        assert!(summary.rates[2] <= falls, "{label}: {summary:?}");
+        if label == "footstep3d" {
+            assert!(
+                summary.success_time.0 <= 0.55 * baseline_time,
+                "{summary:?}"
+            );
+        }
+    }
 }

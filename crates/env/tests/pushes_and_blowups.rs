@@ -98,3 +98,38 @@ fn a_blow_up_is_its_own_outcome() {
     let t = env.step(&[0.0; 6], &mut obs).unwrap();
     assert_eq!(t.outcome, Some(Outcome::Fall), "{t:?}");
 }
+
+/// How many of 48 pushes of `impulse` N s (8 directions × 6 phases, 50 ms each, in the second
+/// double step) topple the robot walking on the spot within four double steps.
+fn falls_walking_on_the_spot(impulse: f64) -> usize {
+    (0..48)
+        .filter(|k| {
+            let mut robot = SimRobot::new(WorldConfig::default(), WalkParams::default()).unwrap();
+            robot.reset(&Pose2::IDENTITY, &Scene::default()).unwrap();
+            let still = Footstep::default();
+            robot.double_step(still, still, None).unwrap();
+            let a = (k % 8) as f64 * std::f64::consts::TAU / 8.0;
+            let push = Push {
+                impulse: Vector3::new(impulse * a.cos(), impulse * a.sin(), 0.0),
+                phase: (k / 8) as f64 / 6.0,
+                duration: 0.05,
+            };
+            let mut fell = robot.double_step(still, still, Some(push)).unwrap().fell;
+            for _ in 0..3 {
+                fell = fell || robot.double_step(still, still, None).unwrap().fell;
+            }
+            fell
+        })
+        .count()
+}
+
+/// The pushes of the 3D recipe's randomisation (`crates/ppo/configs/footstep3d-recipe.toml`)
+/// go up to 1.5 N s, the largest the open-loop walk survives: it has no balance feedback, and
+/// a footstep policy acts only between double steps, so a larger push mid-step is the walking
+/// engine's to absorb, not the policy's. Measured 2026-12-22: 0 of 48 fall at 1.5 N s, 3 at
+/// 2, 14 at 2.5, 33 at 3.
+#[test]
+fn the_walk_survives_every_push_up_to_1_5_newton_seconds_but_not_3() {
+    assert_eq!(falls_walking_on_the_spot(1.5), 0);
+    assert!(falls_walking_on_the_spot(3.0) > 24);
+}
