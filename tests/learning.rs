@@ -169,7 +169,7 @@ fn footstep2d_with_obstacles_reaches_the_thesis_figure() {
 /// success ≥ 0.98 with falls ≤ 0.02 in ≤ 0.55× the tuned baseline's time, ≥ 0.97 / ≤ 0.03 with
 /// localization noise, ≥ 0.95 under the recipe's own randomisation.
 #[test]
-#[ignore = "trains the 3.26 M-step 3D recipe, about 3 hours on 2 cores; run with --ignored"]
+#[ignore = "trains the 2.76 M-step 3D recipe, about 2 hours on 2 cores; run with --ignored"]
 fn footstep3d_recipe_beats_the_thesis_3d_policy() {
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run");
