@@ -215,3 +215,42 @@ fn report_rejects_inputs_it_cannot_use() {
     let twice = error(&["--baseline", "--scenarios", p(&set)]);
     assert!(twice.contains("two sets are named set"), "{twice}");
 }
+
+/// `--config` sets the simulated robot of every footstep3d evaluation: its randomisation
+/// changes the episodes and the report says what it ran.
+#[test]
+fn report_runs_footstep3d_with_the_options_of_a_config_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let set = dir.path().join("set.json");
+    run_cli(&["scenarios", "--n", "3", "--out", p(&set)]).unwrap();
+    let randomised = dir.path().join("randomised.toml");
+    std::fs::write(
+        &randomised,
+        "[env.footstep3d.randomisation]\nfriction = [0.2, 0.2]\nservo_gain_scale = [0.6, 0.6]\n",
+    )
+    .unwrap();
+    let report = |name: &str, config: Option<&Path>| {
+        let out = dir.path().join(name);
+        let mut args = vec!["report", "--scenarios", p(&set), "--baseline"];
+        args.extend(["--envs", "footstep3d", "--noise", "off", "--max-steps", "4"]);
+        args.extend(["--paths", "--quiet", "--out", p(&out)]);
+        if let Some(c) = config {
+            args.extend(["--config", p(c)]);
+        }
+        run_cli(&args).unwrap();
+        let text = std::fs::read_to_string(out.join("report.md")).unwrap();
+        (
+            text,
+            std::fs::read_to_string(out.join("episodes.csv")).unwrap(),
+        )
+    };
+    let (plain, plain_episodes) = report("plain", None);
+    let (text, episodes) = report("randomised", Some(&randomised));
+    assert!(!plain.contains("runs with these options"), "{plain}");
+    assert!(
+        text.contains("runs with these options") && text.contains("\"friction\":[0.2,0.2]"),
+        "{text}"
+    );
+    assert!(text.contains("--config"), "the command line names the file");
+    assert_ne!(episodes, plain_episodes, "other physics, other episodes");
+}

@@ -80,6 +80,10 @@ pub struct Args {
     /// --render-failures` does (not part of report.md).
     #[arg(long)]
     pub render_failures: Option<PathBuf>,
+    /// A training file whose `[env.footstep3d]` table sets the simulated robot of every
+    /// footstep3d evaluation (physics, domain randomisation; e.g. a 3D recipe stage's).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
     /// How --render-failures draws footstep3d episodes.
     #[command(flatten)]
     pub view: super::render::ViewArgs,
@@ -124,6 +128,9 @@ impl Args {
         if !paths.is_empty() {
             line += &format!(" {}", paths.join(","));
         }
+        if let Some(config) = &self.config {
+            line += &format!(" --config {}", config.display());
+        }
         line += &format!(" --out {}", self.out.display());
         line
     }
@@ -147,7 +154,7 @@ fn suite(args: &Args) -> anyhow::Result<Suite> {
         approaches.push(baseline::BaselineController::approach(params, label, envs));
     }
     let noise = args.noise.settings().to_vec();
-    let suite =
+    let mut suite =
         Suite::new(sets, approaches, noise, args.seed, args.max_steps).map_err(|e| match e {
             SuiteError::NoApproach => {
                 anyhow!("nothing to report: give --policies, --baseline, or both")
@@ -155,6 +162,8 @@ fn suite(args: &Args) -> anyhow::Result<Suite> {
             SuiteError::NoSteps => anyhow!("--max-steps 0: an episode needs at least one step"),
             e => e.into(),
         })?;
+    let options = super::eval::options_file(EnvName::Footstep3d, args.config.as_deref())?;
+    suite.footstep3d = options.footstep3d.unwrap_or_default();
     for &index in &args.paths {
         suite
             .check_scenario(index)
@@ -241,6 +250,7 @@ fn header(args: &Args, suite: &Suite) -> String {
         f64::from(args.max_steps) * env::footstep::task::DOUBLE_STEP_PERIOD,
         args.seed
     );
+    text += &suite.options_note();
     text += "Approaches:\n\n";
     for a in &suite.approaches {
         text += &format!("- `{}`: {}\n", a.label, a.description);

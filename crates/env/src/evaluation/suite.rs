@@ -10,6 +10,7 @@ use super::{Controller, EpisodeResult, Percept, Summary, run_set};
 use crate::api::EnvError;
 use crate::config::{EnvConfig, EnvName};
 use crate::footstep::ScenarioSet;
+use crate::footstep3d::options::Footstep3dOptions;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -112,6 +113,9 @@ pub struct Suite {
     pub seed: u64,
     /// Episode limit in steps.
     pub max_steps: u32,
+    /// The simulated robot's options in every footstep3d evaluation (physics, randomisation,
+    /// IMU); the defaults unless set.
+    pub footstep3d: Footstep3dOptions,
 }
 
 /// A row of `summary.json`.
@@ -201,7 +205,17 @@ impl Suite {
             noise,
             seed,
             max_steps,
+            footstep3d: Footstep3dOptions::default(),
         })
+    }
+
+    /// A sentence for the report naming the footstep3d options, if they are not the defaults.
+    pub fn options_note(&self) -> String {
+        if self.footstep3d == Footstep3dOptions::default() {
+            return String::new();
+        }
+        let options = serde_json::to_string(&self.footstep3d).expect("options serialise");
+        format!("Every footstep3d episode runs with these options: `{options}`.\n\n")
     }
 
     /// Checks that every set has a scenario `index` (to trace it).
@@ -233,8 +247,12 @@ impl Suite {
 
     /// The environment an approach runs a set in.
     fn env(&self, approach: &Approach, set: &SuiteSet, env: EnvName, noise: bool) -> EnvConfig {
-        EnvConfig::new(env, approach.obstacles.unwrap_or(set.obstacles), noise)
-            .with_max_steps(self.max_steps)
+        let mut config = EnvConfig::new(env, approach.obstacles.unwrap_or(set.obstacles), noise)
+            .with_max_steps(self.max_steps);
+        if env == EnvName::Footstep3d {
+            config.footstep3d = Some(self.footstep3d);
+        }
+        config
     }
 
     /// Every (approach, set, environment, noise) to run, in report order.
