@@ -204,7 +204,10 @@ fn footstep3d_recipe_beats_the_thesis_3d_policy() {
         let summary = Summary::new(&results);
         eprintln!("{label}: {}", summary.markdown_row("recipe"));
         assert!(summary.success_rate() >= success, "{label}: {summary:?}");
-        assert!(summary.rates[2] <= falls, "{label}: {summary:?}");
+        assert!(
+            summary.rate(env::Outcome::Fall) <= falls,
+            "{label}: {summary:?}"
+        );
         if label == "footstep3d" {
             assert!(
                 summary.success_time.0 <= 0.55 * baseline_time,

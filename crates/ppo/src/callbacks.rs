@@ -14,13 +14,14 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 /// The columns of `progress.csv`: stable-baselines3's names for [`IterationLog`]'s figures.
-pub const PROGRESS_COLUMNS: [&str; 19] = [
+pub const PROGRESS_COLUMNS: [&str; 21] = [
     "time/total_timesteps",
     "time/iterations",
     "rollout/ep_rew_mean",
     "rollout/ep_len_mean",
     "rollout/success_rate",
     "rollout/blowup_rate",
+    "rollout/fall_rate",
     "train/policy_gradient_loss",
     "train/value_loss",
     "train/entropy_loss",
@@ -34,10 +35,11 @@ pub const PROGRESS_COLUMNS: [&str; 19] = [
     "time/fps",
     "time/rollout_s",
     "time/update_s",
+    "time/time_elapsed",
 ];
 
 /// An iteration's figures in [`PROGRESS_COLUMNS`] order.
-pub fn progress_row(l: &IterationLog) -> [f64; 19] {
+pub fn progress_row(l: &IterationLog) -> [f64; 21] {
     [
         l.timesteps as f64,
         l.iteration as f64,
@@ -45,6 +47,7 @@ pub fn progress_row(l: &IterationLog) -> [f64; 19] {
         l.ep_len_mean,
         l.success_rate,
         l.blowup_rate,
+        l.fall_rate,
         l.policy_gradient_loss,
         l.value_loss,
         l.entropy_loss,
@@ -58,6 +61,7 @@ pub fn progress_row(l: &IterationLog) -> [f64; 19] {
         l.fps,
         l.time_rollout,
         l.time_update,
+        l.time_elapsed,
     ]
 }
 
@@ -104,6 +108,8 @@ pub struct EvalResult {
     pub mean_return: f64,
     /// Share of successful episodes.
     pub success_rate: f64,
+    /// Share of episodes that ended in a fall.
+    pub fall_rate: f64,
 }
 
 /// Evaluates a trainer's deterministic policy on `episodes` seeded episodes of fresh
@@ -128,16 +134,15 @@ impl<V: Env> Evaluator<V> {
         }
     }
 
-    /// Mean return and success rate of `trainer`'s deterministic policy.
-    pub fn evaluate<E: Env>(&self, trainer: &Trainer<E>) -> Result<(f64, f64), EnvError> {
+    /// The outcomes of `trainer`'s deterministic policy.
+    pub fn evaluate<E: Env>(&self, trainer: &Trainer<E>) -> Result<Summary, EnvError> {
         let mut policy = trainer.policy();
         let mut envs = (0..self.episodes)
             .map(|_| (self.make)())
             .collect::<Result<Vec<V>, _>>()?;
         let seed = env::seeding::derive_seed(self.seed, 0xE7A1);
         let results = run_seeded(&mut envs, seed, &mut policy)?;
-        let summary = Summary::new(&results);
-        Ok((summary.mean_return, summary.success_rate()))
+        Ok(Summary::new(&results))
     }
 }
 
@@ -193,10 +198,11 @@ pub struct EvalCallback<'a, V: Env> {
 }
 
 /// The columns of `evaluations.csv`.
-pub const EVALUATION_COLUMNS: [&str; 3] = [
+pub const EVALUATION_COLUMNS: [&str; 4] = [
     "time/total_timesteps",
     "eval/mean_reward",
     "eval/success_rate",
+    "eval/fall_rate",
 ];
 
 impl<'a, V: Env> EvalCallback<'a, V> {
@@ -260,20 +266,23 @@ impl<E: Env, V: Env> Callback<E> for EvalCallback<'_, V> {
             return Ok(Control::Continue);
         }
         self.next = self.schedule.next_after(log.timesteps);
-        let (mean_return, success_rate) = self
+        let summary = self
             .evaluator
             .evaluate(trainer)
             .map_err(|e| LearnError::callback("evaluation", e))?;
+        let (mean_return, success_rate) = (summary.mean_return, summary.success_rate());
+        let fall_rate = summary.rate(env::Outcome::Fall);
         let result = EvalResult {
             timesteps: log.timesteps,
             index: self.count,
             mean_return,
             success_rate,
+            fall_rate,
         };
         self.count += 1;
         self.last = Some(result);
         if let Some((path, csv)) = &mut self.log {
-            csv.row(&[log.timesteps as f64, mean_return, success_rate])
+            csv.row(&[log.timesteps as f64, mean_return, success_rate, fall_rate])
                 .map_err(|e| LearnError::callback(format!("cannot write {}", path.display()), e))?;
         }
         if mean_return > self.best {

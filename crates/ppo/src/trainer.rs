@@ -42,6 +42,8 @@ pub struct IterationLog {
     pub success_rate: f64,
     /// Share of simulation blow-ups among the last 100 episodes.
     pub blowup_rate: f64,
+    /// Share of falls among the last 100 episodes.
+    pub fall_rate: f64,
     /// Mean clipped-surrogate loss.
     pub policy_gradient_loss: f64,
     /// Mean value loss.
@@ -70,6 +72,9 @@ pub struct IterationLog {
     pub grad_norm: f64,
     /// Whether the target KL stopped the epochs early.
     pub early_stopped: bool,
+    /// Wall seconds of training so far, resumed runs' earlier sessions and evaluations
+    /// included.
+    pub time_elapsed: f64,
     /// Minibatch steps this update took.
     pub minibatches: u64,
 }
@@ -465,6 +470,7 @@ impl<E: Env> Trainer<E> {
         let per = |s: f64| if batches > 0 { s / batches as f64 } else { 0.0 };
         let (ep_rew_mean, ep_len_mean, success_rate) = self.episode_stats();
         let blowup_rate = self.outcome_rate(Outcome::BlowUp);
+        let fall_rate = self.outcome_rate(Outcome::Fall);
         Ok(IterationLog {
             timesteps: self.num_timesteps,
             iteration: self.iteration,
@@ -472,6 +478,7 @@ impl<E: Env> Trainer<E> {
             ep_len_mean,
             success_rate,
             blowup_rate,
+            fall_rate,
             policy_gradient_loss: per(sums[0]),
             value_loss: per(sums[1]),
             entropy_loss: per(sums[2]),
@@ -535,7 +542,8 @@ impl<E: Env> Trainer<E> {
         let mut log = self.update()?;
         log.time_rollout = (t1 - t0).as_secs_f64();
         log.time_update = t1.elapsed().as_secs_f64();
-        log.fps = self.num_timesteps as f64 / self.elapsed();
+        log.time_elapsed = self.elapsed();
+        log.fps = self.num_timesteps as f64 / log.time_elapsed;
         Ok(log)
     }
 

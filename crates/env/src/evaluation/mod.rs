@@ -271,6 +271,12 @@ impl Summary {
         self.rates[0]
     }
 
+    /// The share of episodes that ended with `outcome`.
+    pub fn rate(&self, outcome: Outcome) -> f64 {
+        let i = Outcome::ALL.iter().position(|o| *o == outcome);
+        self.rates[i.expect("every outcome is in Outcome::ALL")]
+    }
+
     /// The markdown table header matching [`Summary::markdown_row`].
     pub fn markdown_header() -> &'static str {
         "| approach | episodes | success | timeout | fall | collision | blow-up | success time [s] | success steps |\n\
