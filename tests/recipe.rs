@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{p, run_cli};
+use common::{assert_png, p, run_cli};
 
 const RECIPE: &str = r#"
 [[stage]]
@@ -76,6 +76,9 @@ fn a_recipe_trains_its_stages_in_order_each_from_the_previous_one() {
         acts(run.join("final")) == started_from,
         "the recipe's policy is the last stage's"
     );
+
+    // The recipe's learning curve: success and falls against steps and wall time.
+    assert_png(&run.join("learning-curve.png"), (1200, 800));
 
     // Finished: a resume trains nothing; the recipe's options cannot be changed on resume.
     let again = train(&["--resume"]).unwrap();

@@ -112,6 +112,17 @@ pub struct EvalResult {
     pub fall_rate: f64,
 }
 
+impl std::fmt::Display for EvalResult {
+    /// One line: the steps, the mean return, the success and fall rates.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} steps: eval return {:.2}, success {:.3}, falls {:.3}",
+            self.timesteps, self.mean_return, self.success_rate, self.fall_rate
+        )
+    }
+}
+
 /// Evaluates a trainer's deterministic policy on `episodes` seeded episodes of fresh
 /// environments (episode `i` reset with a seed derived from `seed` and `i`).
 pub struct Evaluator<V: Env> {

@@ -36,6 +36,7 @@ pub mod export;
 pub mod grad_clip;
 pub mod init;
 pub mod learn;
+pub mod learning_curve;
 pub mod normalize;
 pub mod onnx;
 pub mod policy;

@@ -1,9 +1,12 @@
 //! Learning curves: a run's training return and success rate (from `progress.csv`) and its
-//! deterministic evaluations (from `evaluations.csv`) over environment steps (Figure 6.8).
+//! deterministic evaluations (from `evaluations.csv`) over environment steps (Figure 6.8);
+//! a staged run's success and fall rates over steps and wall time.
 
 use crate::{FONT, PlotError, Result, plot_error, save_png};
 use plotters::prelude::*;
 use ppo::RunDir;
+use ppo::learning_curve::{StagePoint, StagedCurves};
+use ppo::recipe::StagedRun;
 use ppo::run_dir::CurvePoint;
 use std::path::Path;
 
@@ -93,6 +96,94 @@ pub fn draw_learning_curves(runs: &[RunCurves], out: &Path) -> Result<()> {
                 .configure_series_labels()
                 .position(SeriesLabelPosition::LowerRight)
                 .label_font((FONT, 13))
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .draw()
+                .map_err(plot_error)?;
+        }
+        Ok(())
+    })
+}
+
+/// Draws [`draw_staged_curves`] of a staged run's logs.
+pub fn draw_staged_run(run: &StagedRun, out: &Path) -> Result<()> {
+    draw_staged_curves(&run.curves().map_err(PlotError::Input)?, out)
+}
+
+/// Draws a staged run's success and fall rates (rows) against environment steps and wall
+/// time (columns) into a PNG at `out`: the training episodes as lines, the evaluations as
+/// dots, a thick vertical line where each stage after the first begins.
+pub fn draw_staged_curves(curves: &StagedCurves, out: &Path) -> Result<()> {
+    let points = || curves.training.iter().chain(&curves.evaluation);
+    let max_steps = points().map(|p| p.steps).fold(1.0, f64::max);
+    // Wall time in minutes for runs under two hours, else in hours.
+    let max_wall = points()
+        .map(|p| p.wall_s)
+        .filter(|s| s.is_finite())
+        .fold(1.0, f64::max);
+    let (unit, unit_name) = if max_wall < 7200.0 {
+        (60.0, "minutes on 2 cores")
+    } else {
+        (3600.0, "hours on 2 cores")
+    };
+    let millions = max_steps >= 1e6;
+    let starts: Vec<&StagePoint> = (1..curves.stages.len())
+        .filter_map(|s| curves.training.iter().find(|p| p.stage == s))
+        .collect();
+    save_png(out, (1200, 800), |root| {
+        let panels = root.split_evenly((2, 2));
+        for (k, area) in panels.iter().enumerate() {
+            let (fall, wall) = (k >= 2, k % 2 == 1);
+            let x = |p: &StagePoint| if wall { p.wall_s / unit } else { p.steps };
+            let y = |p: &StagePoint| if fall { p.fall } else { p.success };
+            let title = match (fall, wall) {
+                (false, false) => "success rate against steps",
+                (false, true) => "success rate against wall time",
+                (true, false) => "fall rate against steps",
+                (true, true) => "fall rate against wall time",
+            };
+            let x_max = if wall { max_wall / unit } else { max_steps };
+            let mut chart = ChartBuilder::on(area)
+                .margin(12)
+                .caption(title, (FONT, 18))
+                .x_label_area_size(36)
+                .y_label_area_size(50)
+                .build_cartesian_2d(0.0..x_max, -0.02..1.02)
+                .map_err(plot_error)?;
+            chart
+                .configure_mesh()
+                .x_desc(if wall { unit_name } else { "environment steps" })
+                .x_label_formatter(&|v| match (wall, millions) {
+                    (true, _) => format!("{v:.1}"),
+                    (false, true) => format!("{:.1}M", v / 1e6),
+                    (false, false) => format!("{:.0}k", v / 1e3),
+                })
+                .label_style((FONT, 13))
+                .draw()
+                .map_err(plot_error)?;
+            for start in &starts {
+                let line = [(x(start), -0.02), (x(start), 1.02)];
+                chart
+                    .draw_series(LineSeries::new(line, BLACK.stroke_width(2)))
+                    .map_err(plot_error)?;
+            }
+            let finite = |p: &&StagePoint| x(p).is_finite() && y(p).is_finite();
+            let training = curves.training.iter().filter(finite);
+            chart
+                .draw_series(LineSeries::new(training.map(|p| (x(p), y(p))), BLUE))
+                .map_err(plot_error)?
+                .label("training episodes (last 100)")
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE));
+            let evaluations = curves.evaluation.iter().filter(finite);
+            chart
+                .draw_series(evaluations.map(|p| Circle::new((x(p), y(p)), 3, RED.filled())))
+                .map_err(plot_error)?
+                .label("evaluations (deterministic)")
+                .legend(|(x, y)| Circle::new((x + 10, y), 3, RED.filled()));
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::MiddleRight)
+                .label_font((FONT, 12))
                 .background_style(WHITE.mix(0.85))
                 .border_style(BLACK)
                 .draw()

@@ -129,6 +129,10 @@ fn run_stages(staged: &StagedRun, args: &Args, out: &mut dyn Write) -> anyhow::R
         let policy = policy.display();
         writeln!(out, "recipe finished: {steps} steps; policy in {policy}")?;
     }
+    let curve = staged.dir.root.join(LEARNING_CURVE_FILE);
+    if let Err(e) = viz::learning::draw_staged_run(staged, &curve) {
+        eprintln!("note: no learning curve drawn: {e}");
+    }
     Ok(())
 }
 
@@ -153,12 +157,7 @@ fn train(
             .log_to(&run.evaluations())?;
         if args.quiet {
             eval = eval.on_result(|r| {
-                writeln!(
-                    out,
-                    "{} steps: eval return {:.2}, success {:.3}",
-                    r.timesteps, r.mean_return, r.success_rate
-                )
-                .map_err(|e| LearnError::callback("output", e))?;
+                writeln!(out, "{r}").map_err(|e| LearnError::callback("output", e))?;
                 Ok(Control::Continue)
             });
         }
