@@ -387,13 +387,6 @@ fn draw_scale_and_legend<'a, 'b: 'a>(chart: &mut Chart<'a, 'b>, x0: f64, y0: f64
             Text::new("1 m", (bx + 0.4, by + 0.05), (FONT, 14)).into_dyn(),
         ])
         .map_err(plot_error)?;
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .label_font((FONT, 13))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(plot_error)?;
+    crate::draw_legend(chart, SeriesLabelPosition::UpperRight, 13)?;
     Ok(())
 }

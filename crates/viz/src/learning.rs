@@ -92,14 +92,7 @@ pub fn draw_learning_curves(runs: &[RunCurves], out: &Path) -> Result<()> {
                     .label(format!("{} (evaluation)", run.label))
                     .legend(move |(x, y)| Circle::new((x + 10, y), 4, color.filled()));
             }
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::LowerRight)
-                .label_font((FONT, 13))
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()
-                .map_err(plot_error)?;
+            crate::draw_legend(&mut chart, SeriesLabelPosition::LowerRight, 13)?;
         }
         Ok(())
     })
@@ -180,14 +173,7 @@ pub fn draw_staged_curves(curves: &StagedCurves, out: &Path) -> Result<()> {
                 .map_err(plot_error)?
                 .label("evaluations (deterministic)")
                 .legend(|(x, y)| Circle::new((x + 10, y), 3, RED.filled()));
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::MiddleRight)
-                .label_font((FONT, 12))
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()
-                .map_err(plot_error)?;
+            crate::draw_legend(&mut chart, SeriesLabelPosition::MiddleRight, 12)?;
         }
         Ok(())
     })

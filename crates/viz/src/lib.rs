@@ -69,6 +69,27 @@ pub fn plot_error(e: impl std::fmt::Display) -> PlotError {
     PlotError::Draw(e.to_string())
 }
 
+/// Draws a chart's legend as every figure here does: the series labels at `position` in a
+/// white, black-bordered box, in `font_size`.
+pub(crate) fn draw_legend<'a, DB, CT>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    position: SeriesLabelPosition,
+    font_size: u32,
+) -> Result<()>
+where
+    DB: DrawingBackend + 'a,
+    CT: CoordTranslate,
+{
+    chart
+        .configure_series_labels()
+        .position(position)
+        .label_font((FONT, font_size))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(plot_error)
+}
+
 /// The temporary file beside `path` that a figure is drawn into before it is renamed; it ends
 /// in `extension` because encoders pick the format from it.
 fn partial_path(path: &Path, extension: &str) -> Result<PathBuf> {

@@ -81,14 +81,7 @@ pub fn draw_walk(record: &WalkRecord, title: &str, out: &Path) -> Result<()> {
             }
             if coordinate == 1 {
                 draw_landings(&mut chart, record)?;
-                chart
-                    .configure_series_labels()
-                    .position(SeriesLabelPosition::UpperLeft)
-                    .label_font((FONT, 12))
-                    .background_style(WHITE.mix(0.85))
-                    .border_style(BLACK)
-                    .draw()
-                    .map_err(plot_error)?;
+                crate::draw_legend(&mut chart, SeriesLabelPosition::UpperLeft, 12)?;
             }
         }
         Ok(())
