@@ -51,16 +51,16 @@ pub struct Args {
     /// A file of `[[stage]]` tables is a staged recipe: each stage a training file of its own,
     /// started from the previous stage's policy. `--env footstep3d` without --config and
     /// --init-from runs the embedded 3D recipe (`crates/ppo/configs/footstep3d-recipe.toml`:
-    /// 2D pre-training, 3D fine-tune, domain randomisation; a few hours on 2 cores).
+    /// 2D pre-training, 3D fine-tune, domain randomisation; about two hours on 2 cores).
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Total environment steps (overrides the configuration's n_timesteps).
+    /// Total environment steps (overrides the configuration's n_timesteps; not for a recipe).
     #[arg(long)]
     pub steps: Option<u64>,
     /// Seed of the weights, the environments and the action sampling.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Parallel environments (overrides the configuration's n_envs).
+    /// Parallel environments (overrides the configuration's n_envs; not for a recipe).
     #[arg(long)]
     pub envs: Option<usize>,
     /// Run directory [default: runs/<env>[-obstacles][-noise]_<k>, the first free k].
