@@ -58,7 +58,9 @@ impl StagedRun {
 }
 
 /// The points of one stage's logs, its steps and wall time offset by `steps0` and `wall0`;
-/// an evaluation's wall time is that of the iteration it followed.
+/// an evaluation's wall time is that of the iteration it followed. A log from before
+/// `time/time_elapsed` existed gets the sum of its rollout and update times instead (the
+/// evaluations' time left out).
 fn stage_points(
     dir: &RunDir,
     stage: usize,
@@ -72,8 +74,21 @@ fn stage_points(
             "time/time_elapsed",
             "rollout/success_rate",
             "rollout/fall_rate",
+            "time/rollout_s",
+            "time/update_s",
         ],
     )?;
+    let mut summed = 0.0;
+    let progress: Vec<Vec<f64>> = progress
+        .into_iter()
+        .map(|mut row| {
+            summed += row[4] + row[5];
+            if !row[1].is_finite() {
+                row[1] = summed;
+            }
+            row
+        })
+        .collect();
     let point = |row: &[f64]| StagePoint {
         stage,
         steps: steps0 + row[0],
@@ -148,10 +163,11 @@ mod tests {
             std::fs::write(dir.progress(), progress).unwrap();
             std::fs::write(dir.evaluations(), evaluations).unwrap();
         };
-        // Stage a: an older log without the fall rate and the wall time.
+        // Stage a: an older log without the fall rate and the elapsed time.
         write(
             0,
-            "time/total_timesteps,rollout/success_rate\n100,0.5\n200,0.75\n",
+            "time/total_timesteps,rollout/success_rate,time/rollout_s,time/update_s\n\
+             100,0.5,3,1\n200,0.75,4,2\n",
             "time/total_timesteps,eval/success_rate\n200,1.0\n",
         );
         write(
@@ -164,9 +180,11 @@ mod tests {
         assert_eq!(c.stages, ["a", "b", "c"]);
         let steps: Vec<f64> = c.training.iter().map(|p| p.steps).collect();
         assert_eq!(steps, [100.0, 200.0, 250.0, 300.0]);
-        assert!(c.training[0].fall.is_nan() && c.training[1].wall_s.is_nan());
-        // Stage a has no wall time, so stage b's cannot be placed after it.
-        assert!(c.training[3].wall_s.is_nan());
+        let wall: Vec<f64> = c.training.iter().map(|p| p.wall_s).collect();
+        // Stage a's time is its rollouts' and updates'; stage b's continues from it.
+        assert_eq!(wall, [4.0, 10.0, 20.0, 30.0]);
+        assert!(c.training[0].fall.is_nan());
+        assert_eq!(c.evaluation[0].wall_s, 10.0);
         let last = c.evaluation.last().unwrap();
         assert_eq!(
             (last.stage, last.steps, last.success, last.fall),

@@ -147,7 +147,8 @@ pub fn draw_staged_curves(curves: &StagedCurves, out: &Path) -> Result<()> {
                 .configure_mesh()
                 .x_desc(if wall { unit_name } else { "environment steps" })
                 .x_label_formatter(&|v| match (wall, millions) {
-                    (true, _) => format!("{v:.1}"),
+                    (true, _) if max_wall / unit >= 10.0 => format!("{v:.0}"),
+                    (true, _) => format!("{v:.2}"),
                     (false, true) => format!("{:.1}M", v / 1e6),
                     (false, false) => format!("{:.0}k", v / 1e3),
                 })
@@ -173,7 +174,12 @@ pub fn draw_staged_curves(curves: &StagedCurves, out: &Path) -> Result<()> {
                 .map_err(plot_error)?
                 .label("evaluations (deterministic)")
                 .legend(|(x, y)| Circle::new((x + 10, y), 3, RED.filled()));
-            crate::draw_legend(&mut chart, SeriesLabelPosition::MiddleRight, 12)?;
+            // Success rises and falls drop as a run learns: the legend goes where the late data is not.
+            let corner = match fall {
+                true => SeriesLabelPosition::UpperRight,
+                false => SeriesLabelPosition::LowerRight,
+            };
+            crate::draw_legend(&mut chart, corner, 12)?;
         }
         Ok(())
     })
