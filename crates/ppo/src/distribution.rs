@@ -7,7 +7,8 @@
 //! Actions live in the *distribution space*: u ∈ (0, 1) for Beta, a ∈ ℝ for Gaussian, and are
 //! mapped to the environment's box by [`DistributionKind::to_env`].
 
-use crate::special::{digamma, lgamma, trigamma};
+use crate::host_ops;
+use crate::special::{digamma, lgamma};
 use burn::tensor::Tensor;
 use burn::tensor::activation::softplus;
 use rand::RngExt;
@@ -80,9 +81,13 @@ impl ActionDistribution {
     /// α = softplus(z_α) + 1, β = softplus(z_β) + 1 (spec §5), so the mode exists.
     pub fn beta_from_logits(z: Tensor<2>) -> Self {
         let act_dim = z.dims()[1] / 2;
-        let z = z.clamp(-BETA_LOGIT_LIMIT, BETA_LOGIT_LIMIT);
-        let alpha = softplus(z.clone().narrow(1, 0, act_dim), 1.0).add_scalar(1.0);
-        let beta = softplus(z.narrow(1, act_dim, act_dim), 1.0).add_scalar(1.0);
+        let concentrations = if host_ops::on_flex(&z) {
+            host_ops::beta::concentrations(z)
+        } else {
+            softplus(z.clamp(-BETA_LOGIT_LIMIT, BETA_LOGIT_LIMIT), 1.0).add_scalar(1.0)
+        };
+        let alpha = concentrations.clone().narrow(1, 0, act_dim);
+        let beta = concentrations.narrow(1, act_dim, act_dim);
         ActionDistribution::Beta { alpha, beta }
     }
 
@@ -91,8 +96,8 @@ impl ActionDistribution {
     pub fn log_prob(&self, actions: Tensor<2>) -> Tensor<1> {
         match self {
             ActionDistribution::Beta { alpha, beta } => {
-                if alpha.is_tracked() || beta.is_tracked() {
-                    beta_log_prob_fused(alpha, beta, actions)
+                if host_ops::on_flex(alpha) {
+                    host_ops::beta::log_prob(alpha, beta, actions)
                 } else {
                     let (density, _) = beta_log_density(alpha.clone(), beta.clone(), actions);
                     sum_dims(density)
@@ -126,8 +131,8 @@ impl ActionDistribution {
     pub fn entropy(&self) -> Tensor<1> {
         match self {
             ActionDistribution::Beta { alpha, beta } => {
-                if alpha.is_tracked() || beta.is_tracked() {
-                    beta_entropy_fused(alpha, beta)
+                if host_ops::on_flex(alpha) {
+                    host_ops::beta::entropy_sum(alpha, beta)
                 } else {
                     sum_dims(beta_entropy(alpha.clone(), beta.clone()))
                 }
@@ -216,51 +221,6 @@ fn beta_entropy(alpha: Tensor<2>, beta: Tensor<2>) -> Tensor<2> {
         + total.clone().sub_scalar(2.0) * digamma(total)
 }
 
-/// `value` (computed off the graph) with the first derivatives `d_alpha`, `d_beta` (off the
-/// graph) with respect to the tracked `alpha`, `beta`: value + Σ (α − α₀)·∂α + (β − β₀)·∂β,
-/// where α − α₀ is exactly zero, so the sum is `value` to the bit and autodiff records eight
-/// operations instead of the hundreds of ln Γ's and ψ's series.
-fn with_gradients(
-    value: Tensor<2>,
-    [alpha, beta]: [&Tensor<2>; 2],
-    [alpha0, beta0]: [Tensor<2>; 2],
-    [d_alpha, d_beta]: [Tensor<2>; 2],
-) -> Tensor<1> {
-    let tangent = (alpha.clone() - alpha0) * d_alpha + (beta.clone() - beta0) * d_beta;
-    sum_dims(tangent) + sum_dims(value)
-}
-
-/// The Beta log-probability of tracked parameters as one fused step: the composed density
-/// evaluated off the graph (so its value is the untracked path's to the bit) and its
-/// gradients ∂/∂α = ln u − ψ(α) + ψ(α+β), ∂/∂β = ln(1 − u) − ψ(β) + ψ(α+β).
-fn beta_log_prob_fused(alpha: &Tensor<2>, beta: &Tensor<2>, actions: Tensor<2>) -> Tensor<1> {
-    let (a, b) = (
-        alpha.clone().without_autodiff(),
-        beta.clone().without_autodiff(),
-    );
-    let (density, [ln_u, ln_one_minus]) =
-        beta_log_density(a.clone(), b.clone(), actions.without_autodiff());
-    let psi_total = digamma(a.clone() + b.clone());
-    let d_alpha = ln_u - digamma(a.clone()) + psi_total.clone();
-    let d_beta = ln_one_minus - digamma(b.clone()) + psi_total;
-    with_gradients(density, [alpha, beta], [a, b], [d_alpha, d_beta])
-}
-
-/// The Beta entropy of tracked parameters as one fused step, with its gradients
-/// ∂H/∂α = (α+β−2)ψ′(α+β) − (α−1)ψ′(α) and ∂H/∂β = (α+β−2)ψ′(α+β) − (β−1)ψ′(β).
-fn beta_entropy_fused(alpha: &Tensor<2>, beta: &Tensor<2>) -> Tensor<1> {
-    let (a, b) = (
-        alpha.clone().without_autodiff(),
-        beta.clone().without_autodiff(),
-    );
-    let total = a.clone() + b.clone();
-    let shared = total.clone().sub_scalar(2.0) * trigamma(total);
-    let d_alpha = shared.clone() - a.clone().sub_scalar(1.0) * trigamma(a.clone());
-    let d_beta = shared - b.clone().sub_scalar(1.0) * trigamma(b.clone());
-    let value = beta_entropy(a.clone(), b.clone());
-    with_gradients(value, [alpha, beta], [a, b], [d_alpha, d_beta])
-}
-
 /// ln B(α, β) = ln Γ(α) + ln Γ(β) − ln Γ(α + β).
 fn ln_beta(alpha: Tensor<2>, beta: Tensor<2>) -> Tensor<2> {
     let total = alpha.clone() + beta.clone();
@@ -317,12 +277,12 @@ mod tests {
         (ActionDistribution::Beta { alpha, beta }, u)
     }
 
-    /// The fused log-probability and entropy of tracked parameters against the composed
-    /// expressions differentiated by autodiff: the same values to the bit, gradients (with
-    /// respect to the actor's logits, through softplus) within 1e-5, from α = β = 1 to 31 and
-    /// actions at and beyond the ends.
+    /// The host operations' log-probability and entropy of tracked parameters against the
+    /// composed expressions differentiated by autodiff: values and gradients (with respect to
+    /// the actor's logits, through softplus) within 1e-5 (the entropy's values 2e-5), from
+    /// α = β = 1 to 31 and actions at and beyond the ends.
     #[test]
-    fn fused_beta_log_prob_and_entropy_match_the_composed_expressions_and_their_gradients() {
+    fn host_beta_log_prob_and_entropy_match_the_composed_expressions_and_their_gradients() {
         let ad = Device::flex().autodiff();
         let (rows, act_dim) = (40, 3);
         let z: Vec<f32> = (0..rows * 2 * act_dim)
@@ -344,18 +304,33 @@ mod tests {
             .map(|i| ((i * 31) % 11) as f32 / 5.0 - 1.0)
             .collect();
         type Head = fn(&Tensor<2>, &Tensor<2>, Tensor<2>) -> Tensor<1>;
-        let fused_lp: Head = |a, b, u| beta_log_prob_fused(a, b, u);
+        let fused_lp: Head = |a, b, u| host_ops::beta::log_prob(a, b, u);
         let composed_lp: Head = |a, b, u| sum_dims(beta_log_density(a.clone(), b.clone(), u).0);
-        let fused_h: Head = |a, b, _| beta_entropy_fused(a, b);
+        let fused_h: Head = |a, b, _| host_ops::beta::entropy_sum(a, b);
         let composed_h: Head = |a, b, _| sum_dims(beta_entropy(a.clone(), b.clone()));
-        let run = |head: Head| {
+        // The host path from the logits (concentrations, then the head) against burn's
+        // softplus and the composed head.
+        let run = |head: Head, host: bool| {
             let logits =
                 Tensor::<2>::from_data(TensorData::new(z.clone(), [rows, 2 * act_dim]), &ad)
                     .require_grad();
-            let ActionDistribution::Beta { alpha, beta } =
-                ActionDistribution::beta_from_logits(logits.clone())
-            else {
-                unreachable!()
+            let (alpha, beta) = if host {
+                let ActionDistribution::Beta { alpha, beta } =
+                    ActionDistribution::beta_from_logits(logits.clone())
+                else {
+                    unreachable!()
+                };
+                (alpha, beta)
+            } else {
+                let c = softplus(
+                    logits.clone().clamp(-BETA_LOGIT_LIMIT, BETA_LOGIT_LIMIT),
+                    1.0,
+                )
+                .add_scalar(1.0);
+                (
+                    c.clone().narrow(1, 0, act_dim),
+                    c.narrow(1, act_dim, act_dim),
+                )
             };
             assert!(alpha.is_tracked());
             let actions = Tensor::<2>::from_data(TensorData::new(u.clone(), [rows, act_dim]), &ad);
@@ -364,19 +339,25 @@ mod tests {
             let grads = (value.clone() * w).sum().backward();
             (to_vec(&value), to_vec(&logits.grad(&grads).unwrap()))
         };
-        for (what, fused, composed) in [
-            ("log-probability", fused_lp, composed_lp),
-            ("entropy", fused_h, composed_h),
+        // The entropy's bound is 2e-5: at α = β = 31 the composed f32 series round the ln Γ
+        // terms of about 190 that cancel in it to 1.1e-5 (the host's f64 values are exact to
+        // f32 precision there).
+        for (what, fused, composed, value_bound) in [
+            ("log-probability", fused_lp, composed_lp, 1e-5),
+            ("entropy", fused_h, composed_h, 2e-5),
         ] {
-            let (value, grad) = run(fused);
-            let (want_value, want_grad) = run(composed);
-            assert_eq!(value, want_value, "{what}");
-            let worst = grad
-                .iter()
-                .zip(&want_grad)
-                .map(|(g, w)| (g - w).abs() / w.abs().max(1.0))
-                .fold(0.0f32, f32::max);
-            assert!(worst < 1e-5, "{what}: gradients differ by {worst}");
+            let (value, grad) = run(fused, true);
+            let (want_value, want_grad) = run(composed, false);
+            let worst = |a: &[f32], b: &[f32]| {
+                a.iter()
+                    .zip(b)
+                    .map(|(g, w)| (g - w).abs() / w.abs().max(1.0))
+                    .fold(0.0f32, f32::max)
+            };
+            let values = worst(&value, &want_value);
+            assert!(values < value_bound, "{what}: values differ by {values}");
+            let grads = worst(&grad, &want_grad);
+            assert!(grads < 1e-5, "{what}: gradients differ by {grads}");
             assert!(
                 want_grad.iter().any(|g| g.abs() > 0.1),
                 "{what}: a real gradient"

@@ -9,7 +9,8 @@
 //! ```
 //!
 //! - [`config`]: the hyperparameters, with stable-baselines3 / rl-zoo names and defaults.
-//! - [`policy`]: separate actor and critic MLPs; [`distribution`]: the Beta and Gaussian
+//! - [`policy`]: separate actor and critic MLPs, each one fused graph operation on Flex
+//!   ([`host_ops`]); [`distribution`]: the Beta and Gaussian
 //!   heads behind one interface; [`special`]: ln Γ and ψ as tensor expressions for the Beta.
 //! - [`buffer`]: the rollout buffer and GAE; [`normalize`]: running observation statistics.
 //! - [`trainer`]: one iteration — rollout on the plain device, clipped update with autodiff.
@@ -34,6 +35,7 @@ pub mod defaults;
 pub mod distribution;
 pub mod export;
 pub mod grad_clip;
+pub mod host_ops;
 pub mod init;
 pub mod learn;
 pub mod learning_curve;

@@ -2,6 +2,7 @@
 //! distribution the actor parameterises.
 
 use crate::distribution::{ActionDistribution, DistributionKind, to_vec};
+use crate::host_ops;
 use crate::init::orthogonal;
 use burn::module::{Module, Param};
 use burn::nn::Linear;
@@ -136,8 +137,18 @@ impl Mlp {
             .collect()
     }
 
-    /// The network's output for a batch `[batch, inputs]`.
+    /// The network's output for a batch `[batch, inputs]`: on the Flex backend one fused
+    /// operation ([`crate::host_ops::mlp`]), elsewhere burn's layers.
     pub fn forward(&self, mut x: Tensor<2>) -> Tensor<2> {
+        let biases: Option<Vec<_>> = self.layers.iter().map(|l| l.bias.as_ref()).collect();
+        if let Some(biases) = biases
+            && host_ops::on_flex(&x)
+        {
+            let layers: Vec<_> = (self.layers.iter().zip(biases))
+                .map(|(layer, bias)| (layer.weight.val(), bias.val()))
+                .collect();
+            return host_ops::mlp::forward(x, &layers, self.activation);
+        }
         let last = self.layers.len() - 1;
         for (i, layer) in self.layers.iter().enumerate() {
             x = layer.forward(x);

@@ -4,7 +4,8 @@
 //! z = x + 6, ln Γ(x) = ln Γ(z) − ln(x(x+1)…(x+5)) and ψ(x) = ψ(z) − Σ_{i<6} 1/(x+i), with the
 //! asymptotic series at z ≥ 6 accurate to f32 precision. Because they are ordinary tensor
 //! expressions, autodiff differentiates them exactly: d/dx ln Γ is the composed ψ's series,
-//! and the entropy's gradient (which needs ψ′) comes for free.
+//! and the entropy's gradient (which needs ψ′) comes for free. They serve the backends other
+//! than Flex; on Flex the Beta head runs on the host ([`crate::host_ops::beta`]).
 
 use burn::tensor::Tensor;
 
@@ -45,25 +46,6 @@ pub fn digamma<const D: usize>(x: Tensor<D>) -> Tensor<D> {
     z.log() - inv.mul_scalar(0.5) + series - reciprocal_sum
 }
 
-/// ψ′(x) (trigamma), elementwise, for x > 0: Σ_{i<6} 1/(x+i)² plus the asymptotic series at
-/// z = x + 6, 1/z + 1/(2z²) + 1/(6z³) − 1/(30z⁵) + 1/(42z⁷) − 1/(30z⁹). The fused Beta
-/// entropy's gradient ([`crate::distribution`]) evaluates it off the autodiff graph.
-pub fn trigamma<const D: usize>(x: Tensor<D>) -> Tensor<D> {
-    let mut square_sum = x.clone().recip().square();
-    for i in 1..SHIFT {
-        square_sum = square_sum + x.clone().add_scalar(i as f64).recip().square();
-    }
-    let inv = x.add_scalar(SHIFT as f64).recip();
-    let inv2 = inv.clone().square();
-    // 1/z + 1/(2z²) + 1/(6z³) − 1/(30z⁵) + 1/(42z⁷) − 1/(30z⁹) as
-    // (1 + (1/2 + (1/6 − (1/30 − (1/42 − 1/(30z²))/z²)/z²)/z)/z)/z.
-    let tail = inv2.clone().mul_scalar(-1.0 / 30.0).add_scalar(1.0 / 42.0);
-    let tail = (inv2.clone() * tail).sub_scalar(1.0 / 30.0);
-    let tail = (inv2 * tail).add_scalar(1.0 / 6.0);
-    let series = ((inv.clone() * tail).add_scalar(0.5) * inv.clone()).add_scalar(1.0) * inv;
-    series + square_sum
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -76,25 +58,6 @@ mod tests {
     fn eval(f: fn(Tensor<1>) -> Tensor<1>, xs: &[f32]) -> Vec<f32> {
         let t = Tensor::<1>::from_data(TensorData::new(xs.to_vec(), [xs.len()]), &device());
         f(t).into_data().try_to_vec::<f32>().unwrap()
-    }
-
-    /// ψ′(1) = π²/6, ψ′(½) = π²/2, ψ′(2.5) and ψ′(31) (from the Hurwitz zeta series, f64).
-    #[test]
-    fn trigamma_matches_known_values() {
-        let pi2 = std::f64::consts::PI.powi(2);
-        let cases = [
-            (1.0, pi2 / 6.0),
-            (0.5, pi2 / 2.0),
-            (2.5, 0.490_357_756_100_234_9),
-            (31.0, 0.032_783_949_246_628_84),
-        ];
-        let got = eval(trigamma, &cases.map(|c| c.0 as f32));
-        for ((x, want), g) in cases.iter().zip(got) {
-            assert!(
-                (f64::from(g) - want).abs() < 2e-6 * want,
-                "trigamma({x}) = {g}, want {want}"
-            );
-        }
     }
 
     /// Known values: Γ(1) = Γ(2) = 1, Γ(½) = √π, Γ(10) = 9!, Γ(3.5) = 15√π/8; large and small x.

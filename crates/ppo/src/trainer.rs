@@ -48,7 +48,8 @@ pub struct IterationLog {
     pub policy_gradient_loss: f64,
     /// Mean value loss.
     pub value_loss: f64,
-    /// Mean entropy loss (−entropy).
+    /// Mean entropy loss (−entropy): over every minibatch with an entropy bonus, over each
+    /// epoch's first minibatch without.
     pub entropy_loss: f64,
     /// Mean approximate KL divergence between the rollout and the updated policy.
     pub approx_kl: f64,
@@ -356,11 +357,12 @@ impl<E: Env> Trainer<E> {
         let mut indices: Vec<usize> = (0..len).collect();
         let mut sums = [0.0f64; 6]; // pg, value, entropy, kl, clip fraction, grad norm
         let mut batches = 0usize;
+        let mut entropy_samples = 0usize;
         let mut last_loss = 0.0;
         let mut early_stopped = false;
         'epochs: for _ in 0..c.n_epochs {
             shuffle(&mut indices, &mut self.rng);
-            for mb in indices.chunks(c.batch_size) {
+            for (k, mb) in indices.chunks(c.batch_size).enumerate() {
                 let m = mb.len();
                 let gather = |src: &[f32], width: usize| -> Vec<f32> {
                     let mut rows = Vec::with_capacity(m * width);
@@ -404,15 +406,18 @@ impl<E: Env> Trainer<E> {
                 };
                 let value_loss = (returns - values).square().mean();
                 // Without an entropy bonus the entropy is only logged: computed off the graph,
-                // so the backward pass skips it (for a Beta head, lgamma and digamma made up
-                // more than half of the graph). The loss and its gradients are the same.
-                let entropy_loss = if c.ent_coef == 0.0 {
-                    dist.without_autodiff().entropy().mean().neg()
+                // so the backward pass skips it, and on each epoch's first minibatch only (a
+                // Beta entropy costs as much as the rest of the loss). The loss and its
+                // gradients are the same.
+                let entropy_loss = if c.ent_coef != 0.0 {
+                    Some(dist.entropy().mean().neg())
                 } else {
-                    dist.entropy().mean().neg()
+                    (k == 0).then(|| dist.without_autodiff().entropy().mean().neg())
                 };
                 let mut loss = pg_loss.clone();
-                if c.ent_coef != 0.0 {
+                if let Some(entropy_loss) = &entropy_loss
+                    && c.ent_coef != 0.0
+                {
                     loss = loss + entropy_loss.clone().mul_scalar(c.ent_coef);
                 }
                 let loss = loss + value_loss.clone().mul_scalar(c.vf_coef);
@@ -458,7 +463,10 @@ impl<E: Env> Trainer<E> {
 
                 sums[0] += f64::from(pg_loss.into_scalar::<f32>());
                 sums[1] += f64::from(value_loss.into_scalar::<f32>());
-                sums[2] += f64::from(entropy_loss.into_scalar::<f32>());
+                if let Some(entropy_loss) = entropy_loss {
+                    sums[2] += f64::from(entropy_loss.into_scalar::<f32>());
+                    entropy_samples += 1;
+                }
                 sums[3] += approx_kl;
                 sums[4] += clip_frac;
                 sums[5] += grad_norm;
@@ -481,7 +489,11 @@ impl<E: Env> Trainer<E> {
             fall_rate,
             policy_gradient_loss: per(sums[0]),
             value_loss: per(sums[1]),
-            entropy_loss: per(sums[2]),
+            entropy_loss: if entropy_samples > 0 {
+                sums[2] / entropy_samples as f64
+            } else {
+                0.0
+            },
             approx_kl: per(sums[3]),
             clip_fraction: per(sums[4]),
             loss: last_loss,

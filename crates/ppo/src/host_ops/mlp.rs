@@ -1,0 +1,433 @@
+//! The actor's and critic's multilayer perceptrons as one graph operation each: the forward
+//! pass and its backward run on host buffers, a layer costing one matrix multiply and one pass
+//! over its activations instead of a dozen burn operations.
+
+use super::{AdPrim, contiguous, f32s, flex, into_flex, strategy, to_autodiff};
+use crate::policy::Activation;
+use burn::backend::autodiff::checkpoint::base::Checkpointer;
+use burn::backend::autodiff::checkpoint::strategy::{
+    BalancedCheckpointing, CheckpointStrategy, NoCheckpointing,
+};
+use burn::backend::autodiff::grads::Gradients;
+use burn::backend::autodiff::ops::{Backward, NodeGuard, Ops, OpsKind};
+use burn::backend::flex::FlexTensor;
+use burn::backend::{
+    Autodiff, DispatchKindConversion, DispatchTensor, Flex, GradientCheckpointingStrategy,
+};
+use burn::tensor::Tensor;
+
+/// `x` `[batch, inputs]` through `layers` (weight `[inputs, outputs]`, bias `[outputs]`, as
+/// burn's `Linear` stores them), `activation` after every layer but the last. One graph node on
+/// an autodiff device; plain host arithmetic on the inference device.
+pub fn forward(
+    x: Tensor<2>,
+    layers: &[(Tensor<2>, Tensor<1>)],
+    activation: Activation,
+) -> Tensor<2> {
+    let mut inputs = Vec::with_capacity(1 + 2 * layers.len());
+    inputs.push(x.into_dispatch());
+    for (w, b) in layers {
+        inputs.push(w.clone().into_dispatch());
+        inputs.push(b.clone().into_dispatch());
+    }
+    match strategy(&inputs) {
+        None => {
+            let prims: Vec<FlexTensor> = inputs
+                .into_iter()
+                .map(|t| contiguous(into_flex(t)))
+                .collect();
+            Tensor::from_primitive::<Flex>(forward_host(&prims, activation, false).0)
+        }
+        Some(GradientCheckpointingStrategy::Disabled) => {
+            on_autodiff::<NoCheckpointing>(inputs, activation)
+        }
+        Some(GradientCheckpointingStrategy::Balanced) => {
+            on_autodiff::<BalancedCheckpointing>(inputs, activation)
+        }
+    }
+}
+
+fn on_autodiff<C: CheckpointStrategy>(
+    inputs: Vec<DispatchTensor>,
+    activation: Activation,
+) -> Tensor<2>
+where
+    DispatchTensor: DispatchKindConversion<Autodiff<Flex, C>>,
+{
+    let ad: Vec<AdPrim> = inputs.into_iter().map(to_autodiff::<C>).collect();
+    // The graph's arity is a compile-time constant: one arm per depth (1–5 layers).
+    let out = match ad.len() {
+        3 => record::<C, 3>(ad, activation),
+        5 => record::<C, 5>(ad, activation),
+        7 => record::<C, 7>(ad, activation),
+        9 => record::<C, 9>(ad, activation),
+        11 => record::<C, 11>(ad, activation),
+        n => panic!("fused MLP: {} layers (at most 5)", (n - 1) / 2),
+    };
+    Tensor::from_primitive::<Autodiff<Flex, C>>(out)
+}
+
+fn record<C: CheckpointStrategy, const N: usize>(
+    inputs: Vec<AdPrim>,
+    activation: Activation,
+) -> AdPrim {
+    let (prims, guards): (Vec<FlexTensor>, Vec<NodeGuard>) = inputs
+        .into_iter()
+        .map(|t| {
+            let (p, g) = t.into_parts();
+            (contiguous(p), g)
+        })
+        .unzip();
+    let guards: [NodeGuard; N] = guards.try_into().expect("the arity matches N");
+    let op = MlpBackward { activation };
+    match <MlpBackward as Backward<Flex, N>>::prepare::<C>(op, guards)
+        .compute_bound()
+        .stateful()
+    {
+        OpsKind::Tracked(prep) => {
+            let (out, hidden) = forward_host(&prims, activation, true);
+            prep.finish(MlpState { prims, hidden }, out)
+        }
+        OpsKind::UnTracked(prep) => prep.finish(forward_host(&prims, activation, false).0),
+    }
+}
+
+/// The backward step of one fused forward pass.
+#[derive(Debug)]
+struct MlpBackward {
+    activation: Activation,
+}
+
+/// What the backward pass needs: the inputs `[x, W₀, b₀, …]` (reference-counted, not copied)
+/// and every hidden layer's activated output.
+#[derive(Clone, Debug)]
+struct MlpState {
+    prims: Vec<FlexTensor>,
+    hidden: Vec<Vec<f32>>,
+}
+
+impl<const N: usize> Backward<Flex, N> for MlpBackward {
+    type State = MlpState;
+
+    fn backward(self, ops: Ops<MlpState, N>, grads: &mut Gradients, _: &mut Checkpointer) {
+        let Ops {
+            parents,
+            node,
+            state: MlpState { prims, hidden },
+        } = ops;
+        let grad = contiguous(grads.consume::<Flex>(&node));
+        let batch = prims[0].layout().shape()[0];
+        // Below the lowest tracked input no gradient is needed.
+        let lowest = parents.iter().position(Option::is_some).unwrap_or(N);
+        // ∂L/∂z of the current layer's pre-activation, [batch, outputs].
+        let mut g = f32s(&grad).to_vec();
+        for l in (0..(N - 1) / 2).rev() {
+            let [n_in, n_out] = prims[1 + 2 * l].layout().shape().dims::<2>();
+            let input = if l == 0 {
+                f32s(&prims[0])
+            } else {
+                &hidden[l - 1][..]
+            };
+            if let Some(p) = &parents[1 + 2 * l] {
+                // ∂L/∂W = inputᵀ g
+                let mut dw = vec![0.0; n_in * n_out];
+                gemm(
+                    [n_in, batch, n_out],
+                    (input, 1, n_in),
+                    (&g, n_out, 1),
+                    0.0,
+                    &mut dw,
+                );
+                grads.register::<Flex>(p.id, flex(dw, [n_in, n_out]));
+            }
+            if let Some(p) = &parents[2 + 2 * l] {
+                let mut db = vec![0.0; n_out];
+                for row in g.chunks_exact(n_out) {
+                    db.iter_mut().zip(row).for_each(|(d, v)| *d += v);
+                }
+                grads.register::<Flex>(p.id, flex(db, [n_out]));
+            }
+            if lowest >= 1 + 2 * l {
+                break;
+            }
+            // ∂L/∂input = g Wᵀ
+            let mut gi = vec![0.0; batch * n_in];
+            let w = f32s(&prims[1 + 2 * l]);
+            gemm(
+                [batch, n_out, n_in],
+                (&g, n_out, 1),
+                (w, 1, n_out),
+                0.0,
+                &mut gi,
+            );
+            if l == 0 {
+                let p = parents[0].as_ref().expect("x is the lowest tracked input");
+                grads.register::<Flex>(p.id, flex(gi, [batch, n_in]));
+            } else {
+                self.activation.backward(&mut gi, &hidden[l - 1]);
+                g = gi;
+            }
+        }
+    }
+}
+
+impl Activation {
+    /// Applies the activation in place.
+    fn forward_slice(self, z: &mut [f32]) {
+        match self {
+            Activation::Tanh => z.iter_mut().for_each(|v| *v = fast_tanh(*v)),
+            Activation::Relu => z.iter_mut().for_each(|v| *v = v.max(0.0)),
+        }
+    }
+
+    /// Turns ∂L/∂h into ∂L/∂z in place, from the activated outputs `h`.
+    fn backward(self, g: &mut [f32], h: &[f32]) {
+        match self {
+            Activation::Tanh => g.iter_mut().zip(h).for_each(|(d, h)| *d *= 1.0 - h * h),
+            Activation::Relu => g
+                .iter_mut()
+                .zip(h)
+                .for_each(|(d, h)| *d = if *h > 0.0 { *d } else { 0.0 }),
+        }
+    }
+}
+
+/// tanh as a rational function of degree 13/6 on [−7.905, 7.905] (±1 beyond, where
+/// single-precision tanh is 1 to the last bit): branch-free, so the loop over a layer vectorises,
+/// and within 5 × 10⁻⁷ of `f32::tanh` (test), where libm's scalar tanhf took 10 ns an element.
+#[inline]
+pub fn fast_tanh(x: f32) -> f32 {
+    const A: [f32; 7] = [
+        4.893_524_6e-3,
+        6.372_619_3e-4,
+        1.485_722_4e-5,
+        5.122_297e-8,
+        -8.604_672e-11,
+        2.000_188e-13,
+        -2.760_768_5e-16,
+    ];
+    const B: [f32; 4] = [4.893_525e-3, 2.268_434_7e-3, 1.185_347_1e-4, 1.198_258_4e-6];
+    let x = x.clamp(-7.905_311, 7.905_311);
+    let x2 = x * x;
+    // Horner's scheme with separate multiplies and adds: `mul_add` is a libm call unless the
+    // build targets FMA, and the call keeps the loop from vectorising.
+    let p = A[6] * x2 + A[5];
+    let p = p * x2 + A[4];
+    let p = p * x2 + A[3];
+    let p = p * x2 + A[2];
+    let p = p * x2 + A[1];
+    let p = x * (p * x2 + A[0]);
+    let q = B[3] * x2 + B[2];
+    let q = q * x2 + B[1];
+    let q = q * x2 + B[0];
+    p / q
+}
+
+/// The forward pass on host buffers; with `keep`, also the hidden activations for backward.
+fn forward_host(
+    p: &[FlexTensor],
+    activation: Activation,
+    keep: bool,
+) -> (FlexTensor, Vec<Vec<f32>>) {
+    let layers = (p.len() - 1) / 2;
+    let [batch, mut width] = p[0].layout().shape().dims::<2>();
+    let mut hidden = Vec::new();
+    let mut current: Option<Vec<f32>> = None; // None: the input is x itself, not copied
+    for l in 0..layers {
+        let (w, b) = (&p[1 + 2 * l], &p[2 + 2 * l]);
+        let [n_in, n_out] = w.layout().shape().dims::<2>();
+        assert_eq!(
+            n_in, width,
+            "fused MLP: layer {l} takes {n_in} inputs, given {width}"
+        );
+        let input = current.as_deref().unwrap_or(f32s(&p[0]));
+        let mut z = f32s(b).repeat(batch);
+        gemm(
+            [batch, n_in, n_out],
+            (input, n_in, 1),
+            (f32s(w), n_out, 1),
+            1.0,
+            &mut z,
+        );
+        if l + 1 < layers {
+            activation.forward_slice(&mut z);
+        }
+        if let Some(previous) = current.replace(z)
+            && keep
+        {
+            hidden.push(previous);
+        }
+        width = n_out;
+    }
+    let out = current.expect("at least one layer");
+    (flex(out, [batch, width]), hidden)
+}
+
+/// `c[m×n] = β·c + a[m×k]·b[k×n]`, row-major `c`, `a` and `b` given as (slice, row stride,
+/// column stride). The `gemm` crate is burn-flex's own matrix multiply: runtime-selected SIMD
+/// kernels, no packing of operands as small as these, and above its size threshold the rows
+/// and columns of `c` split over rayon's threads (each element still sums in one order, so
+/// the result does not depend on the thread count).
+fn gemm(
+    [m, k, n]: [usize; 3],
+    a: (&[f32], usize, usize),
+    b: (&[f32], usize, usize),
+    beta: f32,
+    c: &mut [f32],
+) {
+    let extent = |(s, rs, cs): (&[f32], usize, usize), rows: usize, cols: usize| {
+        rows == 0 || cols == 0 || (rows - 1) * rs + (cols - 1) * cs < s.len()
+    };
+    assert!(extent(a, m, k) && extent(b, k, n) && c.len() == m * n);
+    // SAFETY: the asserts keep every element the strides address inside the slices; with
+    // β = 0 `c` is only written.
+    unsafe {
+        gemm::gemm(
+            m,
+            n,
+            k,
+            c.as_mut_ptr(),
+            1,
+            n as isize,
+            beta != 0.0,
+            a.0.as_ptr(),
+            a.2 as isize,
+            a.1 as isize,
+            b.0.as_ptr(),
+            b.2 as isize,
+            b.1 as isize,
+            beta,
+            1.0,
+            false,
+            false,
+            false,
+            gemm::Parallelism::Rayon(0),
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use burn::tensor::activation::relu;
+    use burn::tensor::{Device, TensorData};
+    use rand::{Rng, RngExt, SeedableRng};
+
+    fn random(rng: &mut impl Rng, n: usize, scale: f32) -> Vec<f32> {
+        (0..n)
+            .map(|_| (rng.random::<f32>() * 2.0 - 1.0) * scale)
+            .collect()
+    }
+
+    #[test]
+    fn fast_tanh_is_within_5e_7_of_libm() {
+        let worst = (-1_000_000..=1_000_000)
+            .map(|i| i as f32 * 1e-5)
+            .chain([-30.0, -8.0, 8.0, 30.0, f32::MAX, f32::MIN])
+            .map(|x| (fast_tanh(x) - x.tanh()).abs())
+            .fold(0.0f32, f32::max);
+        assert!(worst < 5e-7, "worst error {worst}");
+    }
+
+    /// The fused MLP against the same network of burn operations: outputs and the gradients
+    /// of every weight, bias and the input under a random cotangent agree to 1e-5.
+    fn agrees_with_composed(activation: Activation, x_tracked: bool) {
+        let device = Device::flex().autodiff();
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(3);
+        let (batch, sizes) = (37, [11, 16, 9, 4]);
+        let tensor2 =
+            |v: Vec<f32>, s: [usize; 2]| Tensor::<2>::from_data(TensorData::new(v, s), &device);
+        let layers: Vec<(Tensor<2>, Tensor<1>)> = sizes
+            .windows(2)
+            .map(|w| {
+                let weight = tensor2(random(&mut rng, w[0] * w[1], 0.6), [w[0], w[1]]);
+                let bias = Tensor::<1>::from_data(
+                    TensorData::new(random(&mut rng, w[1], 0.3), [w[1]]),
+                    &device,
+                );
+                (weight.require_grad(), bias.require_grad())
+            })
+            .collect();
+        let x = tensor2(random(&mut rng, batch * sizes[0], 2.0), [batch, sizes[0]]);
+        let x = if x_tracked { x.require_grad() } else { x };
+        let cotangent = tensor2(random(&mut rng, batch * 4, 1.0), [batch, 4]);
+
+        let fused = forward(x.clone(), &layers, activation);
+        let mut h = x.clone();
+        for (i, (w, b)) in layers.iter().enumerate() {
+            h = h.matmul(w.clone()) + b.clone().unsqueeze_dim(0);
+            if i + 1 < layers.len() {
+                h = match activation {
+                    Activation::Tanh => h.tanh(),
+                    Activation::Relu => relu(h),
+                };
+            }
+        }
+        let close = |a: Vec<f32>, b: Vec<f32>, what: &str| {
+            assert_eq!(a.len(), b.len());
+            for (i, (a, b)) in a.iter().zip(&b).enumerate() {
+                assert!(
+                    (a - b).abs() <= 1e-5 * (1.0 + b.abs()),
+                    "{what}[{i}]: {a} vs {b}"
+                );
+            }
+        };
+        close(
+            crate::distribution::to_vec(&fused),
+            crate::distribution::to_vec(&h),
+            "output",
+        );
+        let fused_grads = (fused * cotangent.clone()).sum().backward();
+        let composed_grads = (h * cotangent).sum().backward();
+        for (i, (w, b)) in layers.iter().enumerate() {
+            let grad = |t: &Tensor<2>, g| crate::distribution::to_vec(&t.grad(g).expect("tracked"));
+            close(
+                grad(w, &fused_grads),
+                grad(w, &composed_grads),
+                &format!("dW{i}"),
+            );
+            let grad1 =
+                |t: &Tensor<1>, g| crate::distribution::to_vec(&t.grad(g).expect("tracked"));
+            close(
+                grad1(b, &fused_grads),
+                grad1(b, &composed_grads),
+                &format!("db{i}"),
+            );
+        }
+        match x_tracked {
+            true => {
+                let grad = |g| crate::distribution::to_vec(&x.grad(g).expect("tracked"));
+                close(grad(&fused_grads), grad(&composed_grads), "dx");
+            }
+            false => assert!(x.grad(&fused_grads).is_none()),
+        }
+    }
+
+    #[test]
+    fn tanh_mlp_matches_burn_operations_and_their_gradients() {
+        agrees_with_composed(Activation::Tanh, false);
+        agrees_with_composed(Activation::Tanh, true);
+    }
+
+    #[test]
+    fn relu_mlp_matches_burn_operations_and_their_gradients() {
+        agrees_with_composed(Activation::Relu, true);
+    }
+
+    #[test]
+    fn the_inference_device_computes_the_same_output_without_a_graph() {
+        let device = Device::flex();
+        let w = Tensor::<2>::from_data(TensorData::new(vec![1.0, -2.0, 0.5, 3.0], [2, 2]), &device);
+        let b = Tensor::<1>::from_data(TensorData::new(vec![0.1, -0.1], [2]), &device);
+        let w2 = Tensor::<2>::from_data(TensorData::new(vec![2.0, -1.0], [2, 1]), &device);
+        let b2 = Tensor::<1>::from_data(TensorData::new(vec![0.5], [1]), &device);
+        let x = Tensor::<2>::from_data(TensorData::new(vec![0.3, -0.7], [1, 2]), &device);
+        let out = crate::distribution::to_vec(&forward(x, &[(w, b), (w2, b2)], Activation::Tanh));
+        let h = [
+            (0.3f32 * 1.0 - 0.7 * 0.5 + 0.1).tanh(),
+            (0.3f32 * -2.0 - 0.7 * 3.0 - 0.1).tanh(),
+        ];
+        let expected = 2.0 * h[0] - h[1] + 0.5;
+        assert!((out[0] - expected).abs() < 1e-6, "{} vs {expected}", out[0]);
+    }
+}

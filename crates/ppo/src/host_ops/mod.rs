@@ -1,0 +1,91 @@
+//! Operations of the policy that run on the host's f32 buffers of burn's Flex backend, each one
+//! node of the autodiff graph with a hand-written backward pass (issue 19). A PPO minibatch of
+//! burn operations cost about 1 100 backend operations, each allocating and each recorded on the
+//! tape, for networks whose matrix multiplies are a few per cent of that time; these operations
+//! do a layer, or a whole distribution term, in one pass.
+//!
+//! - [`mlp`]: the actor's and critic's multilayer perceptrons;
+//! - [`beta`]: the Beta head's log-density and entropy, with ln Γ, ψ and ψ′ in f64.
+//!
+//! Parameters stay burn `Param`s: a backward pass registers each tracked input's gradient
+//! under its graph node, so `GradientsParams`, the gradient clipping and the optimiser see what
+//! the composed operations would give them. Tensors of another backend (ndarray) keep the
+//! composed operations ([`on_flex`] tells them apart).
+
+pub mod beta;
+pub mod mlp;
+
+use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
+use burn::backend::flex::FlexTensor;
+use burn::backend::tensor::FloatTensor;
+use burn::backend::{
+    Autodiff, AutodiffBackend, DispatchAutodiffContext, DispatchKindConversion, DispatchTensor,
+    DispatchTensorKind, Flex, GradientCheckpointingStrategy,
+};
+use burn::tensor::{DType, Shape, Tensor, TensorData};
+
+/// The autodiff primitive of the Flex backend (one type for every checkpointing strategy).
+type AdPrim = FloatTensor<Autodiff<Flex>>;
+
+/// Whether `t` lives on the Flex backend (plain or autodiff), which these operations need.
+pub fn on_flex<const D: usize>(t: &Tensor<D>) -> bool {
+    fn kind_is_flex(kind: &DispatchTensorKind) -> bool {
+        #[allow(unreachable_patterns)] // only Flex and Autodiff exist without `ndarray`
+        match kind {
+            DispatchTensorKind::Flex(_) => true,
+            DispatchTensorKind::Autodiff(inner) => kind_is_flex(inner),
+            _ => false,
+        }
+    }
+    kind_is_flex(&t.clone().into_dispatch().kind)
+}
+
+/// The autodiff strategy of the first input on an autodiff device; `None` when all are plain.
+fn strategy(inputs: &[DispatchTensor]) -> Option<GradientCheckpointingStrategy> {
+    inputs.iter().find_map(|t| match t.autodiff {
+        DispatchAutodiffContext::Enabled(s) => Some(s),
+        DispatchAutodiffContext::Disabled => None,
+    })
+}
+
+/// An input as an autodiff primitive of strategy `C`; a plain-device input becomes a constant
+/// of the operation, as in burn's own operations.
+fn to_autodiff<C: CheckpointStrategy>(t: DispatchTensor) -> AdPrim
+where
+    DispatchTensor: DispatchKindConversion<Autodiff<Flex, C>>,
+{
+    match t.autodiff {
+        DispatchAutodiffContext::Disabled => {
+            <Autodiff<Flex, C> as AutodiffBackend>::from_inner(into_flex(t))
+        }
+        DispatchAutodiffContext::Enabled(_) => {
+            <DispatchTensor as DispatchKindConversion<Autodiff<Flex, C>>>::try_into_backend(t)
+                .unwrap_or_else(|e| panic!("host operation: {e}"))
+                .float()
+        }
+    }
+}
+
+fn into_flex(t: DispatchTensor) -> FlexTensor {
+    <DispatchTensor as DispatchKindConversion<Flex>>::try_into_backend(t)
+        .unwrap_or_else(|e| panic!("host operation: Flex tensors only: {e}"))
+        .float()
+}
+
+/// `t` as a contiguous f32 buffer (broadcast views from `sum`'s backward are copied).
+fn contiguous(t: FlexTensor) -> FlexTensor {
+    assert_eq!(t.dtype(), DType::F32, "host operation: f32 tensors only");
+    if t.as_slice::<f32>().is_some() {
+        t
+    } else {
+        t.to_contiguous()
+    }
+}
+
+fn f32s(t: &FlexTensor) -> &[f32] {
+    t.as_slice::<f32>().expect("a contiguous f32 tensor")
+}
+
+fn flex<S: Into<Shape>>(values: Vec<f32>, shape: S) -> FlexTensor {
+    FlexTensor::from_data(TensorData::new(values, shape))
+}
