@@ -115,6 +115,16 @@ impl Mlp {
         Mlp { layers, activation }
     }
 
+    /// The layers' weights and biases for [`host_ops::mlp`], if `x` is on its backend and every
+    /// layer has a bias.
+    fn fusable(&self, x: &Tensor<2>) -> Option<Vec<(Tensor<2>, Tensor<1>)>> {
+        let layers = self.layers.iter().map(|layer| {
+            let bias = layer.bias.as_ref()?;
+            Some((layer.weight.val(), bias.val()))
+        });
+        host_ops::on_flex(x).then(|| layers.collect()).flatten()
+    }
+
     /// The layers' parameters as plain numbers, input layer first.
     pub fn dense_layers(&self) -> Vec<DenseLayer> {
         self.layers
@@ -140,14 +150,8 @@ impl Mlp {
     /// The network's output for a batch `[batch, inputs]`: on the Flex backend one fused
     /// operation ([`crate::host_ops::mlp`]), elsewhere burn's layers.
     pub fn forward(&self, mut x: Tensor<2>) -> Tensor<2> {
-        let biases: Option<Vec<_>> = self.layers.iter().map(|l| l.bias.as_ref()).collect();
-        if let Some(biases) = biases
-            && host_ops::on_flex(&x)
-        {
-            let layers: Vec<_> = (self.layers.iter().zip(biases))
-                .map(|(layer, bias)| (layer.weight.val(), bias.val()))
-                .collect();
-            return host_ops::mlp::forward(x, &layers, self.activation);
+        if let Some(layers) = self.fusable(&x) {
+            return host_ops::mlp::forward(x, &[&layers], self.activation);
         }
         let last = self.layers.len() - 1;
         for (i, layer) in self.layers.iter().enumerate() {
@@ -200,7 +204,27 @@ impl ActorCritic {
 
     /// The action distribution for a batch of (normalised) observations.
     pub fn distribution(&self, obs: Tensor<2>) -> ActionDistribution {
-        let out = self.actor.forward(obs);
+        self.head(self.actor.forward(obs))
+    }
+
+    /// The action distribution and the state values `[batch]` of one batch, as the PPO update
+    /// needs both: on the Flex backend the actor and the critic are one operation, run on both
+    /// cores.
+    pub fn distribution_and_value(&self, obs: Tensor<2>) -> (ActionDistribution, Tensor<1>) {
+        match (self.actor.fusable(&obs), self.critic.fusable(&obs)) {
+            (Some(actor), Some(critic)) => {
+                let width = actor.last().expect("layers").0.dims()[1];
+                let activation = self.actor.activation;
+                let both = host_ops::mlp::forward(obs, &[&actor, &critic], activation);
+                let value = both.clone().narrow(1, width, 1).squeeze_dim::<1>(1);
+                (self.head(both.narrow(1, 0, width)), value)
+            }
+            _ => (self.distribution(obs.clone()), self.value(obs)),
+        }
+    }
+
+    /// The distribution the actor's outputs `out` parameterise.
+    fn head(&self, out: Tensor<2>) -> ActionDistribution {
         match &self.log_std {
             None => ActionDistribution::beta_from_logits(out),
             Some(log_std) => ActionDistribution::Gaussian {

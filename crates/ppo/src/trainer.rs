@@ -394,12 +394,11 @@ impl<E: Env> Trainer<E> {
                 let returns = tensor1(gather(&self.buffer.returns, 1));
                 let adv = tensor1(adv);
 
-                let dist = self.policy.distribution(obs.clone());
+                let (dist, values) = self.policy.distribution_and_value(obs);
                 let log_prob = dist.log_prob(actions);
                 let log_ratio = log_prob - old_log_prob;
                 let ratio = log_ratio.clone().exp();
                 let pg_loss = clipped_surrogate_loss(ratio.clone(), adv, clip);
-                let values = self.policy.value(obs);
                 let values = match c.clip_range_vf {
                     Some(vf) => old_values.clone() + (values - old_values).clamp(-vf, vf),
                     None => values,

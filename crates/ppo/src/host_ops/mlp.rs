@@ -1,6 +1,7 @@
-//! The actor's and critic's multilayer perceptrons as one graph operation each: the forward
-//! pass and its backward run on host buffers, a layer costing one matrix multiply and one pass
-//! over its activations instead of a dozen burn operations.
+//! The actor's and critic's multilayer perceptrons as one graph operation: the forward pass
+//! and its backward run on host buffers, a layer costing one matrix multiply and one pass over
+//! its activations instead of a dozen burn operations. Several networks on the same input (the
+//! actor and the critic of a minibatch) make one operation whose networks run on both cores.
 
 use super::{AdPrim, contiguous, f32s, flex, into_flex, strategy, to_autodiff};
 use crate::policy::Activation;
@@ -15,62 +16,65 @@ use burn::backend::{
     Autodiff, DispatchKindConversion, DispatchTensor, Flex, GradientCheckpointingStrategy,
 };
 use burn::tensor::Tensor;
+use rayon::prelude::*;
 
-/// `x` `[batch, inputs]` through `layers` (weight `[inputs, outputs]`, bias `[outputs]`, as
-/// burn's `Linear` stores them), `activation` after every layer but the last. One graph node on
-/// an autodiff device; plain host arithmetic on the inference device.
-pub fn forward(
-    x: Tensor<2>,
-    layers: &[(Tensor<2>, Tensor<1>)],
-    activation: Activation,
-) -> Tensor<2> {
-    let mut inputs = Vec::with_capacity(1 + 2 * layers.len());
-    inputs.push(x.into_dispatch());
-    for (w, b) in layers {
+/// One network's layers: weight `[inputs, outputs]` and bias `[outputs]`, as burn's `Linear`
+/// stores them.
+pub type Layers = [(Tensor<2>, Tensor<1>)];
+
+/// `x` `[batch, inputs]` through each of `nets`, `activation` after every layer but the last;
+/// the networks' outputs side by side, `[batch, Σ outputs]`. One graph node on an autodiff
+/// device; plain host arithmetic on the inference device.
+pub fn forward(x: Tensor<2>, nets: &[&Layers], activation: Activation) -> Tensor<2> {
+    let depths: Vec<usize> = nets.iter().map(|n| n.len()).collect();
+    assert!(
+        depths.iter().all(|&d| d > 0),
+        "fused MLP: a network without layers"
+    );
+    let mut inputs = vec![x.into_dispatch()];
+    for (w, b) in nets.iter().flat_map(|n| n.iter()) {
         inputs.push(w.clone().into_dispatch());
         inputs.push(b.clone().into_dispatch());
     }
+    let op = MlpBackward { activation, depths };
     match strategy(&inputs) {
         None => {
-            let prims: Vec<FlexTensor> = inputs
-                .into_iter()
+            let prims: Vec<FlexTensor> = (inputs.into_iter())
                 .map(|t| contiguous(into_flex(t)))
                 .collect();
-            Tensor::from_primitive::<Flex>(forward_host(&prims, activation, false).0)
+            Tensor::from_primitive::<Flex>(op.forward_host(&prims, false).0)
         }
-        Some(GradientCheckpointingStrategy::Disabled) => {
-            on_autodiff::<NoCheckpointing>(inputs, activation)
-        }
+        Some(GradientCheckpointingStrategy::Disabled) => on_autodiff::<NoCheckpointing>(inputs, op),
         Some(GradientCheckpointingStrategy::Balanced) => {
-            on_autodiff::<BalancedCheckpointing>(inputs, activation)
+            on_autodiff::<BalancedCheckpointing>(inputs, op)
         }
     }
 }
 
-fn on_autodiff<C: CheckpointStrategy>(
-    inputs: Vec<DispatchTensor>,
-    activation: Activation,
-) -> Tensor<2>
+fn on_autodiff<C: CheckpointStrategy>(inputs: Vec<DispatchTensor>, op: MlpBackward) -> Tensor<2>
 where
     DispatchTensor: DispatchKindConversion<Autodiff<Flex, C>>,
 {
     let ad: Vec<AdPrim> = inputs.into_iter().map(to_autodiff::<C>).collect();
-    // The graph's arity is a compile-time constant: one arm per depth (1–5 layers).
+    // The graph's arity is a compile-time constant: one arm per number of layers (1–10 in
+    // all, e.g. an actor and a critic of up to 4 hidden layers each).
     let out = match ad.len() {
-        3 => record::<C, 3>(ad, activation),
-        5 => record::<C, 5>(ad, activation),
-        7 => record::<C, 7>(ad, activation),
-        9 => record::<C, 9>(ad, activation),
-        11 => record::<C, 11>(ad, activation),
-        n => panic!("fused MLP: {} layers (at most 5)", (n - 1) / 2),
+        3 => record::<C, 3>(ad, op),
+        5 => record::<C, 5>(ad, op),
+        7 => record::<C, 7>(ad, op),
+        9 => record::<C, 9>(ad, op),
+        11 => record::<C, 11>(ad, op),
+        13 => record::<C, 13>(ad, op),
+        15 => record::<C, 15>(ad, op),
+        17 => record::<C, 17>(ad, op),
+        19 => record::<C, 19>(ad, op),
+        21 => record::<C, 21>(ad, op),
+        n => panic!("fused MLP: {} layers in all (at most 10)", (n - 1) / 2),
     };
     Tensor::from_primitive::<Autodiff<Flex, C>>(out)
 }
 
-fn record<C: CheckpointStrategy, const N: usize>(
-    inputs: Vec<AdPrim>,
-    activation: Activation,
-) -> AdPrim {
+fn record<C: CheckpointStrategy, const N: usize>(inputs: Vec<AdPrim>, op: MlpBackward) -> AdPrim {
     let (prims, guards): (Vec<FlexTensor>, Vec<NodeGuard>) = inputs
         .into_iter()
         .map(|t| {
@@ -79,31 +83,168 @@ fn record<C: CheckpointStrategy, const N: usize>(
         })
         .unzip();
     let guards: [NodeGuard; N] = guards.try_into().expect("the arity matches N");
-    let op = MlpBackward { activation };
+    let (tracked, untracked) = (op.clone(), op.clone());
     match <MlpBackward as Backward<Flex, N>>::prepare::<C>(op, guards)
         .compute_bound()
         .stateful()
     {
         OpsKind::Tracked(prep) => {
-            let (out, hidden) = forward_host(&prims, activation, true);
+            let (out, hidden) = tracked.forward_host(&prims, true);
             prep.finish(MlpState { prims, hidden }, out)
         }
-        OpsKind::UnTracked(prep) => prep.finish(forward_host(&prims, activation, false).0),
+        OpsKind::UnTracked(prep) => prep.finish(untracked.forward_host(&prims, false).0),
     }
 }
 
-/// The backward step of one fused forward pass.
-#[derive(Debug)]
+/// The networks of one fused operation (their activation and depths), and its backward step.
+#[derive(Clone, Debug)]
 struct MlpBackward {
     activation: Activation,
+    depths: Vec<usize>,
 }
 
 /// What the backward pass needs: the inputs `[x, W₀, b₀, …]` (reference-counted, not copied)
-/// and every hidden layer's activated output.
+/// and each network's hidden layers' activated outputs.
 #[derive(Clone, Debug)]
 struct MlpState {
     prims: Vec<FlexTensor>,
-    hidden: Vec<Vec<f32>>,
+    hidden: Vec<Vec<Vec<f32>>>,
+}
+
+/// One network's gradients: (input index, gradient) of its tracked parameters, and its part
+/// of ∂L/∂x when x is tracked.
+type NetGradients = (Vec<(usize, FlexTensor)>, Option<Vec<f32>>);
+
+impl MlpBackward {
+    /// Index in the inputs of network `net`'s first weight.
+    fn first_input(&self, net: usize) -> usize {
+        1 + 2 * self.depths[..net].iter().sum::<usize>()
+    }
+
+    /// Runs `f` for every network, on rayon's threads when there are several; results in the
+    /// networks' order.
+    fn each_net<T: Send>(&self, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
+        match self.depths.len() {
+            1 => vec![f(0)],
+            n => (0..n).into_par_iter().map(&f).collect(),
+        }
+    }
+
+    /// The forward pass on host buffers, the outputs side by side; with `keep`, also the
+    /// hidden activations for backward.
+    fn forward_host(&self, p: &[FlexTensor], keep: bool) -> (FlexTensor, Vec<Vec<Vec<f32>>>) {
+        let [batch, inputs] = p[0].layout().shape().dims::<2>();
+        let x = f32s(&p[0]);
+        let runs = self.each_net(|net| {
+            let first = self.first_input(net);
+            let (mut width, mut hidden) = (inputs, Vec::new());
+            let mut current: Option<Vec<f32>> = None; // None: the input is x, not copied
+            for l in 0..self.depths[net] {
+                let (w, b) = (&p[first + 2 * l], &p[first + 2 * l + 1]);
+                let [n_in, n_out] = w.layout().shape().dims::<2>();
+                assert_eq!(
+                    n_in, width,
+                    "fused MLP: a layer takes {n_in} inputs, given {width}"
+                );
+                let input = current.as_deref().unwrap_or(x);
+                let mut z = f32s(b).repeat(batch);
+                gemm(
+                    [batch, n_in, n_out],
+                    (input, n_in, 1),
+                    (f32s(w), n_out, 1),
+                    1.0,
+                    &mut z,
+                );
+                if l + 1 < self.depths[net] {
+                    self.activation.forward_slice(&mut z);
+                }
+                if let Some(previous) = current.replace(z)
+                    && keep
+                {
+                    hidden.push(previous);
+                }
+                width = n_out;
+            }
+            (current.expect("at least one layer"), width, hidden)
+        });
+        let total: usize = runs.iter().map(|r| r.1).sum();
+        let out = match &runs[..] {
+            [(only, _, _)] => only.clone(),
+            _ => {
+                let mut out = Vec::with_capacity(batch * total);
+                for row in 0..batch {
+                    for (values, width, _) in &runs {
+                        out.extend_from_slice(&values[row * width..(row + 1) * width]);
+                    }
+                }
+                out
+            }
+        };
+        let hidden = runs.into_iter().map(|r| r.2).collect();
+        (flex(out, [batch, total]), hidden)
+    }
+
+    /// Network `net`'s backward pass from ∂L/∂output `g` `[batch, outputs]`.
+    fn net_backward(
+        &self,
+        net: usize,
+        prims: &[FlexTensor],
+        hidden: &[Vec<f32>],
+        tracked: &[bool],
+        mut g: Vec<f32>,
+    ) -> NetGradients {
+        let [batch, _] = prims[0].layout().shape().dims::<2>();
+        let first = self.first_input(net);
+        let mut out = Vec::new();
+        for l in (0..self.depths[net]).rev() {
+            let (iw, ib) = (first + 2 * l, first + 2 * l + 1);
+            let [n_in, n_out] = prims[iw].layout().shape().dims::<2>();
+            let input = if l == 0 {
+                f32s(&prims[0])
+            } else {
+                &hidden[l - 1][..]
+            };
+            if tracked[iw] {
+                // ∂L/∂W = inputᵀ g
+                let mut dw = vec![0.0; n_in * n_out];
+                gemm(
+                    [n_in, batch, n_out],
+                    (input, 1, n_in),
+                    (&g, n_out, 1),
+                    0.0,
+                    &mut dw,
+                );
+                out.push((iw, flex(dw, [n_in, n_out])));
+            }
+            if tracked[ib] {
+                let mut db = vec![0.0; n_out];
+                for row in g.chunks_exact(n_out) {
+                    db.iter_mut().zip(row).for_each(|(d, v)| *d += v);
+                }
+                out.push((ib, flex(db, [n_out])));
+            }
+            // Below the lowest tracked input no gradient is needed.
+            if !tracked[0] && !tracked[first..iw].iter().any(|&t| t) {
+                return (out, None);
+            }
+            // ∂L/∂input = g Wᵀ
+            let mut gi = vec![0.0; batch * n_in];
+            let w = f32s(&prims[iw]);
+            gemm(
+                [batch, n_out, n_in],
+                (&g, n_out, 1),
+                (w, 1, n_out),
+                0.0,
+                &mut gi,
+            );
+            if l == 0 {
+                return (out, Some(gi));
+            }
+            self.activation.backward(&mut gi, &hidden[l - 1]);
+            g = gi;
+        }
+        (out, None)
+    }
 }
 
 impl<const N: usize> Backward<Flex, N> for MlpBackward {
@@ -116,57 +257,43 @@ impl<const N: usize> Backward<Flex, N> for MlpBackward {
             state: MlpState { prims, hidden },
         } = ops;
         let grad = contiguous(grads.consume::<Flex>(&node));
-        let batch = prims[0].layout().shape()[0];
-        // Below the lowest tracked input no gradient is needed.
-        let lowest = parents.iter().position(Option::is_some).unwrap_or(N);
-        // ∂L/∂z of the current layer's pre-activation, [batch, outputs].
-        let mut g = f32s(&grad).to_vec();
-        for l in (0..(N - 1) / 2).rev() {
-            let [n_in, n_out] = prims[1 + 2 * l].layout().shape().dims::<2>();
-            let input = if l == 0 {
-                f32s(&prims[0])
+        let [batch, total] = grad.layout().shape().dims::<2>();
+        let grad = f32s(&grad);
+        let tracked: Vec<bool> = parents.iter().map(Option::is_some).collect();
+        let widths: Vec<usize> = (0..self.depths.len())
+            .map(|net| {
+                let last = self.first_input(net) + 2 * (self.depths[net] - 1);
+                prims[last].layout().shape()[1]
+            })
+            .collect();
+        let results = self.each_net(|net| {
+            let (offset, width) = (widths[..net].iter().sum::<usize>(), widths[net]);
+            let g = if width == total {
+                grad.to_vec()
             } else {
-                &hidden[l - 1][..]
+                (0..batch)
+                    .flat_map(|row| &grad[row * total + offset..row * total + offset + width])
+                    .copied()
+                    .collect()
             };
-            if let Some(p) = &parents[1 + 2 * l] {
-                // ∂L/∂W = inputᵀ g
-                let mut dw = vec![0.0; n_in * n_out];
-                gemm(
-                    [n_in, batch, n_out],
-                    (input, 1, n_in),
-                    (&g, n_out, 1),
-                    0.0,
-                    &mut dw,
-                );
-                grads.register::<Flex>(p.id, flex(dw, [n_in, n_out]));
+            self.net_backward(net, &prims, &hidden[net], &tracked, g)
+        });
+        let mut dx: Option<Vec<f32>> = None;
+        for (params, net_dx) in results {
+            for (index, gradient) in params {
+                let parent = parents[index].as_ref().expect("a tracked input");
+                grads.register::<Flex>(parent.id, gradient);
             }
-            if let Some(p) = &parents[2 + 2 * l] {
-                let mut db = vec![0.0; n_out];
-                for row in g.chunks_exact(n_out) {
-                    db.iter_mut().zip(row).for_each(|(d, v)| *d += v);
+            if let Some(part) = net_dx {
+                match &mut dx {
+                    None => dx = Some(part),
+                    Some(sum) => sum.iter_mut().zip(part).for_each(|(s, v)| *s += v),
                 }
-                grads.register::<Flex>(p.id, flex(db, [n_out]));
             }
-            if lowest >= 1 + 2 * l {
-                break;
-            }
-            // ∂L/∂input = g Wᵀ
-            let mut gi = vec![0.0; batch * n_in];
-            let w = f32s(&prims[1 + 2 * l]);
-            gemm(
-                [batch, n_out, n_in],
-                (&g, n_out, 1),
-                (w, 1, n_out),
-                0.0,
-                &mut gi,
-            );
-            if l == 0 {
-                let p = parents[0].as_ref().expect("x is the lowest tracked input");
-                grads.register::<Flex>(p.id, flex(gi, [batch, n_in]));
-            } else {
-                self.activation.backward(&mut gi, &hidden[l - 1]);
-                g = gi;
-            }
+        }
+        if let (Some(dx), Some(parent)) = (dx, &parents[0]) {
+            let inputs = prims[0].layout().shape()[1];
+            grads.register::<Flex>(parent.id, flex(dx, [batch, inputs]));
         }
     }
 }
@@ -221,46 +348,6 @@ pub fn fast_tanh(x: f32) -> f32 {
     let q = q * x2 + B[1];
     let q = q * x2 + B[0];
     p / q
-}
-
-/// The forward pass on host buffers; with `keep`, also the hidden activations for backward.
-fn forward_host(
-    p: &[FlexTensor],
-    activation: Activation,
-    keep: bool,
-) -> (FlexTensor, Vec<Vec<f32>>) {
-    let layers = (p.len() - 1) / 2;
-    let [batch, mut width] = p[0].layout().shape().dims::<2>();
-    let mut hidden = Vec::new();
-    let mut current: Option<Vec<f32>> = None; // None: the input is x itself, not copied
-    for l in 0..layers {
-        let (w, b) = (&p[1 + 2 * l], &p[2 + 2 * l]);
-        let [n_in, n_out] = w.layout().shape().dims::<2>();
-        assert_eq!(
-            n_in, width,
-            "fused MLP: layer {l} takes {n_in} inputs, given {width}"
-        );
-        let input = current.as_deref().unwrap_or(f32s(&p[0]));
-        let mut z = f32s(b).repeat(batch);
-        gemm(
-            [batch, n_in, n_out],
-            (input, n_in, 1),
-            (f32s(w), n_out, 1),
-            1.0,
-            &mut z,
-        );
-        if l + 1 < layers {
-            activation.forward_slice(&mut z);
-        }
-        if let Some(previous) = current.replace(z)
-            && keep
-        {
-            hidden.push(previous);
-        }
-        width = n_out;
-    }
-    let out = current.expect("at least one layer");
-    (flex(out, [batch, width]), hidden)
 }
 
 /// `c[m×n] = β·c + a[m×k]·b[k×n]`, row-major `c`, `a` and `b` given as (slice, row stride,
@@ -352,7 +439,7 @@ mod tests {
         let x = if x_tracked { x.require_grad() } else { x };
         let cotangent = tensor2(random(&mut rng, batch * 4, 1.0), [batch, 4]);
 
-        let fused = forward(x.clone(), &layers, activation);
+        let fused = forward(x.clone(), &[&layers], activation);
         let mut h = x.clone();
         for (i, (w, b)) in layers.iter().enumerate() {
             h = h.matmul(w.clone()) + b.clone().unsqueeze_dim(0);
@@ -422,12 +509,60 @@ mod tests {
         let w2 = Tensor::<2>::from_data(TensorData::new(vec![2.0, -1.0], [2, 1]), &device);
         let b2 = Tensor::<1>::from_data(TensorData::new(vec![0.5], [1]), &device);
         let x = Tensor::<2>::from_data(TensorData::new(vec![0.3, -0.7], [1, 2]), &device);
-        let out = crate::distribution::to_vec(&forward(x, &[(w, b), (w2, b2)], Activation::Tanh));
+        let out =
+            crate::distribution::to_vec(&forward(x, &[&[(w, b), (w2, b2)]], Activation::Tanh));
         let h = [
             (0.3f32 * 1.0 - 0.7 * 0.5 + 0.1).tanh(),
             (0.3f32 * -2.0 - 0.7 * 3.0 - 0.1).tanh(),
         ];
         let expected = 2.0 * h[0] - h[1] + 0.5;
         assert!((out[0] - expected).abs() < 1e-6, "{} vs {expected}", out[0]);
+    }
+
+    /// Two networks in one operation (run in parallel) give each network's own output side by
+    /// side, the gradients each gives alone, and ∂L/∂x as the sum of both.
+    #[test]
+    fn two_networks_in_one_operation_match_each_alone() {
+        let device = Device::flex().autodiff();
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(5);
+        let batch = 23;
+        let mut net = |sizes: &[usize]| -> Vec<(Tensor<2>, Tensor<1>)> {
+            sizes
+                .windows(2)
+                .map(|w| {
+                    let weight = TensorData::new(random(&mut rng, w[0] * w[1], 0.5), [w[0], w[1]]);
+                    let bias = TensorData::new(random(&mut rng, w[1], 0.2), [w[1]]);
+                    (
+                        Tensor::<2>::from_data(weight, &device).require_grad(),
+                        Tensor::<1>::from_data(bias, &device).require_grad(),
+                    )
+                })
+                .collect()
+        };
+        let (actor, critic) = (net(&[7, 12, 12, 4]), net(&[7, 9, 1]));
+        let x = Tensor::<2>::from_data(
+            TensorData::new(random(&mut rng, batch * 7, 1.5), [batch, 7]),
+            &device,
+        )
+        .require_grad();
+        let cotangent = TensorData::new(random(&mut rng, batch * 5, 1.0), [batch, 5]);
+        let cotangent = Tensor::<2>::from_data(cotangent, &device);
+        let both = forward(x.clone(), &[&actor, &critic], Activation::Tanh);
+        let a = forward(x.clone(), &[&actor], Activation::Tanh);
+        let c = forward(x.clone(), &[&critic], Activation::Tanh);
+        use crate::distribution::to_vec as v;
+        assert_eq!(v(&both), v(&Tensor::cat(vec![a.clone(), c.clone()], 1)));
+        let joint = (both * cotangent.clone()).sum().backward();
+        let alone =
+            (a * cotangent.clone().narrow(1, 0, 4)).sum() + (c * cotangent.narrow(1, 4, 1)).sum();
+        let alone = alone.backward();
+        for (w, b) in actor.iter().chain(&critic) {
+            assert_eq!(v(&w.grad(&joint).unwrap()), v(&w.grad(&alone).unwrap()));
+            assert_eq!(v(&b.grad(&joint).unwrap()), v(&b.grad(&alone).unwrap()));
+        }
+        let (dx, want) = (v(&x.grad(&joint).unwrap()), v(&x.grad(&alone).unwrap()));
+        for (d, w) in dx.iter().zip(&want) {
+            assert!((d - w).abs() <= 1e-6 * (1.0 + w.abs()), "{d} vs {w}");
+        }
     }
 }
