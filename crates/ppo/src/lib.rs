@@ -9,9 +9,10 @@
 //! ```
 //!
 //! - [`config`]: the hyperparameters, with stable-baselines3 / rl-zoo names and defaults.
-//! - [`policy`]: separate actor and critic MLPs, each one fused graph operation on Flex
-//!   ([`host_ops`]); [`distribution`]: the Beta and Gaussian
-//!   heads behind one interface; [`special`]: ln Γ and ψ as tensor expressions for the Beta.
+//! - [`policy`]: separate actor and critic MLPs; [`distribution`]: the Beta and Gaussian
+//!   heads behind one interface; [`host_ops`]: on the Flex backend the networks and the Beta
+//!   terms as single autodiff operations with hand-written backward passes (issue 19);
+//!   [`special`]: ln Γ and ψ as tensor expressions for the Beta on other backends.
 //! - [`buffer`]: the rollout buffer and GAE; [`normalize`]: running observation statistics.
 //! - [`trainer`]: one iteration — rollout on the plain device, clipped update with autodiff.
 //! - [`learn`]: the training loop over iterations with [`callbacks`] (progress log,

@@ -1,6 +1,7 @@
-//! The Beta head's log-density and entropy as one graph operation each (spec §5): every
-//! element's value and its derivatives with respect to α and β in one host pass, where the
-//! composed versions took about 80 tensor operations each for ln Γ's and ψ's series.
+//! The Beta head as three graph operations (spec §5): the concentrations α, β = softplus(z) + 1
+//! of the actor's outputs, and the log-density and the entropy, each element's value and its
+//! derivatives with respect to α and β in one host pass, where the composed versions took
+//! about 80 tensor operations each for ln Γ's and ψ's series.
 //!
 //! ln Γ, ψ and ψ′ are computed in f64 with the shifted series of [`crate::special`] (z = x + 6),
 //! accurate to far below f32 precision for the α, β > 1 the head produces.

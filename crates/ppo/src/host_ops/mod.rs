@@ -2,10 +2,11 @@
 //! node of the autodiff graph with a hand-written backward pass (issue 19). A PPO minibatch of
 //! burn operations cost about 1 100 backend operations, each allocating and each recorded on the
 //! tape, for networks whose matrix multiplies are a few per cent of that time; these operations
-//! do a layer, or a whole distribution term, in one pass.
+//! do whole networks, or a whole distribution term, in one pass.
 //!
 //! - [`mlp`]: the actor's and critic's multilayer perceptrons;
-//! - [`beta`]: the Beta head's log-density and entropy, with ln Γ, ψ and ψ′ in f64.
+//! - [`beta`]: the Beta head's concentrations, log-density and entropy, with ln Γ, ψ and ψ′
+//!   in f64.
 //!
 //! Parameters stay burn `Param`s: a backward pass registers each tracked input's gradient
 //! under its graph node, so `GradientsParams`, the gradient clipping and the optimiser see what
