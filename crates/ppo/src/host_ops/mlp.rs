@@ -18,6 +18,12 @@ use burn::backend::{
 use burn::tensor::Tensor;
 use rayon::prelude::*;
 
+/// The smallest batch whose networks run in parallel: below it a network's pass (about 30 µs
+/// at 64 rows of 64 units) is shorter than a sleeping rayon thread takes to wake up, and
+/// handing it over made stable-baselines3's minibatch of 64 slower (0.80–0.86 ms a step
+/// against 0.55 ms), where 512 rows gain (3.09 → 2.00 ms).
+const PARALLEL_BATCH: usize = 256;
+
 /// One network's layers: weight `[inputs, outputs]` and bias `[outputs]`, as burn's `Linear`
 /// stores them.
 pub type Layers = [(Tensor<2>, Tensor<1>)];
@@ -121,12 +127,14 @@ impl MlpBackward {
         1 + 2 * self.depths[..net].iter().sum::<usize>()
     }
 
-    /// Runs `f` for every network, on rayon's threads when there are several; results in the
-    /// networks' order.
-    fn each_net<T: Send>(&self, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
-        match self.depths.len() {
-            1 => vec![f(0)],
-            n => (0..n).into_par_iter().map(&f).collect(),
+    /// Runs `f` for every network of a batch of `batch` rows, on rayon's threads when there
+    /// are several and the batch is at least [`PARALLEL_BATCH`]; results in the networks' order.
+    fn each_net<T: Send>(&self, batch: usize, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
+        let n = self.depths.len();
+        if n > 1 && batch >= PARALLEL_BATCH {
+            (0..n).into_par_iter().map(&f).collect()
+        } else {
+            (0..n).map(f).collect()
         }
     }
 
@@ -135,7 +143,7 @@ impl MlpBackward {
     fn forward_host(&self, p: &[FlexTensor], keep: bool) -> (FlexTensor, Vec<Vec<Vec<f32>>>) {
         let [batch, inputs] = p[0].layout().shape().dims::<2>();
         let x = f32s(&p[0]);
-        let runs = self.each_net(|net| {
+        let runs = self.each_net(batch, |net| {
             let first = self.first_input(net);
             let (mut width, mut hidden) = (inputs, Vec::new());
             let mut current: Option<Vec<f32>> = None; // None: the input is x, not copied
@@ -266,7 +274,7 @@ impl<const N: usize> Backward<Flex, N> for MlpBackward {
                 prims[last].layout().shape()[1]
             })
             .collect();
-        let results = self.each_net(|net| {
+        let results = self.each_net(batch, |net| {
             let (offset, width) = (widths[..net].iter().sum::<usize>(), widths[net]);
             let g = if width == total {
                 grad.to_vec()
@@ -519,13 +527,20 @@ mod tests {
         assert!((out[0] - expected).abs() < 1e-6, "{} vs {expected}", out[0]);
     }
 
-    /// Two networks in one operation (run in parallel) give each network's own output side by
-    /// side, the gradients each gives alone, and ∂L/∂x as the sum of both.
+    /// Two networks in one operation, one after the other (23 rows) and in parallel (300),
+    /// give each network's own output side by side, the gradients each gives alone, and ∂L/∂x
+    /// as the sum of both.
     #[test]
     fn two_networks_in_one_operation_match_each_alone() {
+        for batch in [23, 300] {
+            assert_eq!(batch >= PARALLEL_BATCH, batch == 300);
+            two_networks_match_each_alone(batch);
+        }
+    }
+
+    fn two_networks_match_each_alone(batch: usize) {
         let device = Device::flex().autodiff();
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(5);
-        let batch = 23;
         let mut net = |sizes: &[usize]| -> Vec<(Tensor<2>, Tensor<1>)> {
             sizes
                 .windows(2)
