@@ -13,7 +13,6 @@ use crate::config::PpoConfig;
 use crate::normalize::ObsNormalizer;
 use crate::saved::{FORMAT, Policy, PolicyIoError, PolicyMeta};
 use crate::trainer::{TrainError, Trainer};
-use burn::optim::AdamConfig;
 use env::{AnyEnv, Env, EnvConfig, EpisodeInfo, VecEnv, VecEnvState};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
@@ -164,9 +163,7 @@ impl<E: Env> Trainer<E> {
         }
         let optimizer_path = dir.join(OPTIMIZER_FILE);
         let bytes = std::fs::read(&optimizer_path).map_err(io_error(&optimizer_path))?;
-        let optim = AdamConfig::new()
-            .with_epsilon(1e-5)
-            .init()
+        let optim = crate::adam::HostAdam::module_optimizer()
             .from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes))
             .map_err(|e| PolicyIoError::Format {
                 path: optimizer_path,

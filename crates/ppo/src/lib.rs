@@ -24,9 +24,11 @@
 //! - [`defaults`]: the tuned hyperparameters per environment and training files with an
 //!   `[env]` table.
 //! - [`search`]: rl-zoo's PPO search space as a table, and a trial's configuration from it.
-//! - [`grad_clip`]: global gradient-norm clipping; [`init`]: orthogonal initialisation.
+//! - [`grad_clip`]: global gradient-norm clipping; [`init`]: orthogonal initialisation;
+//!   [`adam`]: Adam with each parameter's step in one host pass.
 //! - [`bench`]: a timed training run and its evaluation (`cli bench train`).
 
+pub mod adam;
 pub mod bench;
 pub mod buffer;
 pub mod callbacks;

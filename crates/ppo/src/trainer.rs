@@ -7,6 +7,7 @@
 //! batches before the update, which gives the same numbers as computing them step by step
 //! (the policy does not change during a rollout) at a fraction of the per-call overhead.
 
+use crate::adam::HostAdam;
 use crate::buffer::RolloutBuffer;
 use crate::config::PpoConfig;
 use crate::distribution::to_vec;
@@ -14,7 +15,7 @@ use crate::grad_clip::clip_global_norm;
 use crate::normalize::ObsNormalizer;
 use crate::policy::{ActorCritic, PolicySpec};
 use burn::module::Module;
-use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Tensor, TensorData};
 use env::{Env, EpisodeInfo, Outcome, VecEnv};
 use rand::SeedableRng;
@@ -179,7 +180,7 @@ impl<E: Env> Trainer<E> {
         let normalizer = config.normalize.then(|| ObsNormalizer::new(venv.obs_dim()));
         Ok(Trainer {
             buffer: RolloutBuffer::new(config.n_steps, venv.num_envs()),
-            optim: AdamConfig::new().with_epsilon(1e-5).init(),
+            optim: HostAdam::module_optimizer(),
             rng: Xoshiro256PlusPlus::seed_from_u64(env::seeding::derive_seed(seed, u64::MAX)),
             config,
             seed,
