@@ -30,7 +30,7 @@ impl HostAdam {
 
 fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
     t.into_data()
-        .into_vec::<f32>()
+        .try_into_vec::<f32>()
         .expect("Adam: f32 parameters")
 }
 
@@ -88,7 +88,7 @@ impl Optimizer for HostAdam {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use burn::optim::{AdamConfig, Optimizer as _};
+    use burn::optim::AdamConfig;
 
     /// Five steps of both optimisers from the same parameters and gradients: the same
     /// parameters and moments to the bit.
