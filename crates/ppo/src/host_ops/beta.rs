@@ -24,7 +24,7 @@ const SHIFT: f64 = 6.0;
 const HALF_LN_TWO_PI: f64 = 0.918_938_533_204_672_8;
 
 /// ln Γ(x) for x > 0: Stirling's series at z = x + 6 less ln(x(x+1)…(x+5)).
-pub fn ln_gamma(x: f64) -> f64 {
+fn ln_gamma(x: f64) -> f64 {
     let product: f64 = (0..6).map(|i| x + f64::from(i)).product();
     let z = x + SHIFT;
     let (inv, inv2) = (1.0 / z, 1.0 / (z * z));
@@ -33,7 +33,7 @@ pub fn ln_gamma(x: f64) -> f64 {
 }
 
 /// ψ(x) = d/dx ln Γ(x) for x > 0.
-pub fn digamma(x: f64) -> f64 {
+fn digamma(x: f64) -> f64 {
     let reciprocals: f64 = (0..6).map(|i| 1.0 / (x + f64::from(i))).sum();
     let z = x + SHIFT;
     let (inv, inv2) = (1.0 / z, 1.0 / (z * z));
@@ -42,7 +42,7 @@ pub fn digamma(x: f64) -> f64 {
 }
 
 /// ψ′(x) for x > 0.
-pub fn trigamma(x: f64) -> f64 {
+fn trigamma(x: f64) -> f64 {
     let squares: f64 = (0..6).map(|i| (x + f64::from(i)).powi(-2)).sum();
     let inv = 1.0 / (x + SHIFT);
     let inv2 = inv * inv;

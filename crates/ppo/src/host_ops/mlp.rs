@@ -331,7 +331,7 @@ impl Activation {
 /// single-precision tanh is 1 to the last bit): branch-free, so the loop over a layer vectorises,
 /// and within 5 × 10⁻⁷ of `f32::tanh` (test), where libm's scalar tanhf took 10 ns an element.
 #[inline]
-pub fn fast_tanh(x: f32) -> f32 {
+fn fast_tanh(x: f32) -> f32 {
     const A: [f32; 7] = [
         4.893_524_6e-3,
         6.372_619_3e-4,
