@@ -14,7 +14,8 @@
 //!   terms as single autodiff operations with hand-written backward passes (issue 19);
 //!   [`special`]: ln Γ and ψ as tensor expressions for the Beta on other backends.
 //! - [`buffer`]: the rollout buffer and GAE; [`normalize`]: running observation statistics.
-//! - [`trainer`]: one iteration — rollout on the plain device, clipped update with autodiff.
+//! - [`trainer`]: one iteration — rollout on the plain device, clipped update with autodiff —
+//!   and what it logged ([`iteration_log`]).
 //! - [`learn`]: the training loop over iterations with [`callbacks`] (progress log,
 //!   evaluation and best policy, checkpoints, stopping); [`run_dir`]: a run's files.
 //! - [`saved`]: policy directories (weights + description) and the deterministic controller.
@@ -40,6 +41,7 @@ pub mod export;
 pub mod grad_clip;
 pub mod host_ops;
 pub mod init;
+pub mod iteration_log;
 pub mod learn;
 pub mod learning_curve;
 pub mod normalize;
