@@ -89,16 +89,17 @@ fn record<C: CheckpointStrategy, const N: usize>(inputs: Vec<AdPrim>, op: MlpBac
         })
         .unzip();
     let guards: [NodeGuard; N] = guards.try_into().expect("the arity matches N");
-    let (tracked, untracked) = (op.clone(), op.clone());
+    // `prepare` takes the backward step; the forward pass runs on a copy of its description.
+    let nets = op.clone();
     match <MlpBackward as Backward<Flex, N>>::prepare::<C>(op, guards)
         .compute_bound()
         .stateful()
     {
         OpsKind::Tracked(prep) => {
-            let (out, hidden) = tracked.forward_host(&prims, true);
+            let (out, hidden) = nets.forward_host(&prims, true);
             prep.finish(MlpState { prims, hidden }, out)
         }
-        OpsKind::UnTracked(prep) => prep.finish(untracked.forward_host(&prims, false).0),
+        OpsKind::UnTracked(prep) => prep.finish(nets.forward_host(&prims, false).0),
     }
 }
 
@@ -176,19 +177,23 @@ impl MlpBackward {
             (current.expect("at least one layer"), width, hidden)
         });
         let total: usize = runs.iter().map(|r| r.1).sum();
-        let out = match &runs[..] {
-            [(only, _, _)] => only.clone(),
-            _ => {
-                let mut out = Vec::with_capacity(batch * total);
-                for row in 0..batch {
-                    for (values, width, _) in &runs {
-                        out.extend_from_slice(&values[row * width..(row + 1) * width]);
-                    }
+        let (mut outputs, mut hidden) = (Vec::new(), Vec::new());
+        for (values, width, h) in runs {
+            outputs.push((values, width));
+            hidden.push(h);
+        }
+        // One network's output is the result as it is; several are interleaved row by row.
+        let out = if outputs.len() == 1 {
+            outputs.pop().expect("one network").0
+        } else {
+            let mut out = Vec::with_capacity(batch * total);
+            for row in 0..batch {
+                for (values, width) in &outputs {
+                    out.extend_from_slice(&values[row * width..(row + 1) * width]);
                 }
-                out
             }
+            out
         };
-        let hidden = runs.into_iter().map(|r| r.2).collect();
         (flex(out, [batch, total]), hidden)
     }
 
