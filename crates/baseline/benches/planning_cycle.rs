@@ -47,7 +47,7 @@ fn cycle_once(
     let planned = planner.plan(map, &params.planner, from, to);
     let found = planned.is_some();
     let path = planned.unwrap_or_else(|| vec![from, to]);
-    let dense = baseline::planner::densify(&path, map.resolution());
+    let dense = nav::densify(&path, map.resolution());
     (local.command(pose, &dense, goal).velocity, found)
 }
 

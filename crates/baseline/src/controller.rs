@@ -9,13 +9,13 @@
 //! right foot's, each normalised by the step limits to the action in [−1, 1]. Episodes are
 //! planned in parallel; each depends only on its own percepts, so results are deterministic.
 
-use crate::costmap::Costmap;
 use crate::local::CarrotPlanner;
 use crate::params::BaselineParams;
-use crate::planner::{Path, Planner, densify};
 use env::Scenario;
 use env::evaluation::{Controller, Percept};
 use env::footstep::task::ACTION_DIM;
+use nav::Costmap;
+use nav::{Path, Planner, densify};
 use rayon::prelude::*;
 use std::cell::RefCell;
 use walk::{Foot, Pose2, Velocity, WalkParams, footstep_from_velocity, wrap_angle};
@@ -199,6 +199,7 @@ impl BaselineController {
                 Box::new(BaselineController::new(params, env.walk_params()))
             }),
             obstacles: None,
+            route: None,
             envs,
             baseline: true,
             run_dir: None,

@@ -2,16 +2,15 @@
 //! 2022 rebuilt natively, the yardstick the learned footstep policy is measured against.
 //!
 //! ```text
-//!   cli ──► baseline ──► env (Controller, scenarios), walk (step limits), hpo (its search space)
+//!   cli ──► baseline ──► nav (costmap, global planner), env (Controller, scenarios),
+//!                        walk (step limits), hpo (its search space)
 //!
 //!   scenario ──► costmap ──► planner (Theta*) ──► local planner (carrot) ──► velocity
 //!                                                                 ──► footsteps (the env's action)
 //! ```
 //!
-//! - [`costmap`]: the grid with its obstacle and inflation layers (§4.1), from a scenario's
-//!   obstacles and ball.
-//! - [`planner`]: the global planner (§4.2): Theta*, Lazy Theta* or A* on the costmap, and what
-//!   it does when the robot stands inside an inflated obstacle (§6.2.2).
+//! The costmap (§4.1) and the global planner (§4.2) are the `nav` crate's, shared with the
+//! environment's route observation; this crate adds the rest:
 //! - [`local`]: the carrot local planner (§4.3): the global path → a velocity (v_x, v_y, ω).
 //! - [`params`]: all parameters in one struct, with the `reference` (2022) and `tuned` presets.
 //! - [`search`]: the tuning problem — the search space as a table and the score on training
@@ -23,16 +22,13 @@
 #![warn(missing_docs)]
 
 pub mod controller;
-pub mod costmap;
 pub mod local;
 pub mod params;
-pub mod planner;
 pub mod recorder;
 pub mod search;
 
 pub use controller::{BaselineController, LastPlan, Phase, PlanView, velocity_to_action};
-pub use costmap::{Costmap, CostmapParams};
 pub use local::{CarrotPlanner, LocalCommand, LocalPlannerParams};
+pub use nav::{Algorithm, Costmap, CostmapParams, Planner, PlannerParams};
 pub use params::{ApproachParams, BaselineParams, ParamsError, Preset};
-pub use planner::{Algorithm, Planner, PlannerParams};
 pub use recorder::PlanRecorder;

@@ -222,7 +222,7 @@ mod tests {
     }
 
     fn line(from: (f64, f64), to: (f64, f64)) -> Vec<(f64, f64)> {
-        crate::planner::densify(&[from, to], 0.05)
+        nav::densify(&[from, to], 0.05)
     }
 
     #[test]

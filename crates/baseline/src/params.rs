@@ -3,9 +3,9 @@
 //! (the default: tuned with `cli tune-baseline` on a training scenario set, never the
 //! evaluation set). A TOML file may override any subset of a preset's fields.
 
-use crate::costmap::CostmapParams;
 use crate::local::LocalPlannerParams;
-use crate::planner::{Algorithm, PlannerParams};
+use nav::CostmapParams;
+use nav::PlannerParams;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use thiserror::Error;
@@ -120,21 +120,8 @@ impl BaselineParams {
     /// goal) and a carrot only 2 cells ahead, which avoids cutting corners round obstacles.
     pub fn tuned() -> Self {
         BaselineParams {
-            costmap: CostmapParams {
-                resolution: 0.05,
-                width: 7.0,
-                height: 7.0,
-                robot_radius: 0.134,
-                inflation_radius: 0.672,
-                cost_scaling_factor: 17.9,
-            },
-            planner: PlannerParams {
-                algorithm: Algorithm::LazyThetaStar,
-                w_euc_cost: 1.0,
-                w_traversal_cost: 4.62,
-                w_heuristic_cost: 1.0,
-                escape_radius: 0.6,
-            },
+            costmap: CostmapParams::TUNED,
+            planner: PlannerParams::TUNED,
             local: LocalPlannerParams {
                 carrot_distance: 2,
                 max_vel_x: 0.301,
@@ -394,7 +381,7 @@ mod tests {
         let text = "[local]\nmax_vel_x = 0.3\n[planner]\nalgorithm = \"a_star\"\n";
         let p = BaselineParams::from_toml(text, &base, "p.toml").unwrap();
         assert_eq!(p.local.max_vel_x, 0.3);
-        assert_eq!(p.planner.algorithm, Algorithm::AStar);
+        assert_eq!(p.planner.algorithm, nav::Algorithm::AStar);
         assert_eq!(p.local.max_vel_y, base.local.max_vel_y);
         assert_eq!(p.costmap, base.costmap);
         // The full dump reads back to the same values.

@@ -2,8 +2,8 @@
 //! global path and carrot (`cli render --plan-step K`).
 
 use crate::controller::{BaselineController, LastPlan, PlanView};
-use crate::costmap::Costmap;
 use env::evaluation::{Controller, Percept};
+use nav::Costmap;
 
 /// A [`BaselineController`] that copies the plan of the step `at_step` of any episode it
 /// drives (the last such episode's wins).

@@ -1,4 +1,5 @@
-//! Environment steps per second: `Footstep2d` without and with obstacles, one environment and
+//! Environment steps per second: `Footstep2d` without and with obstacles (and with the route
+//! observation, which plans a global path at each reset and replan), one environment and
 //! a `VecEnv` of 64 on 1 and 2 threads; `Footstep3d` (default physics), one environment and a
 //! `VecEnv` of 8 and 16 on 2 threads. Run with `cargo bench -p env`; criterion reports
 //! throughput in steps per second ("elem/s").
@@ -19,13 +20,18 @@ fn action_table(len: usize) -> Vec<f32> {
 fn single(c: &mut Criterion) {
     let mut group = c.benchmark_group("footstep2d/single");
     group.throughput(Throughput::Elements(1));
-    for obstacles in [false, true] {
-        let mut env = Footstep2d::new(Footstep2dConfig::new(obstacles, false));
+    for (name, obstacles, route) in [
+        ("open", false, false),
+        ("obstacles", true, false),
+        ("obstacles-route", true, true),
+    ] {
+        let mut config = Footstep2dConfig::new(obstacles, false);
+        config.task.route = route.then(env::RouteOptions::default);
+        let mut env = Footstep2d::new(config);
         let mut obs = vec![0.0; env.spec().observation.dim()];
         env.reset(Some(1), &mut obs).unwrap();
         let actions = action_table(6 * 1024);
         let mut k = 0;
-        let name = if obstacles { "obstacles" } else { "open" };
         group.bench_function(name, |b| {
             b.iter(|| {
                 let t = env.step(black_box(&actions[k..k + 6]), &mut obs).unwrap();

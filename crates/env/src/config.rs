@@ -12,6 +12,13 @@
 //! obstacles = true           # footstep task: obstacles and 36 rays (spec §2, §3)
 //! noise = false              # footstep task: localization noise (spec §7)
 //! max_steps = 100            # episode truncation
+//! [env.layout]               # footstep task: obstacles of sampled training scenarios
+//! per_site = 3
+//! offset_sigma = 0.5
+//! [env.route]                # footstep task: points ahead on a global plan (footstep::route)
+//! waypoints = 4
+//! spacing = 0.25
+//! replan_distance = 0.2
 //! [env.footstep3d]
 //! terminate_on_ball_contact = false
 //! [env.footstep3d.physics]
@@ -27,7 +34,7 @@
 use crate::api::{Env, EnvError, EnvSpec, Transition};
 use crate::evaluation::ScenarioEnv;
 use crate::footstep::task::{RewardTerms, TRAINING_MAX_STEPS, TaskConfig};
-use crate::footstep::{FootstepTask, Scenario};
+use crate::footstep::{FootstepTask, ObstacleLayout, RouteOptions, Scenario};
 use crate::footstep2d::{Footstep2d, Footstep2dConfig, Footstep2dOptions};
 use crate::footstep3d::{Footstep3d, Footstep3dConfig, Footstep3dOptions};
 use crate::pendulum::{PENDULUM_OBSERVATION_LABELS, Pendulum};
@@ -92,6 +99,14 @@ pub struct EnvConfig {
     /// limit; evaluation uses 196, i.e. 100 s of walking).
     #[serde(default = "training_max_steps")]
     pub max_steps: u32,
+    /// Footstep task: the points ahead on a global plan around the obstacles, appended to the
+    /// observation (none by default: the thesis' observation).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub route: Option<RouteOptions>,
+    /// Footstep task: how sampled training scenarios place their obstacles (thesis §5.1's
+    /// by default; scenario sets are unaffected).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub layout: Option<ObstacleLayout>,
     /// Options of footstep2d (only with `name = "footstep2d"`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub footstep2d: Option<Footstep2dOptions>,
@@ -109,6 +124,8 @@ impl Default for EnvConfig {
             obstacles: false,
             noise: false,
             max_steps: TRAINING_MAX_STEPS,
+            route: None,
+            layout: None,
             footstep2d: None,
             footstep3d: None,
         }
@@ -165,6 +182,22 @@ impl EnvConfig {
                 "env.obstacles and env.noise are options of the footstep environments, not of pendulum".into(),
             ));
         }
+        if let Some(route) = &self.route {
+            if self.name == EnvName::Pendulum {
+                return Err(EnvError::Config(
+                    "env.route: an option of the footstep environments, not of pendulum".into(),
+                ));
+            }
+            route.validate()?;
+        }
+        if let Some(layout) = &self.layout {
+            if self.name == EnvName::Pendulum {
+                return Err(EnvError::Config(
+                    "env.layout: an option of the footstep environments, not of pendulum".into(),
+                ));
+            }
+            layout.validate().map_err(EnvError::Config)?;
+        }
         if !(1..=MAX_EPISODE_STEPS).contains(&self.max_steps) {
             return Err(EnvError::Config(format!(
                 "env.max_steps = {}: must be in 1..={MAX_EPISODE_STEPS}",
@@ -181,6 +214,8 @@ impl EnvConfig {
     pub fn task(&self) -> TaskConfig {
         let mut task = TaskConfig::new(self.obstacles, self.noise);
         task.max_steps = self.max_steps;
+        task.route = self.route;
+        task.layout = self.layout;
         task
     }
 
@@ -272,7 +307,8 @@ impl EnvConfig {
         name
     }
 
-    /// The environment and its task options in words: `footstep2d with obstacles and noise`.
+    /// The environment and its task options in words: `footstep2d with obstacles and noise`
+    /// (and the route, if observed).
     pub fn describe(&self) -> String {
         let options = match (self.obstacles, self.noise) {
             (true, true) => " with obstacles and noise",
@@ -280,7 +316,14 @@ impl EnvConfig {
             (false, true) => " with noise",
             (false, false) => "",
         };
-        format!("{}{options}", self.name)
+        let route = match self.route {
+            Some(r) => format!(
+                ", observing {} route points {} m apart",
+                r.waypoints, r.spacing
+            ),
+            None => String::new(),
+        };
+        format!("{}{options}{route}", self.name)
     }
 }
 
@@ -423,6 +466,9 @@ mod tests {
             ),
             ("max_steps = 0", "env.max_steps = 0"),
             ("name = \"pendulum\"\nnoise = true", "pendulum"),
+            ("name = \"pendulum\"\n[route]", "env.route"),
+            ("[route]\nwaypoints = 40", "env.route.waypoints = 40"),
+            ("[route]\nspacing = -1", "env.route.spacing = -1"),
         ];
         for (text, named) in cases {
             let config: EnvConfig = toml::from_str(text).unwrap();
@@ -437,7 +483,19 @@ mod tests {
         let options = config.footstep3d.as_mut().unwrap();
         options.physics.ground_friction = 0.8;
         options.randomisation.extra_mass_kg = Some([0.0, 1.4]);
+        config.route = Some(RouteOptions {
+            waypoints: 6,
+            ..RouteOptions::default()
+        });
         let text = toml::to_string(&config).unwrap();
         assert_eq!(toml::from_str::<EnvConfig>(&text).unwrap(), config);
+        // A route given by its table alone takes the defaults of the rest.
+        let config: EnvConfig = toml::from_str("obstacles = true\n[route]\nwaypoints = 2").unwrap();
+        let route = config.route.unwrap();
+        assert_eq!(
+            (route.waypoints, route.spacing),
+            (2, RouteOptions::default().spacing)
+        );
+        assert_eq!(config.task().observation_dim(), 53 + 4);
     }
 }

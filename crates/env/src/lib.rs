@@ -5,6 +5,7 @@
 //!                                                     │
 //!   EnvConfig ──build──► Footstep2d | Footstep3d ──► FootstepTask (observation, reward,
 //!                        | Pendulum                  outcome) ──► VecEnv ──► evaluation
+//!                                  │                    └──► nav (the route's global plan)
 //!                                  └──► physics (the simulated robot)        (suite, tables)
 //! ```
 //!
@@ -14,7 +15,8 @@
 //! - [`vec_env`]: [`VecEnv`], N environments stepped in parallel on rayon with auto-reset and
 //!   the final observation kept for bootstrapping; bit-identical to stepping them one by one.
 //! - [`footstep`]: the thesis' footstep task (§5.1–§5.5) — scenarios and scenario sets, rays,
-//!   observation, reward, termination and noise — shared by every robot model.
+//!   observation, reward, termination and noise — shared by every robot model; and the route
+//!   observation, the points ahead on a global plan (`footstep::route`).
 //! - [`footstep2d`]: [`Footstep2d`], the fast geometric model of the feet (§5.1.1).
 //! - [`footstep3d`]: [`Footstep3d`], the walking engine driving the simulated Wolfgang-OP
 //!   (§5.1.2), with the same spaces as the 2D model.
@@ -40,7 +42,7 @@ pub mod vec_env;
 pub use api::{BoxSpace, Env, EnvError, EnvSpec, Outcome, Transition};
 pub use config::{AnyEnv, EnvConfig, EnvName, FootstepEnv};
 pub use evaluation::{Controller, EpisodeResult, Percept, ScenarioEnv, Summary, TaskState};
-pub use footstep::{Scenario, ScenarioSet, ScenarioSetError};
+pub use footstep::{ObstacleLayout, RouteOptions, Scenario, ScenarioSet, ScenarioSetError};
 pub use footstep2d::{Footstep2d, Footstep2dConfig, Footstep2dOptions};
 pub use footstep3d::{
     DomainRandomisation, Footstep3d, Footstep3dConfig, Footstep3dOptions, PhysicsOptions, Pushes,

@@ -88,12 +88,13 @@ pub fn policy_approach(
         path: path.to_path_buf(),
         source,
     })?;
-    let (policy, meta, obstacles) = Policy::load_footstep(&dir)?;
+    let (policy, meta) = Policy::load_footstep(&dir)?;
     Ok(env::evaluation::suite::Approach {
         label: dir.display().to_string(),
         description: meta.describe(),
         controller: Box::new(move |_| Box::new(policy.clone())),
-        obstacles: Some(obstacles),
+        obstacles: Some(meta.env.obstacles),
+        route: meta.env.route,
         envs: if envs.is_empty() {
             vec![meta.env.name]
         } else {
@@ -200,10 +201,8 @@ impl Policy {
     }
 
     /// Loads a policy of the footstep task for deterministic control (on the default
-    /// backend), with its description and whether it observes obstacles (53 values) or not
-    /// (17).
-    pub fn load_footstep(dir: &Path) -> Result<(Self, PolicyMeta, bool), PolicyIoError> {
-        use env::footstep::task::{BASE_OBSERVATION_DIM, OBSTACLE_OBSERVATION_DIM};
+    /// backend), with its description, whose `env` says what it observes (obstacles, route).
+    pub fn load_footstep(dir: &Path) -> Result<(Self, PolicyMeta), PolicyIoError> {
         let (policy, meta) = Policy::load(dir, &crate::config::Backend::Flex.device())?;
         let format = |message: String| PolicyIoError::Format {
             path: dir.to_path_buf(),
@@ -215,16 +214,15 @@ impl Policy {
                 meta.env.name
             )));
         }
-        let obstacles = match meta.spec.obs_dim {
-            BASE_OBSERVATION_DIM => false,
-            OBSTACLE_OBSERVATION_DIM => true,
-            d => {
-                return Err(format(format!(
-                    "the policy takes {d} observations; the footstep task gives 17 or 53"
-                )));
-            }
-        };
-        Ok((policy, meta, obstacles))
+        let expected = meta.env.task().observation_dim();
+        if meta.spec.obs_dim != expected {
+            return Err(format(format!(
+                "the policy takes {} observations; {} gives {expected}",
+                meta.spec.obs_dim,
+                meta.env.describe()
+            )));
+        }
+        Ok((policy, meta))
     }
 
     /// Writes the policy into `dir` (created if needed) with its description `meta`, whose

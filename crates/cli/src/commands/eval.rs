@@ -109,7 +109,8 @@ impl RunArgs {
     /// the policy's training environment (footstep2d for the baseline), observing obstacles
     /// if the policy does (the baseline: if the set has them).
     pub fn load(&self, set: &ScenarioSet) -> anyhow::Result<Loaded> {
-        let (controller, label, trained_in, obstacles): (Box<dyn Controller>, _, _, _) =
+        // What the controller observes: the policy's training options, the baseline the set's.
+        let (controller, label, trained_in, observes): (Box<dyn Controller>, _, _, _) =
             match self.controller {
                 ControllerKind::Policy => {
                     let path = self
@@ -117,29 +118,31 @@ impl RunArgs {
                         .as_ref()
                         .context("--controller policy needs --policy")?;
                     let dir = ppo::policy_dir(path)?;
-                    let (policy, meta, obstacles) = Policy::load_footstep(&dir)?;
+                    let (policy, meta) = Policy::load_footstep(&dir)?;
+                    let observes = (meta.env.obstacles, meta.env.route);
                     (
                         Box::new(policy),
                         dir.display().to_string(),
                         meta.env.name,
-                        obstacles,
+                        observes,
                     )
                 }
                 ControllerKind::Baseline => {
                     let env = EnvConfig::new(self.env.unwrap_or_default(), false, false);
                     let controller =
                         BaselineController::new(self.baseline.params()?, env.walk_params());
+                    let observes = (set.has_obstacles(), None);
                     (
                         Box::new(controller),
                         self.baseline.label(),
                         EnvName::Footstep2d,
-                        set.has_obstacles(),
+                        observes,
                     )
                 }
             };
         let name = self.env.unwrap_or(trained_in);
         let mut env = options_file(name, self.config.as_deref())?;
-        (env.obstacles, env.noise) = (obstacles, self.noise);
+        ((env.obstacles, env.route), env.noise) = (observes, self.noise);
         let env = env.with_max_steps(self.max_steps);
         Ok(Loaded {
             controller,

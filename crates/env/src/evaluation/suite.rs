@@ -9,7 +9,7 @@ use super::trace::{Trace, trace_in};
 use super::{Controller, EpisodeResult, Percept, Summary, run_set};
 use crate::api::EnvError;
 use crate::config::{EnvConfig, EnvName};
-use crate::footstep::ScenarioSet;
+use crate::footstep::{RouteOptions, ScenarioSet};
 use crate::footstep3d::options::Footstep3dOptions;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -70,6 +70,8 @@ pub struct Approach {
     /// For a policy: whether it observes obstacles (it runs only the sets that match); `None`
     /// runs every set.
     pub obstacles: Option<bool>,
+    /// For a policy: the route it observes, if any (`env.route` of its training).
+    pub route: Option<RouteOptions>,
     /// The environments it runs in.
     pub envs: Vec<EnvName>,
     /// Whether it is the baseline the others' times are compared with.
@@ -249,6 +251,7 @@ impl Suite {
     fn env(&self, approach: &Approach, set: &SuiteSet, env: EnvName, noise: bool) -> EnvConfig {
         let mut config = EnvConfig::new(env, approach.obstacles.unwrap_or(set.obstacles), noise)
             .with_max_steps(self.max_steps);
+        config.route = approach.route;
         if env == EnvName::Footstep3d {
             config.footstep3d = Some(self.footstep3d);
         }

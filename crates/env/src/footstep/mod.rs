@@ -3,10 +3,12 @@
 
 pub mod rays;
 pub mod replay;
+pub mod route;
 pub mod scenario;
 pub mod scenario_set;
 pub mod task;
 
-pub use scenario::{Circle, Scenario, ScenarioProblem};
+pub use route::RouteOptions;
+pub use scenario::{Circle, ObstacleLayout, Scenario, ScenarioProblem};
 pub use scenario_set::{ScenarioSet, ScenarioSetError};
 pub use task::{FootstepTask, RewardTerms, RewardWeights, StepEvents, TaskConfig};

@@ -32,23 +32,49 @@ pub const MAX_RADIUS: f64 = 5.0;
 /// The most robot obstacles a scenario may have (a generated one has 6).
 pub const MAX_OBSTACLES: usize = 64;
 
-/// A circular (cylindrical) obstacle in the ground plane.
+/// A circular obstacle of a scenario: the navigation crate's circle.
+pub use nav::Circle;
+
+/// How sampled scenarios place their robot obstacles (`[env.layout]`): thesis §5.1's three
+/// around each site at offsets ~ N(0, 0.5) by default. Training may ask for denser layouts, so
+/// that the tight ones the thesis' distribution holds rarely come up often; evaluation sets are
+/// always the thesis'.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Circle {
-    /// Centre x [m].
-    pub x: f64,
-    /// Centre y [m].
-    pub y: f64,
-    /// Radius [m].
-    pub radius: f64,
+#[serde(deny_unknown_fields, default)]
+pub struct ObstacleLayout {
+    /// Robot obstacles around the start and around the goal, each.
+    pub per_site: usize,
+    /// Standard deviation of an obstacle's offset from its site per axis [m].
+    pub offset_sigma: f64,
 }
 
-impl Circle {
-    /// Distance from point (x, y) to the circle's surface; negative inside.
-    pub fn surface_distance(&self, x: f64, y: f64) -> f64 {
-        let (dx, dy) = (x - self.x, y - self.y);
-        (dx * dx + dy * dy).sqrt() - self.radius
+impl Default for ObstacleLayout {
+    /// Thesis §5.1: three per site, σ = 0.5 m.
+    fn default() -> Self {
+        ObstacleLayout {
+            per_site: OBSTACLES_PER_SITE,
+            offset_sigma: OBSTACLE_OFFSET_SIGMA,
+        }
+    }
+}
+
+impl ObstacleLayout {
+    /// Checks the ranges; the error names the key, its value and what is allowed.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.per_site > MAX_OBSTACLES / 2 {
+            return Err(format!(
+                "env.layout.per_site = {}: must be in 0..={}",
+                self.per_site,
+                MAX_OBSTACLES / 2
+            ));
+        }
+        if !(self.offset_sigma > 0.0 && self.offset_sigma <= 5.0) {
+            return Err(format!(
+                "env.layout.offset_sigma = {}: must be in (0, 5] m",
+                self.offset_sigma
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -110,22 +136,28 @@ impl Scenario {
     /// the ball ahead of the goal. A goal whose ball would touch the robot at the start is
     /// resampled (the thesis leaves this open).
     pub fn sample(rng: &mut EnvRng, with_obstacles: bool) -> Scenario {
+        Self::sample_laid_out(rng, with_obstacles.then(ObstacleLayout::default).as_ref())
+    }
+
+    /// [`Scenario::sample`] with the obstacles of `layout` (none: without obstacles or ball).
+    pub fn sample_laid_out(rng: &mut EnvRng, layout: Option<&ObstacleLayout>) -> Scenario {
         loop {
             let goal = Pose2::new(
                 GOAL_POSITION_SIGMA * rng.sample::<f64, _>(StandardNormal),
                 GOAL_POSITION_SIGMA * rng.sample::<f64, _>(StandardNormal),
                 wrap_angle(GOAL_HEADING_SIGMA * rng.sample::<f64, _>(StandardNormal)),
             );
-            if !with_obstacles {
+            let Some(layout) = layout else {
                 return Scenario::open(goal);
-            }
+            };
             let ball = Self::ball_for(&goal);
             if ball.surface_distance(Self::START.x, Self::START.y) <= ROBOT_RADIUS {
                 continue;
             }
             let sites = [Self::START, goal];
-            let obstacles = (0..2 * OBSTACLES_PER_SITE)
-                .map(|k| sample_obstacle(rng, &sites[k / OBSTACLES_PER_SITE], &sites))
+            let per_site = layout.per_site;
+            let obstacles = (0..2 * per_site)
+                .map(|k| sample_obstacle(rng, &sites[k / per_site], layout.offset_sigma, &sites))
                 .collect();
             return Scenario {
                 goal,
@@ -214,12 +246,12 @@ impl Scenario {
 }
 
 /// One robot obstacle around `site`, resampled until it leaves every site free (thesis §5.1).
-fn sample_obstacle(rng: &mut EnvRng, site: &Pose2, keep_free: &[Pose2]) -> Circle {
+fn sample_obstacle(rng: &mut EnvRng, site: &Pose2, sigma: f64, keep_free: &[Pose2]) -> Circle {
     let (lo, hi) = OBSTACLE_RADIUS_RANGE;
     loop {
         let radius = rng.random_range(lo..hi);
-        let x = site.x + OBSTACLE_OFFSET_SIGMA * rng.sample::<f64, _>(StandardNormal);
-        let y = site.y + OBSTACLE_OFFSET_SIGMA * rng.sample::<f64, _>(StandardNormal);
+        let x = site.x + sigma * rng.sample::<f64, _>(StandardNormal);
+        let y = site.y + sigma * rng.sample::<f64, _>(StandardNormal);
         let c = Circle { x, y, radius };
         if keep_free
             .iter()
@@ -250,6 +282,46 @@ mod tests {
                 assert!((0.1..0.3).contains(&c.radius));
             }
         }
+    }
+
+    #[test]
+    fn a_denser_layout_places_more_obstacles_closer_and_the_default_is_the_thesis() {
+        let dense = ObstacleLayout {
+            per_site: 5,
+            offset_sigma: 0.3,
+        };
+        let (mut a, mut b, mut c) = (rng_for(3, 0), rng_for(3, 0), rng_for(4, 0));
+        let mut spread = [0.0; 2];
+        for _ in 0..500 {
+            let thesis = Scenario::sample(&mut a, true);
+            assert_eq!(
+                Scenario::sample_laid_out(&mut b, Some(&ObstacleLayout::default())),
+                thesis
+            );
+            let s = Scenario::sample_laid_out(&mut c, Some(&dense));
+            assert_eq!(s.obstacles.len(), 10);
+            assert!(s.check().is_ok(), "{s:?}");
+            // The first half sits round the start: mean distance from it.
+            for (k, scenario) in [(0, &thesis), (1, &s)] {
+                let half = scenario.obstacles.len() / 2;
+                spread[k] += scenario.obstacles[..half]
+                    .iter()
+                    .map(|c| c.x.hypot(c.y))
+                    .sum::<f64>()
+                    / half as f64;
+            }
+        }
+        assert!(spread[1] < 0.8 * spread[0], "{spread:?}");
+        assert!(dense.validate().is_ok());
+        let bad = ObstacleLayout {
+            offset_sigma: 0.0,
+            ..dense
+        };
+        assert!(
+            bad.validate()
+                .unwrap_err()
+                .contains("env.layout.offset_sigma = 0")
+        );
     }
 
     #[test]

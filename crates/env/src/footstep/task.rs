@@ -6,9 +6,11 @@
 //! observe a step in exactly the same way.
 
 use super::rays::{NUM_RAYS, RAY_RANGE, cast_rays};
-use super::scenario::{ROBOT_RADIUS, Scenario};
+use super::route::{self, RouteOptions};
+use super::scenario::{ObstacleLayout, ROBOT_RADIUS, Scenario};
 use crate::api::{BoxSpace, Outcome, Transition};
 use crate::seeding::EnvRng;
+use nav::Route;
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
@@ -102,6 +104,12 @@ pub struct TaskConfig {
     pub max_steps: u32,
     /// Hitting an obstacle ends the episode (the 2D rule; the 3D environment leaves it off).
     pub collision_terminates: bool,
+    /// The points ahead on a global plan, after the rays (see [`route`]); none by default.
+    #[serde(default)]
+    pub route: Option<RouteOptions>,
+    /// How sampled scenarios place their obstacles (thesis §5.1's if none).
+    #[serde(default)]
+    pub layout: Option<ObstacleLayout>,
 }
 
 impl TaskConfig {
@@ -112,16 +120,19 @@ impl TaskConfig {
             noise,
             max_steps: TRAINING_MAX_STEPS,
             collision_terminates: true,
+            route: None,
+            layout: None,
         }
     }
 
-    /// Dimension of the observation: 17, or 53 with obstacles.
+    /// Dimension of the observation: 17, or 53 with obstacles, plus two per route point.
     pub fn observation_dim(&self) -> usize {
-        if self.obstacles {
+        let base = if self.obstacles {
             OBSTACLE_OBSERVATION_DIM
         } else {
             BASE_OBSERVATION_DIM
-        }
+        };
+        base + self.route.map_or(0, |r| r.observation_dim())
     }
 
     /// What each observation value is, in order (spec §3), for exports and logs.
@@ -145,6 +156,9 @@ impl TaskConfig {
         if self.obstacles {
             labels.extend((0..NUM_RAYS).map(|i| format!("tanh(ray {} deg)", i * 10)));
         }
+        if let Some(route) = &self.route {
+            labels.extend(route.labels());
+        }
         labels
     }
 
@@ -152,8 +166,10 @@ impl TaskConfig {
     pub fn observation_space(&self) -> BoxSpace {
         let mut space = BoxSpace::uniform(self.observation_dim(), -1.0, 1.0);
         space.low[0] = 0.0;
-        for low in &mut space.low[BASE_OBSERVATION_DIM..] {
-            *low = 0.0;
+        if self.obstacles {
+            for low in &mut space.low[BASE_OBSERVATION_DIM..OBSTACLE_OBSERVATION_DIM] {
+                *low = 0.0;
+            }
         }
         space
     }
@@ -201,6 +217,10 @@ pub struct FootstepTask {
     goal_sin_cos: (f64, f64),
     observed: Pose2,
     rng: EnvRng,
+    /// The global plan the route observation follows (none without one, or before the first
+    /// observation of an episode).
+    #[serde(default)]
+    route: Option<Route>,
 }
 
 impl FootstepTask {
@@ -216,6 +236,7 @@ impl FootstepTask {
             goal_sin_cos: (0.0, 1.0),
             observed: Pose2::IDENTITY,
             rng: EnvRng::seed_from_u64(0),
+            route: None,
         }
     }
 
@@ -252,7 +273,8 @@ impl FootstepTask {
 
     /// Samples the next scenario from the task's generator.
     pub fn sample_scenario(&mut self) -> Scenario {
-        Scenario::sample(&mut self.rng, self.config.obstacles)
+        let layout = self.config.layout.unwrap_or_default();
+        Scenario::sample_laid_out(&mut self.rng, self.config.obstacles.then_some(&layout))
     }
 
     /// Starts an episode in `scenario` with the robot at `pose`; writes the first observation.
@@ -263,6 +285,7 @@ impl FootstepTask {
         self.previous_action = [0.0; ACTION_DIM];
         self.action_before = [0.0; ACTION_DIM];
         self.last_terms = RewardTerms::default();
+        self.route = None;
         self.observe(pose, obs);
     }
 
@@ -410,6 +433,11 @@ impl FootstepTask {
             for (o, r) in obs[BASE_OBSERVATION_DIM..].iter_mut().zip(rays) {
                 *o = if r == RAY_RANGE { miss } else { r.tanh() };
             }
+        }
+        if let Some(options) = &self.config.route {
+            let start = self.config.observation_dim() - options.observation_dim();
+            let out = &mut obs[start..self.config.observation_dim()];
+            route::observe(options, &self.scenario, &mut self.route, &seen, out);
         }
     }
 }

@@ -269,3 +269,42 @@ fn noise_is_gaussian_in_the_robot_frame_and_leaves_the_reward_alone() {
     assert_ne!(obs[..5], clean_obs[..5]);
     assert_eq!(obs[5..], clean_obs[5..]);
 }
+
+#[test]
+fn the_route_comes_after_the_rays_and_survives_a_save_and_load() {
+    use crate::api::Env;
+    use crate::footstep2d::Footstep2d;
+    let config = crate::footstep2d::Footstep2dConfig {
+        task: TaskConfig {
+            route: Some(RouteOptions::default()),
+            ..TaskConfig::new(true, true)
+        },
+        options: Default::default(),
+    };
+    let mut env = Footstep2d::new(config);
+    let dim = env.spec().observation.dim();
+    assert_eq!(dim, OBSTACLE_OBSERVATION_DIM + 8);
+    let labels = config.task.observation_labels();
+    assert_eq!(labels.len(), dim);
+    assert_eq!(labels[OBSTACLE_OBSERVATION_DIM], "tanh(route x at +0.25 m)");
+    let mut obs = vec![0.0; dim];
+    env.reset(Some(3), &mut obs).unwrap();
+    // The first route point is 0.25 m along the plan from the start: within tanh(0.25 + noise).
+    let first = (
+        obs[OBSTACLE_OBSERVATION_DIM],
+        obs[OBSTACLE_OBSERVATION_DIM + 1],
+    );
+    let reach = f64::from(first.0).atanh().hypot(f64::from(first.1).atanh());
+    assert!(reach > 0.05 && reach < 0.5, "{first:?}");
+    let action = [0.3f32, 0.1, 0.0, 0.3, -0.1, 0.0];
+    env.step(&action, &mut obs).unwrap();
+    let saved = env.save_state().unwrap();
+    let (mut a, mut b) = (obs.clone(), obs.clone());
+    let mut copy = Footstep2d::new(config);
+    copy.load_state(saved).unwrap();
+    for _ in 0..5 {
+        let ta = env.step(&action, &mut a).unwrap();
+        let tb = copy.step(&action, &mut b).unwrap();
+        assert_eq!((a.clone(), ta), (b.clone(), tb));
+    }
+}

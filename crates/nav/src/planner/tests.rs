@@ -2,10 +2,51 @@
 //! search against the straightforward one of [`super::oracle`] on generated scenarios.
 
 use super::*;
+use crate::Circle;
 use crate::costmap::{CostmapParams, INSCRIBED, LETHAL};
-use crate::params::BaselineParams;
-use env::ScenarioSet;
-use env::footstep::Circle;
+use rand::{RngExt, SeedableRng};
+use rand_distr::StandardNormal;
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+/// `n` layouts like the footstep task's (thesis §5.1): a goal position ~ N(0, 1) per axis, three
+/// obstacles of radius U(0.1, 0.3) around the start and three around the goal at offsets
+/// ~ N(0, 0.5), each clear of both by 0.1 m, and a ball of radius 0.07 0.2 m beyond the goal
+/// (here along the line from the start).
+fn layouts(n: usize, seed: u64) -> Vec<((f64, f64), Vec<Circle>)> {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let normal = move |rng: &mut Xoshiro256PlusPlus, sigma: f64| {
+        sigma * rng.sample::<f64, _>(StandardNormal)
+    };
+    (0..n)
+        .map(|_| {
+            let goal = (normal(&mut rng, 1.0), normal(&mut rng, 1.0));
+            let mut circles = Vec::new();
+            for site in [(0.0, 0.0), goal, (0.0, 0.0), goal, (0.0, 0.0), goal] {
+                loop {
+                    let c = Circle {
+                        x: site.0 + normal(&mut rng, 0.5),
+                        y: site.1 + normal(&mut rng, 0.5),
+                        radius: rng.random_range(0.1..0.3),
+                    };
+                    if [(0.0, 0.0), goal]
+                        .iter()
+                        .all(|p| c.surface_distance(p.0, p.1) > 0.1)
+                    {
+                        circles.push(c);
+                        break;
+                    }
+                }
+            }
+            let heading = goal.1.atan2(goal.0);
+            circles.push(Circle {
+                x: goal.0 + 0.2 * heading.cos(),
+                y: goal.1 + 0.2 * heading.sin(),
+                radius: 0.07,
+            });
+            (goal, circles)
+        })
+        .collect()
+}
 
 /// A 4 × 4 m map at 0.05 m without inflation beyond the obstacles themselves.
 fn bare_params() -> CostmapParams {
@@ -177,21 +218,21 @@ fn the_search_finds_the_straightforward_searchs_paths_on_generated_scenarios() {
     // Both presets' maps of 200 scenarios with obstacles, every algorithm, planned from the
     // start and from half-way to the goal: the same cells and, where there is a path, the
     // same expansions (the same order); where there is none, never more expansions.
-    let set = ScenarioSet::generate(200, 7, true);
+    let layouts = layouts(200, 7);
     let mut planner = Planner::new();
     let (mut solved, mut unsolvable, mut cut_short) = (0, 0, 0);
-    for preset in [BaselineParams::tuned(), BaselineParams::reference()] {
-        for scenario in &set.scenarios {
-            let goal = (scenario.goal.x, scenario.goal.y);
-            let map = Costmap::build(
-                &preset.costmap,
-                (0.5 * goal.0, 0.5 * goal.1),
-                scenario.circles(),
-            );
+    let presets = [
+        (CostmapParams::TUNED, PlannerParams::TUNED),
+        (CostmapParams::REFERENCE, PlannerParams::REFERENCE),
+    ];
+    for (costmap, preset) in presets {
+        for (goal, circles) in &layouts {
+            let goal = *goal;
+            let map = Costmap::build(&costmap, (0.5 * goal.0, 0.5 * goal.1), circles);
             for algorithm in ALL {
                 let params = PlannerParams {
                     algorithm,
-                    ..preset.planner
+                    ..preset
                 };
                 for start in [(0.0, 0.0), (0.5 * goal.0, 0.5 * goal.1)] {
                     let free = |p: (f64, f64)| {
@@ -203,9 +244,9 @@ fn the_search_finds_the_straightforward_searchs_paths_on_generated_scenarios() {
                     };
                     let (expected, expanded) = oracle::search(&map, &params, from, to);
                     let cells = planner.search(&map, &params, from, to);
-                    assert_eq!(cells, expected, "{algorithm:?} {scenario:?} from {start:?}");
+                    assert_eq!(cells, expected, "{algorithm:?} {goal:?} from {start:?}");
                     if cells.is_some() {
-                        assert_eq!(planner.expanded, expanded, "{algorithm:?} {scenario:?}");
+                        assert_eq!(planner.expanded, expanded, "{algorithm:?} {goal:?}");
                         solved += 1;
                     } else {
                         assert!(planner.expanded <= expanded);

@@ -76,6 +76,13 @@ impl PlannerParams {
         w_heuristic_cost: 1.0,
         escape_radius: 0.6,
     };
+
+    /// The planner of the baseline as tuned with `cli tune-baseline` (the baseline's `tuned`
+    /// preset): the reference settings with a traversal weight of 4.62.
+    pub const TUNED: PlannerParams = PlannerParams {
+        w_traversal_cost: 4.62,
+        ..PlannerParams::REFERENCE
+    };
 }
 
 /// A polyline in world coordinates [m].

@@ -7,7 +7,7 @@
 //! `inflation_radius`, and [`FREE`] beyond. `d` is the exact distance from the cell centre to
 //! the nearest obstacle surface: the obstacles are circles, so no distance transform is needed.
 
-use env::footstep::Circle;
+use crate::Circle;
 use serde::{Deserialize, Serialize};
 
 /// Cost of a cell far from every obstacle.
@@ -48,6 +48,18 @@ impl CostmapParams {
         robot_radius: 0.22,
         inflation_radius: 0.55,
         cost_scaling_factor: 3.0,
+    };
+
+    /// The costmap of the baseline as tuned with `cli tune-baseline` (the baseline's `tuned`
+    /// preset): 7 × 7 m at 0.05 m, robot radius 0.134 m, inflation radius 0.672 m, scaling
+    /// factor 17.9.
+    pub const TUNED: CostmapParams = CostmapParams {
+        resolution: 0.05,
+        width: 7.0,
+        height: 7.0,
+        robot_radius: 0.134,
+        inflation_radius: 0.672,
+        cost_scaling_factor: 17.9,
     };
 }
 
