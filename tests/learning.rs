@@ -216,3 +216,62 @@ fn footstep3d_recipe_beats_the_thesis_3d_policy() {
         }
     }
 }
+
+/// The outcome table of the best policy of `run` on the default 500 scenarios with obstacles,
+/// in `name`, observing what it was trained to observe (the route), with or without noise.
+fn obstacle_summary(run: &Path, name: EnvName, noise: bool) -> Summary {
+    let (mut policy, meta) = Policy::load_footstep(&run.join("best")).unwrap();
+    let set = ScenarioSet::generate(500, cli::commands::scenarios::DEFAULT_SEED, true);
+    let mut env = EnvConfig::new(name, true, noise).with_max_steps(EVALUATION_MAX_STEPS);
+    env.route = meta.env.route;
+    let results = env::evaluation::run_set(&env, &set.scenarios, 0, &mut policy).unwrap();
+    let summary = Summary::new(&results);
+    eprintln!("{name}, noise {noise}: {}", summary.markdown_row("recipe"));
+    summary
+}
+
+/// Issue 18: the one-command 2D obstacle recipe (`cli train --obstacles`, the embedded
+/// `crates/ppo/configs/footstep2d-obstacles-recipe.toml`, which observes the route of a global
+/// plan) and the same with localization noise pass the thesis' 2D obstacle policy: success
+/// ≥ 0.99 without noise, ≥ 0.98 with it (the thesis: 0.968).
+#[test]
+#[ignore = "trains the 2D obstacle recipe twice, about an hour on 2 cores; run with --ignored"]
+fn footstep2d_obstacle_recipe_passes_the_thesis_obstacle_policy() {
+    let dir = tempfile::tempdir().unwrap();
+    for (noise, bound) in [(false, 0.99), (true, 0.98)] {
+        let run = dir.path().join(format!("noise-{noise}"));
+        let mut args = vec!["--obstacles", "--eval-freq", "250000"];
+        if noise {
+            args.push("--noise");
+        }
+        train(&args, &run);
+        let summary = obstacle_summary(&run, EnvName::Footstep2d, noise);
+        assert!(
+            summary.success_rate() >= bound,
+            "noise {noise}: {summary:?}"
+        );
+    }
+}
+
+/// Issue 18: the one-command 3D obstacle recipe (`cli train --env footstep3d --obstacles`, the
+/// embedded `crates/ppo/configs/footstep3d-obstacles-recipe.toml`) on the default 500 obstacle
+/// scenarios in footstep3d: success ≥ 0.90 with falls ≤ 0.05 in less time than the tuned
+/// baseline; ≥ 0.88 with localization noise (the thesis' 3D policy: 0.132, its baseline 0.666).
+#[test]
+#[ignore = "trains the 3D obstacle recipe, hours on 2 cores; run with --ignored"]
+fn footstep3d_obstacle_recipe_beats_the_thesis_and_the_baseline() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    train(
+        &["--env", "footstep3d", "--obstacles", "--eval-freq", "50000"],
+        &run,
+    );
+    // The tuned baseline on the same scenarios in footstep3d (docs/report-3d/report.md).
+    let baseline_time = 16.67;
+    let summary = obstacle_summary(&run, EnvName::Footstep3d, false);
+    assert!(summary.success_rate() >= 0.90, "{summary:?}");
+    assert!(summary.rate(env::Outcome::Fall) <= 0.05, "{summary:?}");
+    assert!(summary.success_time.0 < baseline_time, "{summary:?}");
+    let summary = obstacle_summary(&run, EnvName::Footstep3d, true);
+    assert!(summary.success_rate() >= 0.88, "with noise: {summary:?}");
+}

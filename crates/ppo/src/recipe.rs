@@ -67,11 +67,17 @@ impl Recipe {
     }
 
     /// The staged recipe `cli train` runs for an environment given no training file and no
-    /// starting policy, if it has one: footstep3d without obstacles.
+    /// starting policy, if it has one: footstep3d, and either environment with obstacles.
     pub fn embedded(choice: EnvChoice) -> Option<&'static str> {
         match (choice.name, choice.obstacles) {
             (Some(EnvName::Footstep3d), false) => {
                 Some(include_str!("../configs/footstep3d-recipe.toml"))
+            }
+            (Some(EnvName::Footstep3d), true) => {
+                Some(include_str!("../configs/footstep3d-obstacles-recipe.toml"))
+            }
+            (None | Some(EnvName::Footstep2d), true) => {
+                Some(include_str!("../configs/footstep2d-obstacles-recipe.toml"))
             }
             _ => None,
         }
@@ -500,6 +506,27 @@ noise = true
         .unwrap();
         let r = recipe(embedded).unwrap();
         assert_eq!(r.stages.last().unwrap().env.name, EnvName::Footstep3d);
+        // With obstacles, both environments' recipes observe the route in every stage.
+        for name in [None, Some(EnvName::Footstep2d), Some(EnvName::Footstep3d)] {
+            let choice = EnvChoice {
+                name,
+                obstacles: true,
+                ..EnvChoice::default()
+            };
+            let r = Recipe::from_table(
+                toml::from_str(Recipe::embedded(choice).unwrap()).unwrap(),
+                choice,
+                "embedded",
+            )
+            .unwrap();
+            let last = r.stages.last().unwrap();
+            assert_eq!(last.env.name, name.unwrap_or_default(), "{name:?}");
+            assert!(
+                r.stages
+                    .iter()
+                    .all(|s| s.env.obstacles && s.env.route.is_some())
+            );
+        }
     }
 
     #[test]

@@ -49,9 +49,11 @@ pub struct Args {
     /// the environment and every option it has (name, obstacles, noise, max_steps, and
     /// `[env.footstep3d]` ball contact, `physics` and `randomisation`; see `docs/usage.md`).
     /// A file of `[[stage]]` tables is a staged recipe: each stage a training file of its own,
-    /// started from the previous stage's policy. `--env footstep3d` without --config and
-    /// --init-from runs the embedded 3D recipe (`crates/ppo/configs/footstep3d-recipe.toml`:
-    /// 2D pre-training, 3D fine-tune, domain randomisation; about two hours on 2 cores).
+    /// started from the previous stage's policy. Without --config and --init-from, `--env
+    /// footstep3d` runs the embedded 3D recipe (`crates/ppo/configs/footstep3d-recipe.toml`:
+    /// 2D pre-training, 3D fine-tune, domain randomisation; about two hours on 2 cores), and
+    /// `--obstacles` the obstacle recipe of its environment (`footstep2d-obstacles-recipe.toml`,
+    /// `footstep3d-obstacles-recipe.toml`), which observes the route of a global plan.
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Total environment steps (overrides the configuration's n_timesteps; not for a recipe).
