@@ -121,7 +121,8 @@ fn footstep2d_reaches_the_thesis_2d_figure() {
     assert!(summary.success_time.0 <= 2.27, "{summary:?}");
 }
 
-/// The documented obstacle recipe (docs/README.md): `cli train --obstacles` (6 M steps) and
+/// The documented hand-staged obstacle runs (docs/README.md), on the thesis' observation: the
+/// obstacle defaults (6 M steps; then `cli train --obstacles`, now with an empty `--config`) and
 /// 3 M steps more at a lower learning rate made `docs/policies/footstep2d-obstacles-finetuned`
 /// (0.946 success); five stages of 3 M steps at a longer horizon (γ 0.98, then 0.99) follow.
 /// This runs those five from the committed policy with the seed that made
