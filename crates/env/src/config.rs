@@ -316,13 +316,9 @@ impl EnvConfig {
             (false, true) => " with noise",
             (false, false) => "",
         };
-        let route = match self.route {
-            Some(r) => format!(
-                ", observing {} route points {} m apart",
-                r.waypoints, r.spacing
-            ),
-            None => String::new(),
-        };
+        let route = self
+            .route
+            .map_or(String::new(), |r| format!(", {}", r.describe()));
         format!("{}{options}{route}", self.name)
     }
 }

@@ -59,8 +59,11 @@ impl PolicyMeta {
             ),
         };
         let env = &self.env;
+        let route = env
+            .route
+            .map_or(String::new(), |r| format!(", {}", r.describe()));
         format!(
-            "{:?} policy, {:?} {:?}, trained {} steps{before} in {}{}{}",
+            "{:?} policy, {:?} {:?}, trained {} steps{before} in {}{}{}{route}",
             self.spec.distribution,
             self.spec.activation,
             self.spec.net_arch,

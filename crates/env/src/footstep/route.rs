@@ -74,6 +74,14 @@ impl RouteOptions {
         Ok(())
     }
 
+    /// The options in words: `observing 4 route points 0.25 m apart`.
+    pub fn describe(&self) -> String {
+        format!(
+            "observing {} route points {} m apart",
+            self.waypoints, self.spacing
+        )
+    }
+
     /// Number of observation values: two per point.
     pub fn observation_dim(&self) -> usize {
         2 * self.waypoints as usize
