@@ -12,6 +12,7 @@
 //! obstacles = true           # footstep task: obstacles and 36 rays (spec §2, §3)
 //! noise = false              # footstep task: localization noise (spec §7)
 //! max_steps = 100            # episode truncation
+//! collision_margin = 0.0     # training only: a wider collision radius (0.1 m + this)
 //! [env.layout]               # footstep task: obstacles of sampled training scenarios
 //! per_site = 3
 //! offset_sigma = 0.5
@@ -107,6 +108,12 @@ pub struct EnvConfig {
     /// by default; scenario sets are unaffected).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub layout: Option<ObstacleLayout>,
+    /// Footstep task, training only: a torso closer than 0.1 m plus this margin [m] to an
+    /// obstacle is a collision that ends the episode ([`TaskConfig::collision_margin`]); in
+    /// footstep3d, whose obstacles are bodies, a margin turns this geometric rule on. 0, the
+    /// thesis' rules, by default; evaluations always judge by them ([`EnvConfig::judged`]).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub collision_margin: f64,
     /// Options of footstep2d (only with `name = "footstep2d"`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub footstep2d: Option<Footstep2dOptions>,
@@ -126,6 +133,7 @@ impl Default for EnvConfig {
             max_steps: TRAINING_MAX_STEPS,
             route: None,
             layout: None,
+            collision_margin: 0.0,
             footstep2d: None,
             footstep3d: None,
         }
@@ -134,6 +142,14 @@ impl Default for EnvConfig {
 
 /// The longest episode a configuration may ask for.
 pub const MAX_EPISODE_STEPS: u32 = 100_000;
+
+/// The widest training collision margin a configuration may ask for [m]: the robot's own
+/// radius again.
+pub const MAX_COLLISION_MARGIN: f64 = 0.1;
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
 
 impl EnvConfig {
     /// `name` with the given task options and every other option at its default.
@@ -198,6 +214,20 @@ impl EnvConfig {
             }
             layout.validate().map_err(EnvError::Config)?;
         }
+        if self.collision_margin != 0.0 {
+            if self.name == EnvName::Pendulum {
+                return Err(EnvError::Config(format!(
+                    "env.collision_margin = {}: an option of the footstep environments, not of pendulum",
+                    self.collision_margin
+                )));
+            }
+            if !(0.0..=MAX_COLLISION_MARGIN).contains(&self.collision_margin) {
+                return Err(EnvError::Config(format!(
+                    "env.collision_margin = {}: must be in [0, {MAX_COLLISION_MARGIN}] m",
+                    self.collision_margin
+                )));
+            }
+        }
         if !(1..=MAX_EPISODE_STEPS).contains(&self.max_steps) {
             return Err(EnvError::Config(format!(
                 "env.max_steps = {}: must be in 1..={MAX_EPISODE_STEPS}",
@@ -216,7 +246,16 @@ impl EnvConfig {
         task.max_steps = self.max_steps;
         task.route = self.route;
         task.layout = self.layout;
+        task.collision_margin = self.collision_margin;
         task
+    }
+
+    /// The same environment as evaluations judge it: by the thesis' collision rule, without
+    /// the training margin. Periodic evaluations during training use it, so that `best/` is
+    /// chosen by the rule the evaluation suite applies.
+    pub fn judged(mut self) -> Self {
+        self.collision_margin = 0.0;
+        self
     }
 
     /// The same environment with another episode limit (evaluation runs 196 steps).
@@ -234,10 +273,10 @@ impl EnvConfig {
     }
 
     /// The 3D environment's configuration (obstacles are bodies there: collisions do not end
-    /// an episode, spec §2).
+    /// an episode, spec §2, unless a training margin asks for the geometric rule).
     pub fn footstep3d_config(&self) -> Footstep3dConfig {
         let mut task = self.task();
-        task.collision_terminates = false;
+        task.collision_terminates = self.collision_margin > 0.0;
         Footstep3dConfig {
             task,
             options: self.footstep3d.unwrap_or_default(),
@@ -319,7 +358,15 @@ impl EnvConfig {
         let route = self
             .route
             .map_or(String::new(), |r| format!(", {}", r.describe()));
-        format!("{}{options}{route}", self.name)
+        let margin = if self.collision_margin > 0.0 {
+            format!(
+                ", trained with a {} m collision margin",
+                self.collision_margin
+            )
+        } else {
+            String::new()
+        };
+        format!("{}{options}{route}{margin}", self.name)
     }
 }
 
@@ -465,6 +512,12 @@ mod tests {
             ("name = \"pendulum\"\n[route]", "env.route"),
             ("[route]\nwaypoints = 40", "env.route.waypoints = 40"),
             ("[route]\nspacing = -1", "env.route.spacing = -1"),
+            ("collision_margin = 0.5", "env.collision_margin = 0.5"),
+            ("collision_margin = -0.01", "env.collision_margin = -0.01"),
+            (
+                "name = \"pendulum\"\ncollision_margin = 0.02",
+                "env.collision_margin = 0.02",
+            ),
         ];
         for (text, named) in cases {
             let config: EnvConfig = toml::from_str(text).unwrap();
@@ -493,5 +546,35 @@ mod tests {
             (2, RouteOptions::default().spacing)
         );
         assert_eq!(config.task().observation_dim(), 53 + 4);
+    }
+
+    #[test]
+    fn the_collision_margin_reaches_training_and_not_the_judged_environment() {
+        let config: EnvConfig =
+            toml::from_str("obstacles = true\ncollision_margin = 0.02").unwrap();
+        config.validate().unwrap();
+        assert_eq!(config.task().collision_margin, 0.02);
+        assert_eq!(config.judged().task().collision_margin, 0.0);
+        assert!(config.describe().contains("0.02 m collision margin"));
+        // In footstep3d a margin turns the geometric rule on for training only.
+        let mut config = EnvConfig::new(EnvName::Footstep3d, true, false);
+        assert!(!config.footstep3d_config().task.collision_terminates);
+        config.collision_margin = 0.05;
+        config.validate().unwrap();
+        assert!(config.footstep3d_config().task.collision_terminates);
+        assert!(
+            !config
+                .judged()
+                .footstep3d_config()
+                .task
+                .collision_terminates
+        );
+        // Without a margin, a recorded configuration does not mention it.
+        let plain = EnvConfig::new(EnvName::Footstep2d, true, false);
+        assert!(
+            !toml::to_string(&plain)
+                .unwrap()
+                .contains("collision_margin")
+        );
     }
 }

@@ -48,7 +48,8 @@ pub const BALL_CONTACT_DISPLACEMENT: f64 = 0.01;
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Footstep3dConfig {
     /// The task's options (obstacles, noise, episode length). Its geometric collision rule
-    /// stays off: in 3D obstacles are bodies the robot bumps into (spec §2).
+    /// is off (in 3D obstacles are bodies the robot bumps into, spec §2), except in training
+    /// with `env.collision_margin`.
     pub task: TaskConfig,
     /// The simulated robot's own options: ball contact, physics, randomisation.
     pub options: Footstep3dOptions,

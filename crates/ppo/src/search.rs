@@ -194,7 +194,8 @@ impl Search {
         let envs = env.build_many(config.n_envs).map_err(TrialError::failed)?;
         let mut trainer = Trainer::new(config, envs, seed).map_err(TrialError::failed)?;
         let pruned = Cell::new(false);
-        let evaluator = Evaluator::new(move || env.build(), self.eval_episodes, self.seed);
+        let judged = env.judged();
+        let evaluator = Evaluator::new(move || judged.build(), self.eval_episodes, self.seed);
         let mut eval = EvalCallback::new(evaluator, EvalSchedule::evenly(self.budget, self.evals))
             .on_result(|r| {
                 let prune = trial

@@ -153,7 +153,8 @@ fn train(
     let mut bar = Bar::new(total, trainer.num_timesteps(), args.quiet);
     let learned = {
         let mut progress = ProgressLog::open(&run.progress())?;
-        let evaluator = Evaluator::new(move || env.build(), args.eval_episodes, args.seed);
+        let judged = env.judged();
+        let evaluator = Evaluator::new(move || judged.build(), args.eval_episodes, args.seed);
         let mut eval = EvalCallback::new(evaluator, EvalSchedule::Every(args.eval_freq))
             .save_best(&run.best(), env)
             .log_to(&run.evaluations())?;

@@ -110,6 +110,13 @@ pub struct TaskConfig {
     /// How sampled scenarios place their obstacles (thesis §5.1's if none).
     #[serde(default)]
     pub layout: Option<ObstacleLayout>,
+    /// A training aid: with `collision_terminates`, a torso closer than
+    /// [`ROBOT_RADIUS`] + this margin [m] to an obstacle's surface is a collision, so that
+    /// the policy learns to keep clear of the thesis' rule. A circle near the goal gets less
+    /// margin, so that the success disc stays free: the ball, 0.13 m from its goal, none.
+    /// 0 (the thesis' rule) by default and in every evaluation.
+    #[serde(default)]
+    pub collision_margin: f64,
 }
 
 impl TaskConfig {
@@ -122,6 +129,7 @@ impl TaskConfig {
             collision_terminates: true,
             route: None,
             layout: None,
+            collision_margin: 0.0,
         }
     }
 
@@ -312,7 +320,7 @@ impl FootstepTask {
             .ball
             .map_or(f64::INFINITY, |b| b.surface_distance(pose.x, pose.y));
         let collided = events.collision
-            || (self.config.collision_terminates && d_obs.min(d_ball) < ROBOT_RADIUS);
+            || (self.config.collision_terminates && self.collides(pose, d_obs.min(d_ball)));
         let reached = d < SUCCESS_DISTANCE && alpha.abs() < SUCCESS_ANGLE;
         // spec §2: a fall or a collision is checked before success (a blow-up first of all).
         let outcome = if events.blew_up {
@@ -334,6 +342,23 @@ impl FootstepTask {
         self.previous_action = *action;
         self.observe(pose, obs);
         Transition::new(self.last_terms.total as f32, outcome)
+    }
+
+    /// Whether the torso at `pose`, `nearest` from the nearest surface, has hit an obstacle
+    /// or the ball: closer than the thesis' [`ROBOT_RADIUS`] (spec §2), or with a training
+    /// margin, closer than the radius widened by it as far as the goal allows, so that the
+    /// whole success disc round the goal stays free (the ball keeps the thesis' radius).
+    fn collides(&self, pose: &Pose2, nearest: f64) -> bool {
+        let margin = self.config.collision_margin;
+        if margin <= 0.0 {
+            return nearest < ROBOT_RADIUS;
+        }
+        let goal = &self.scenario.goal;
+        self.scenario.circles().any(|c| {
+            let radius = (c.surface_distance(goal.x, goal.y) - SUCCESS_DISTANCE)
+                .clamp(ROBOT_RADIUS, ROBOT_RADIUS + margin);
+            c.surface_distance(pose.x, pose.y) < radius
+        })
     }
 
     /// The reward of spec §4 (thesis §5.5).

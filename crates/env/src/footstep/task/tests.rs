@@ -174,6 +174,44 @@ fn collision_is_checked_before_success_and_timeout_truncates() {
 }
 
 #[test]
+fn a_collision_margin_widens_the_radius_as_far_as_the_goal_allows() {
+    // One obstacle whose surface is 0.5 m ahead of the start; the goal far to the side.
+    let obstacle = Circle {
+        x: 1.0,
+        y: 0.0,
+        radius: 0.5,
+    };
+    let outcome = |margin: f64, goal: Pose2, x: f64| {
+        let config = TaskConfig {
+            collision_margin: margin,
+            ..TaskConfig::new(true, false)
+        };
+        let mut task = FootstepTask::new(config);
+        let mut obs = vec![0.0; config.observation_dim()];
+        let scenario = Scenario {
+            obstacles: vec![obstacle],
+            ..Scenario::open(goal)
+        };
+        task.begin(scenario, &Pose2::IDENTITY, &mut obs);
+        let pose = Pose2::new(x, 0.0, 0.0);
+        task.step(&pose, &[0.0; 6], StepEvents::default(), &mut obs)
+            .outcome
+    };
+    let far_goal = Pose2::new(0.0, 3.0, 0.0);
+    // 0.11 m from the surface: clear by the thesis' rule, a collision with a 0.02 m margin;
+    // 0.13 m is clear with it.
+    assert_eq!(outcome(0.0, far_goal, 0.39), None);
+    assert_eq!(outcome(0.02, far_goal, 0.39), Some(Outcome::Collision));
+    assert_eq!(outcome(0.02, far_goal, 0.37), None);
+    // A goal 0.16 m from the surface leaves 0.01 m of margin, so that every pose within
+    // 0.05 m of the goal stays clear: 0.115 m from the surface, the goal is reached.
+    let near_goal = Pose2::new(0.34, 0.0, 0.0);
+    assert_eq!(outcome(0.02, near_goal, 0.385), Some(Outcome::Success));
+    assert_eq!(outcome(0.02, near_goal, 0.395), Some(Outcome::Collision));
+    assert_eq!(outcome(0.0, near_goal, 0.395), None);
+}
+
+#[test]
 fn observation_layout_for_a_known_pose() {
     let scenario = Scenario {
         goal: Pose2::new(1.0, 1.0, PI),
