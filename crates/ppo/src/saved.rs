@@ -220,7 +220,9 @@ impl Policy {
         let expected = meta.env.task().observation_dim();
         if meta.spec.obs_dim != expected {
             return Err(format(format!(
-                "the policy takes {} observations; {} gives {expected}",
+                "the policy takes {} observations, but the environment it records ({}) gives \
+                 {expected}: policy.json's \"spec\" and \"env\" disagree, so the file was edited \
+                 or belongs to another policy; restore it from the run directory",
                 meta.spec.obs_dim,
                 meta.env.describe()
             )));

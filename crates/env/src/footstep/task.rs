@@ -460,8 +460,8 @@ impl FootstepTask {
             }
         }
         if let Some(options) = &self.config.route {
-            let start = self.config.observation_dim() - options.observation_dim();
-            let out = &mut obs[start..self.config.observation_dim()];
+            let end = self.config.observation_dim();
+            let out = &mut obs[end - options.observation_dim()..end];
             route::observe(options, &self.scenario, &mut self.route, &seen, out);
         }
     }
