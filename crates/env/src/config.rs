@@ -319,6 +319,12 @@ impl EnvConfig {
         WalkParams::default()
     }
 
+    /// Whether the observation ends with the simulated robot's IMU values (footstep3d's
+    /// `[env.footstep3d.imu] observe`).
+    pub fn observes_imu(&self) -> bool {
+        self.name == EnvName::Footstep3d && self.footstep3d.is_some_and(|o| o.imu.observe)
+    }
+
     /// What each observation value is, in order.
     pub fn observation_labels(&self) -> Vec<String> {
         match self.name {

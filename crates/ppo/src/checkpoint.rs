@@ -197,34 +197,55 @@ pub fn saved_run(dir: &Path) -> Result<(PpoConfig, EnvConfig), CheckpointError> 
 impl<E: Env> Trainer<E> {
     /// A learner starting from the weights of the policy in `dir` (`--init-from`): its
     /// architecture replaces the configuration's, and the policies this run saves count the
-    /// steps behind it. The policy must fit the environments' spaces.
+    /// steps behind it. The policy must fit the environments' spaces, or take an observation
+    /// that `observation` (what each of the environments' values is) extends at its end, as
+    /// the IMU's values extend footstep3d's: the added inputs start with zero weights, so the
+    /// policy first acts as it did and learns what they are worth.
     pub fn starting_from(
         config: PpoConfig,
         envs: Vec<E>,
         seed: u64,
         dir: &Path,
+        observation: &[String],
     ) -> Result<Self, CheckpointError> {
         config.validate().map_err(TrainError::from)?;
         let (policy, meta) = Policy::load(dir, &config.backend.device())?;
-        let model = policy.into_model();
         let spec = envs
             .first()
             .ok_or(env::EnvError::NoEnvironments)
             .map_err(TrainError::from)?
             .spec()
             .clone();
-        if meta.spec.obs_dim != spec.observation.dim() || meta.spec.act_dim != spec.action.dim() {
-            return Err(CheckpointError::Mismatch {
-                path: dir.to_path_buf(),
-                message: format!(
-                    "the policy takes {} observations and gives {} actions, {} needs {} and {}",
-                    meta.spec.obs_dim,
-                    meta.spec.act_dim,
+        let (had, has) = (meta.spec.obs_dim, spec.observation.dim());
+        let mismatch = |message: String| CheckpointError::Mismatch {
+            path: dir.to_path_buf(),
+            message,
+        };
+        if meta.spec.act_dim != spec.action.dim() || has < had {
+            return Err(mismatch(format!(
+                "the policy takes {had} observations and gives {} actions, {} needs {has} and {}",
+                meta.spec.act_dim,
+                spec.name,
+                spec.action.dim()
+            )));
+        }
+        let mut model = policy.into_model();
+        if has > had {
+            let own = meta.env.observation_labels();
+            if own.len() != had || !observation.starts_with(&own) {
+                return Err(mismatch(format!(
+                    "the policy takes {had} observations and {} has {has}, which do not begin with the policy's own ({})",
                     spec.name,
-                    spec.observation.dim(),
-                    spec.action.dim()
-                ),
-            });
+                    own.join(", ")
+                )));
+            }
+            if meta.normalizer.is_some() {
+                return Err(mismatch(format!(
+                    "the policy normalises its {had} observations; {} has {has}, and a normalised policy cannot take more",
+                    spec.name
+                )));
+            }
+            model = model.with_inputs_appended(has - had);
         }
         let mut trainer = Trainer::with_policy(config, envs, seed, model)?;
         trainer.set_initial_timesteps(meta.total_timesteps());

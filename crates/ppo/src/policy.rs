@@ -115,6 +115,17 @@ impl Mlp {
         Mlp { layers, activation }
     }
 
+    /// The same network with `extra` inputs after its own, whose weights are zero: its outputs
+    /// do not depend on them.
+    fn with_inputs_appended(mut self, extra: usize) -> Self {
+        let first = &mut self.layers[0];
+        let weight = first.weight.val();
+        let (outputs, device) = (weight.dims()[1], weight.device());
+        let zeros = Tensor::zeros([extra, outputs], &device);
+        first.weight = Param::from_tensor(Tensor::cat(vec![weight, zeros], 0));
+        self
+    }
+
     /// The layers' weights and biases for [`host_ops::mlp`], if `x` is on its backend and every
     /// layer has a bias.
     fn fusable(&self, x: &Tensor<2>) -> Option<Vec<(Tensor<2>, Tensor<1>)>> {
@@ -193,6 +204,23 @@ impl ActorCritic {
             actor,
             critic,
             log_std,
+            spec,
+        }
+    }
+
+    /// The same policy for an observation that appends `extra` values to its own: the actor's
+    /// and critic's first layers take them with zero weights, so that the policy acts and
+    /// values as before whatever they are (`--init-from` into an environment that observes
+    /// more, such as the IMU).
+    pub fn with_inputs_appended(self, extra: usize) -> Self {
+        let spec = PolicySpec {
+            obs_dim: self.spec.obs_dim + extra,
+            ..self.spec
+        };
+        ActorCritic {
+            actor: self.actor.with_inputs_appended(extra),
+            critic: self.critic.with_inputs_appended(extra),
+            log_std: self.log_std,
             spec,
         }
     }

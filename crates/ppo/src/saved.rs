@@ -217,7 +217,7 @@ impl Policy {
                 meta.env.name
             )));
         }
-        let expected = meta.env.task().observation_dim();
+        let expected = meta.env.observation_labels().len();
         if meta.spec.obs_dim != expected {
             return Err(format(format!(
                 "the policy takes {} observations, but the environment it records ({}) gives \

@@ -147,7 +147,8 @@ pub fn start_resolved(
                 path: path.to_path_buf(),
                 source: e,
             })?;
-            Trainer::starting_from(config, envs, run.seed, &from).map_err(policy)?
+            Trainer::starting_from(config, envs, run.seed, &from, &env.observation_labels())
+                .map_err(policy)?
         }
     };
     let io = |path: PathBuf| move |source| SetupError::Io { path, source };

@@ -39,3 +39,85 @@ fn a_saved_policy_loads_to_the_same_actions_and_refuses_a_foreign_description() 
         .unwrap_err();
     assert!(err.to_string().contains("not the policy's"), "{err}");
 }
+
+/// A footstep2d policy started in footstep3d with the IMU observed (`--init-from`) acts as it
+/// did, whatever the IMU's values are; an observation that is not its own extended, or a
+/// normalised policy, is refused with what does not fit.
+#[test]
+fn a_policy_takes_an_observation_extended_at_its_end_and_acts_as_before() {
+    let config = PpoConfig {
+        n_envs: 1,
+        n_steps: 64,
+        batch_size: 64,
+        n_epochs: 1,
+        ..Default::default()
+    };
+    let envs = |n| {
+        (0..n)
+            .map(|_| Footstep2d::new(Footstep2dConfig::new(false, false)))
+            .collect::<Vec<_>>()
+    };
+    let mut trainer = Trainer::new(config.clone(), envs(1), 5).unwrap();
+    trainer.iterate().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let policy = trainer.policy();
+    let plain = EnvConfig::new(EnvName::Footstep2d, false, false);
+    policy
+        .save(dir.path(), &trainer.policy_meta(&plain))
+        .unwrap();
+
+    let mut imu = EnvConfig::new(EnvName::Footstep3d, false, false);
+    imu.footstep3d.as_mut().unwrap().imu.observe = true;
+    let labels = imu.observation_labels();
+    let started = Trainer::starting_from(
+        config.clone(),
+        imu.build_many(1).unwrap(),
+        5,
+        dir.path(),
+        &labels,
+    )
+    .unwrap();
+    let widened = started.policy();
+    let (had, has) = (policy.spec().obs_dim, widened.spec().obs_dim);
+    assert_eq!(has, labels.len());
+    assert!(has > had);
+    let obs: Vec<f32> = (0..had * 3).map(|i| (i % 7) as f32 * 0.3 - 1.0).collect();
+    let extended: Vec<f32> = obs
+        .chunks(had)
+        .flat_map(|row| {
+            let imu = (0..has - had).map(|j| (j as f32 * 1.7).sin() * 3.0);
+            row.iter().copied().chain(imu).collect::<Vec<_>>()
+        })
+        .collect();
+    assert_eq!(widened.actions(&extended), policy.actions(&obs));
+
+    // Values of the same number that do not begin with the policy's own.
+    let mut shuffled = labels.clone();
+    shuffled.rotate_left(1);
+    let err = Trainer::starting_from(
+        config.clone(),
+        imu.build_many(1).unwrap(),
+        5,
+        dir.path(),
+        &shuffled,
+    )
+    .err()
+    .expect("refused");
+    assert!(err.to_string().contains("do not begin with"), "{err}");
+
+    // A normalised policy cannot take more observations.
+    let normalised = PpoConfig {
+        normalize: true,
+        ..config.clone()
+    };
+    let trainer = Trainer::new(normalised, envs(1), 5).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    trainer
+        .policy()
+        .save(dir.path(), &trainer.policy_meta(&plain))
+        .unwrap();
+    let err = Trainer::starting_from(config, imu.build_many(1).unwrap(), 5, dir.path(), &labels)
+        .err()
+        .expect("refused");
+    assert!(err.to_string().contains("normalises"), "{err}");
+}

@@ -119,7 +119,7 @@ impl RunArgs {
                         .context("--controller policy needs --policy")?;
                     let dir = ppo::policy_dir(path)?;
                     let (policy, meta) = Policy::load_footstep(&dir)?;
-                    let observes = (meta.env.obstacles, meta.env.route);
+                    let observes = (meta.env.obstacles, meta.env.route, meta.env.observes_imu());
                     (
                         Box::new(policy),
                         dir.display().to_string(),
@@ -131,7 +131,7 @@ impl RunArgs {
                     let env = EnvConfig::new(self.env.unwrap_or_default(), false, false);
                     let controller =
                         BaselineController::new(self.baseline.params()?, env.walk_params());
-                    let observes = (set.has_obstacles(), None);
+                    let observes = (set.has_obstacles(), None, false);
                     (
                         Box::new(controller),
                         self.baseline.label(),
@@ -142,7 +142,14 @@ impl RunArgs {
             };
         let name = self.env.unwrap_or(trained_in);
         let mut env = options_file(name, self.config.as_deref())?;
-        ((env.obstacles, env.route), env.noise) = (observes, self.noise);
+        let imu;
+        ((env.obstacles, env.route, imu), env.noise) = (observes, self.noise);
+        if imu {
+            let options = env.footstep3d.as_mut().with_context(|| {
+                format!("{label} observes the simulated robot's IMU: evaluate it with --env footstep3d")
+            })?;
+            options.imu.observe = true;
+        }
         let env = env.with_max_steps(self.max_steps);
         Ok(Loaded {
             controller,

@@ -72,7 +72,7 @@ pub struct Args {
     /// hyperparameters it was started with.
     #[arg(long, requires = "out")]
     pub resume: bool,
-    /// Start from the weights of this policy (a run directory or a policy directory).
+    /// Start from the weights of this policy (a run directory or a policy directory); an environment that observes more after the policy's own values (e.g. `[env.footstep3d.imu] observe`) gives the added inputs zero weights, so the policy first acts as before.
     #[arg(long)]
     pub init_from: Option<PathBuf>,
     /// Evaluate the deterministic policy every this many steps (0: only at the end).
