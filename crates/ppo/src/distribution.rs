@@ -103,11 +103,11 @@ impl ActionDistribution {
                     sum_dims(density)
                 }
             }
+            ActionDistribution::Gaussian { mean, log_std } if host_ops::on_flex(mean) => {
+                host_ops::gaussian::log_prob(mean, log_std, actions)
+            }
             ActionDistribution::Gaussian { mean, log_std } => {
-                let z = (actions - mean.clone()) * log_std.clone().neg().exp();
-                let density =
-                    (z.square().mul_scalar(-0.5) - log_std.clone()).sub_scalar(HALF_LN_TWO_PI);
-                density.sum_dim(1).squeeze_dim::<1>(1)
+                gaussian_log_density(mean.clone(), log_std.clone(), actions)
             }
         }
     }
@@ -189,6 +189,14 @@ impl ActionDistribution {
 }
 
 const HALF_LN_TWO_PI: f64 = 0.918_938_533_204_672_8;
+
+/// The Gaussian log-density of `actions`, summed over dimensions, composed of tensor
+/// operations.
+fn gaussian_log_density(mean: Tensor<2>, log_std: Tensor<2>, actions: Tensor<2>) -> Tensor<1> {
+    let z = (actions - mean) * log_std.clone().neg().exp();
+    let density = (z.square().mul_scalar(-0.5) - log_std).sub_scalar(HALF_LN_TWO_PI);
+    sum_dims(density)
+}
 
 /// Sums `[batch, act_dim]` over the action dimensions.
 fn sum_dims(t: Tensor<2>) -> Tensor<1> {
@@ -362,6 +370,71 @@ mod tests {
                 want_grad.iter().any(|g| g.abs() > 0.1),
                 "{what}: a real gradient"
             );
+        }
+    }
+
+    /// The host operation's Gaussian log-density against the composed expression
+    /// differentiated by autodiff: values and the gradients with respect to the means and to
+    /// the parameter log σ (through its broadcast over the batch) within 1e-5.
+    #[test]
+    fn host_gaussian_log_prob_matches_the_composed_expression_and_its_gradients() {
+        let ad = Device::flex().autodiff();
+        let (rows, act_dim) = (40, 3);
+        let wave =
+            |i: usize, k: usize, scale: f32| ((i * k) % 101) as f32 / 101.0 * scale - scale / 2.0;
+        let weights: Vec<f32> = (0..rows).map(|i| wave(i, 31, 2.0)).collect();
+        let run = |host: bool| {
+            let mean = Tensor::<2>::from_data(
+                TensorData::new(
+                    (0..rows * act_dim)
+                        .map(|i| wave(i, 7, 2.0))
+                        .collect::<Vec<_>>(),
+                    [rows, act_dim],
+                ),
+                &ad,
+            )
+            .require_grad();
+            let log_std =
+                Tensor::<1>::from_data(TensorData::new(vec![-0.7f32, 0.0, 0.4], [act_dim]), &ad)
+                    .require_grad();
+            let actions = Tensor::<2>::from_data(
+                TensorData::new(
+                    (0..rows * act_dim)
+                        .map(|i| wave(i, 13, 5.0))
+                        .collect::<Vec<_>>(),
+                    [rows, act_dim],
+                ),
+                &ad,
+            );
+            let (m, l) = (mean.clone(), log_std.clone().unsqueeze_dim(0));
+            let value = if host {
+                host_ops::gaussian::log_prob(&m, &l, actions)
+            } else {
+                gaussian_log_density(m, l, actions)
+            };
+            let w = Tensor::<1>::from_data(TensorData::new(weights.clone(), [rows]), &ad);
+            let grads = (value.clone() * w).sum().backward();
+            let grad = |t: &Tensor<2>| to_vec(&t.grad(&grads).unwrap());
+            (
+                to_vec(&value),
+                grad(&mean),
+                to_vec(&log_std.grad(&grads).unwrap()),
+            )
+        };
+        let (got, want) = (run(true), run(false));
+        for (what, got, want) in [
+            ("values", &got.0, &want.0),
+            ("∂/∂μ", &got.1, &want.1),
+            ("∂/∂ln σ", &got.2, &want.2),
+        ] {
+            assert_eq!(got.len(), want.len(), "{what}");
+            for (g, w) in got.iter().zip(want.iter()) {
+                assert!(
+                    (g - w).abs() <= 1e-5 * w.abs().max(1.0),
+                    "{what}: {g} against {w}"
+                );
+            }
+            assert!(want.iter().any(|w| w.abs() > 0.1), "{what}: a real value");
         }
     }
 

@@ -15,7 +15,8 @@ struct SquaredNorm<'a> {
 impl ModuleVisitor for SquaredNorm<'_> {
     fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
         if let Some(g) = self.grads.get::<D>(param.id) {
-            self.total += f64::from(g.square().sum().into_scalar::<f32>());
+            self.total += crate::host_ops::squared_sum(&g)
+                .unwrap_or_else(|| f64::from(g.square().sum().into_scalar::<f32>()));
         }
     }
 }
@@ -48,4 +49,71 @@ pub fn clip_global_norm<M: Module>(module: &M, grads: &mut GradientsParams, max_
         });
     }
     total
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::distribution::DistributionKind;
+    use crate::policy::{Activation, ActorCritic, PolicySpec};
+    use burn::tensor::Device;
+
+    /// Every gradient filled with its parameter's index + 1: the global norm is known, a
+    /// limit below it scales every gradient by the same factor to it, one above leaves them.
+    #[test]
+    fn the_global_norm_is_measured_over_all_gradients_and_clipped_to_the_limit() {
+        struct Fill<'a>(&'a mut GradientsParams, usize, Vec<(usize, f64)>);
+        impl ModuleVisitor for Fill<'_> {
+            fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+                self.1 += 1;
+                let g = param.val().ones_like().mul_scalar(self.1 as f32);
+                self.2.push((g.shape().num_elements(), self.1 as f64));
+                self.0.register::<D>(param.id, g);
+            }
+        }
+        struct Read<'a>(&'a GradientsParams, Vec<f32>);
+        impl ModuleVisitor for Read<'_> {
+            fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+                let g = self.0.get::<D>(param.id).expect("a gradient");
+                self.1
+                    .extend(crate::distribution::to_vec(&g.flatten::<1>(0, D - 1)));
+            }
+        }
+        let spec = PolicySpec {
+            obs_dim: 3,
+            act_dim: 2,
+            net_arch: vec![4, 4],
+            activation: Activation::Tanh,
+            distribution: DistributionKind::Gaussian,
+            action_low: vec![-1.0; 2],
+            action_high: vec![1.0; 2],
+        };
+        let model = ActorCritic::new(spec, 0, &Device::flex());
+        for limit in [0.5, 1e3] {
+            let mut grads = GradientsParams::new();
+            let mut fill = Fill(&mut grads, 0, Vec::new());
+            model.visit(&mut fill);
+            let sizes = fill.2;
+            let want = sizes
+                .iter()
+                .map(|(n, k)| *n as f64 * k * k)
+                .sum::<f64>()
+                .sqrt();
+            let norm = clip_global_norm(&model, &mut grads, limit);
+            assert!((norm - want).abs() < 1e-9 * want, "{norm} against {want}");
+            let mut read = Read(&grads, Vec::new());
+            model.visit(&mut read);
+            let after = read
+                .1
+                .iter()
+                .map(|g| f64::from(*g).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            let expected = if want > limit { limit } else { want };
+            assert!(
+                (after - expected).abs() < 1e-4 * expected,
+                "{after} against {expected}"
+            );
+        }
+    }
 }

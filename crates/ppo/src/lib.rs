@@ -45,6 +45,7 @@ pub mod iteration_log;
 pub mod learn;
 pub mod learning_curve;
 pub mod normalize;
+pub mod objective;
 pub mod onnx;
 pub mod policy;
 pub mod recipe;

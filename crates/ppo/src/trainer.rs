@@ -13,6 +13,7 @@ use crate::config::PpoConfig;
 use crate::distribution::to_vec;
 use crate::grad_clip::clip_global_norm;
 use crate::normalize::ObsNormalizer;
+use crate::objective::{Coefficients, Objective, Samples, clipped_surrogate_loss};
 use crate::policy::{ActorCritic, PolicySpec};
 use burn::module::Module;
 use burn::optim::{GradientsParams, ModuleOptimizer};
@@ -315,8 +316,6 @@ impl<E: Env> Trainer<E> {
                         .sqrt();
                     adv.iter_mut().for_each(|a| *a = (*a - mean) / (std + 1e-8));
                 }
-                let tensor1 =
-                    |v: Vec<f32>| Tensor::<1>::from_data(TensorData::new(v, [m]), &self.device);
                 let obs = Tensor::<2>::from_data(
                     TensorData::new(gather(&self.buffer.observations, obs_dim), [m, obs_dim]),
                     &self.device,
@@ -325,21 +324,27 @@ impl<E: Env> Trainer<E> {
                     TensorData::new(gather(&self.buffer.actions, act_dim), [m, act_dim]),
                     &self.device,
                 );
-                let old_log_prob = tensor1(gather(&self.buffer.log_probs, 1));
-                let old_values = tensor1(gather(&self.buffer.values, 1));
-                let returns = tensor1(gather(&self.buffer.returns, 1));
-                let adv = tensor1(adv);
-
+                let (old_log_prob, old_values, returns) = (
+                    gather(&self.buffer.log_probs, 1),
+                    gather(&self.buffer.values, 1),
+                    gather(&self.buffer.returns, 1),
+                );
                 let (dist, values) = self.policy.distribution_and_value(obs);
-                let log_prob = dist.log_prob(actions);
-                let log_ratio = log_prob - old_log_prob;
-                let ratio = log_ratio.clone().exp();
-                let pg_loss = clipped_surrogate_loss(ratio.clone(), adv, clip);
-                let values = match c.clip_range_vf {
-                    Some(vf) => old_values.clone() + (values - old_values).clamp(-vf, vf),
-                    None => values,
-                };
-                let value_loss = (returns - values).square().mean();
+                let objective = Objective::new(
+                    dist.log_prob(actions),
+                    values,
+                    Samples {
+                        old_log_prob: &old_log_prob,
+                        advantages: &adv,
+                        returns: &returns,
+                        old_values: &old_values,
+                    },
+                    Coefficients {
+                        clip,
+                        clip_vf: c.clip_range_vf.map(|vf| vf as f32),
+                        vf_coef: c.vf_coef as f32,
+                    },
+                );
                 // Without an entropy bonus the entropy is only logged: computed off the graph,
                 // so the backward pass skips it, and on each epoch's first minibatch only (a
                 // Beta entropy costs as much as the rest of the loss). The loss and its
@@ -349,27 +354,16 @@ impl<E: Env> Trainer<E> {
                 } else {
                     (k == 0).then(|| dist.without_autodiff().entropy().mean().neg())
                 };
-                let mut loss = pg_loss.clone();
+                let mut loss = objective.loss.clone();
                 if let Some(entropy_loss) = &entropy_loss
                     && c.ent_coef != 0.0
                 {
                     loss = loss + entropy_loss.clone().mul_scalar(c.ent_coef);
                 }
-                let loss = loss + value_loss.clone().mul_scalar(c.vf_coef);
 
                 // Backward first: reading values out of the graph before it would consume its tape.
                 let mut grads = GradientsParams::from_grads(loss.backward(), &self.policy);
-                // Diagnostics: approx KL (Schulman's k3 estimator) and the clip fraction.
-                let ratio_v = to_vec(&ratio);
-                let log_ratio_v = to_vec(&log_ratio);
-                let approx_kl = ratio_v
-                    .iter()
-                    .zip(&log_ratio_v)
-                    .map(|(r, l)| f64::from((r - 1.0) - l))
-                    .sum::<f64>()
-                    / m as f64;
-                let clip_frac =
-                    ratio_v.iter().filter(|r| (*r - 1.0).abs() > clip).count() as f64 / m as f64;
+                let terms = objective.terms();
                 let loss_v = f64::from(loss.into_scalar::<f32>());
                 if !loss_v.is_finite() {
                     return Err(TrainError::NonFinite {
@@ -380,7 +374,7 @@ impl<E: Env> Trainer<E> {
                 }
                 // As stable-baselines3: past 1.5 × target_kl this minibatch's step is not taken.
                 if let Some(target) = c.target_kl
-                    && approx_kl > 1.5 * target
+                    && terms.approx_kl > 1.5 * target
                 {
                     early_stopped = true;
                     break 'epochs;
@@ -396,14 +390,14 @@ impl<E: Env> Trainer<E> {
                 }
                 self.policy = self.optim.step(lr, self.policy.clone(), grads);
 
-                sums[0] += f64::from(pg_loss.into_scalar::<f32>());
-                sums[1] += f64::from(value_loss.into_scalar::<f32>());
+                sums[0] += terms.policy_gradient;
+                sums[1] += terms.value;
                 if let Some(entropy_loss) = entropy_loss {
                     sums[2] += f64::from(entropy_loss.into_scalar::<f32>());
                     entropy_samples += 1;
                 }
-                sums[3] += approx_kl;
-                sums[4] += clip_frac;
+                sums[3] += terms.approx_kl;
+                sums[4] += terms.clip_fraction;
                 sums[5] += grad_norm;
                 last_loss = loss_v;
                 batches += 1;
@@ -551,11 +545,4 @@ pub fn explained_variance(predicted: &[f32], targets: &[f32]) -> f64 {
     } else {
         1.0 - var_res / var_y
     }
-}
-
-/// PPO's clipped surrogate loss, −mean(min(r·A, clip(r, 1 − ε, 1 + ε)·A)) (thesis §3.1.1).
-fn clipped_surrogate_loss(ratio: Tensor<1>, adv: Tensor<1>, clip: f32) -> Tensor<1> {
-    let surrogate = adv.clone() * ratio.clone();
-    let clipped = adv * ratio.clamp(1.0 - clip, 1.0 + clip);
-    surrogate.min_pair(clipped).mean().neg()
 }

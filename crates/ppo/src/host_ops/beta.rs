@@ -6,7 +6,7 @@
 //! ln Γ, ψ and ψ′ are computed in f64 with the shifted series of [`crate::special`] (z = x + 6),
 //! accurate to far below f32 precision for the α, β > 1 the head produces.
 
-use super::{AdPrim, contiguous, f32s, flex, into_flex, strategy, to_autodiff};
+use super::{binary, contiguous, f32s, flex, into_flex, strategy, to_autodiff};
 use crate::distribution::BETA_EPS;
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::{
@@ -96,62 +96,17 @@ pub fn entropy_sum(alpha: &Tensor<2>, beta: &Tensor<2>) -> Tensor<1> {
 
 fn row_sums(alpha: &Tensor<2>, beta: &Tensor<2>, u: Option<Tensor<2>>, term: Term) -> Tensor<1> {
     let u = u.map(|u| contiguous(into_flex(u.without_autodiff().into_dispatch())));
-    let inputs = vec![alpha.clone().into_dispatch(), beta.clone().into_dispatch()];
-    match strategy(&inputs) {
-        None => {
-            let [a, b]: [FlexTensor; 2] = (inputs.into_iter())
-                .map(|t| contiguous(into_flex(t)))
-                .collect::<Vec<_>>()
-                .try_into()
-                .expect("two inputs");
-            let (values, _) = evaluate([&a, &b], u.as_ref().map(f32s), term, false);
-            Tensor::from_primitive::<Flex>(values)
-        }
-        Some(GradientCheckpointingStrategy::Disabled) => {
-            on_autodiff::<NoCheckpointing>(inputs, u.as_ref().map(f32s), term)
-        }
-        Some(GradientCheckpointingStrategy::Balanced) => {
-            on_autodiff::<BalancedCheckpointing>(inputs, u.as_ref().map(f32s), term)
-        }
-    }
-}
-
-fn on_autodiff<C: CheckpointStrategy>(
-    inputs: Vec<DispatchTensor>,
-    u: Option<&[f32]>,
-    term: Term,
-) -> Tensor<1>
-where
-    DispatchTensor: DispatchKindConversion<Autodiff<Flex, C>>,
-{
-    let [a, b]: [AdPrim; 2] = inputs
-        .into_iter()
-        .map(to_autodiff::<C>)
-        .collect::<Vec<_>>()
-        .try_into()
-        .expect("two inputs");
-    let (a, node_a) = a.into_parts();
-    let (b, node_b) = b.into_parts();
-    let (a, b) = (contiguous(a), contiguous(b));
-    let out = match RowSumBackward
-        .prepare::<C>([node_a, node_b])
-        .compute_bound()
-        .stateful()
-    {
-        OpsKind::Tracked(prep) => {
-            let (values, derivatives) = evaluate([&a, &b], u, term, true);
-            let act_dim = a.layout().shape()[1];
-            prep.finish(
-                Derivatives {
-                    values: derivatives,
-                    act_dim,
-                },
-                values,
-            )
-        }
-        OpsKind::UnTracked(prep) => prep.finish(evaluate([&a, &b], u, term, false).0),
-    };
-    Tensor::from_primitive::<Autodiff<Flex, C>>(out)
+    let u = u.as_ref().map(f32s);
+    let inputs = [alpha.clone().into_dispatch(), beta.clone().into_dispatch()];
+    binary(RowSumBackward, inputs, |[a, b], keep| {
+        let (values, derivatives) = evaluate([a, b], u, term, keep);
+        let act_dim = a.layout().shape()[1];
+        let state = keep.then_some(Derivatives {
+            values: derivatives,
+            act_dim,
+        });
+        (values, state)
+    })
 }
 
 /// The concentrations `softplus(clamp(z, ±limit)) + 1` of the actor's raw outputs `z`, with
