@@ -90,6 +90,14 @@ fn a_policy_takes_an_observation_extended_at_its_end_and_acts_as_before() {
         })
         .collect();
     assert_eq!(widened.actions(&extended), policy.actions(&obs));
+    // Saved, it loads as a footstep policy whose recorded environment gives its observation.
+    let saved = tempfile::tempdir().unwrap();
+    widened
+        .save(saved.path(), &started.policy_meta(&imu))
+        .unwrap();
+    let (loaded, meta) = Policy::load_footstep(saved.path()).unwrap();
+    assert!(meta.env.observes_imu());
+    assert_eq!(loaded.actions(&extended), widened.actions(&extended));
 
     // Values of the same number that do not begin with the policy's own.
     let mut shuffled = labels.clone();
