@@ -146,7 +146,9 @@ impl RunArgs {
         ((env.obstacles, env.route, imu), env.noise) = (observes, self.noise);
         if imu {
             let options = env.footstep3d.as_mut().with_context(|| {
-                format!("{label} observes the simulated robot's IMU: evaluate it with --env footstep3d")
+                format!(
+                    "{label} observes the simulated robot's IMU: evaluate it with --env footstep3d"
+                )
             })?;
             options.imu.observe = true;
         }
