@@ -130,7 +130,8 @@ fn train_writes_a_run_that_eval_and_resume_accept() {
     assert!(err.contains("already exists"), "{err}");
     let err = run_cli(&[
         "train",
-        "--obstacles",
+        "--env",
+        "pendulum",
         "--init-from",
         p(&run),
         "--out",
@@ -141,6 +142,21 @@ fn train_writes_a_run_that_eval_and_resume_accept() {
     .unwrap_err()
     .to_string();
     assert!(err.contains("takes 17 observations"), "{err}");
+    // The obstacle task's observation begins with the 17 values of the one without: the
+    // policy takes the rays with zero weights.
+    let widened = run_cli(&[
+        "train",
+        "--obstacles",
+        "--init-from",
+        p(&run),
+        "--out",
+        p(&dir.path().join("y")),
+        "--steps",
+        "256",
+        "--quiet",
+    ])
+    .unwrap();
+    assert!(widened.contains("policy in"), "{widened}");
 
     // --init-from carries the weights over and keeps the policy's architecture, whatever the
     // configuration asks for; the run's config.toml says so. A learning rate too small to

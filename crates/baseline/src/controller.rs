@@ -200,6 +200,7 @@ impl BaselineController {
             }),
             obstacles: None,
             route: None,
+            imu: false,
             envs,
             baseline: true,
             run_dir: None,

@@ -92,17 +92,26 @@ pub fn policy_approach(
         source,
     })?;
     let (policy, meta) = Policy::load_footstep(&dir)?;
+    let envs = if envs.is_empty() {
+        vec![meta.env.name]
+    } else {
+        envs.to_vec()
+    };
+    if meta.env.observes_imu() && envs.iter().any(|e| *e != env::EnvName::Footstep3d) {
+        return Err(PolicyIoError::Format {
+            path: dir.join(META_FILE),
+            message: "the policy observes the simulated robot's IMU, which only footstep3d has"
+                .into(),
+        });
+    }
     Ok(env::evaluation::suite::Approach {
         label: dir.display().to_string(),
         description: meta.describe(),
         controller: Box::new(move |_| Box::new(policy.clone())),
         obstacles: Some(meta.env.obstacles),
         route: meta.env.route,
-        envs: if envs.is_empty() {
-            vec![meta.env.name]
-        } else {
-            envs.to_vec()
-        },
+        imu: meta.env.observes_imu(),
+        envs,
         baseline: false,
         run_dir: env::evaluation::suite::run_dir_of(path, &dir),
     })

@@ -98,6 +98,14 @@ fn a_policy_takes_an_observation_extended_at_its_end_and_acts_as_before() {
     let (loaded, meta) = Policy::load_footstep(saved.path()).unwrap();
     assert!(meta.env.observes_imu());
     assert_eq!(loaded.actions(&extended), widened.actions(&extended));
+    // The evaluation suite runs it with the IMU on, and only in footstep3d.
+    let approach = ppo::saved::policy_approach(saved.path(), &[]).unwrap();
+    assert!(approach.imu);
+    assert_eq!(approach.envs, [EnvName::Footstep3d]);
+    let err = ppo::saved::policy_approach(saved.path(), &[EnvName::Footstep2d])
+        .err()
+        .expect("refused");
+    assert!(err.to_string().contains("only footstep3d"), "{err}");
 
     // Values of the same number that do not begin with the policy's own.
     let mut shuffled = labels.clone();

@@ -72,6 +72,8 @@ pub struct Approach {
     pub obstacles: Option<bool>,
     /// For a policy: the route it observes, if any (`env.route` of its training).
     pub route: Option<RouteOptions>,
+    /// For a policy: whether it observes the simulated robot's IMU (footstep3d only).
+    pub imu: bool,
     /// The environments it runs in.
     pub envs: Vec<EnvName>,
     /// Whether it is the baseline the others' times are compared with.
@@ -253,7 +255,9 @@ impl Suite {
             .with_max_steps(self.max_steps);
         config.route = approach.route;
         if env == EnvName::Footstep3d {
-            config.footstep3d = Some(self.footstep3d);
+            let mut options = self.footstep3d;
+            options.imu.observe |= approach.imu;
+            config.footstep3d = Some(options);
         }
         config
     }
