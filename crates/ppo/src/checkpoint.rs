@@ -200,14 +200,15 @@ impl<E: Env> Trainer<E> {
     /// steps behind it. The policy must fit the environments' spaces, or take an observation
     /// that `observation` (what each of the environments' values is) extends at its end, as
     /// the IMU's values extend footstep3d's: the added inputs start with zero weights, so the
-    /// policy first acts as it did and learns what they are worth.
+    /// policy first acts as it did and learns what they are worth. Returns the learner and
+    /// how many inputs it added.
     pub fn starting_from(
         config: PpoConfig,
         envs: Vec<E>,
         seed: u64,
         dir: &Path,
         observation: &[String],
-    ) -> Result<Self, CheckpointError> {
+    ) -> Result<(Self, usize), CheckpointError> {
         config.validate().map_err(TrainError::from)?;
         let (policy, meta) = Policy::load(dir, &config.backend.device())?;
         let spec = envs
@@ -249,7 +250,7 @@ impl<E: Env> Trainer<E> {
         }
         let mut trainer = Trainer::with_policy(config, envs, seed, model)?;
         trainer.set_initial_timesteps(meta.total_timesteps());
-        Ok(trainer)
+        Ok((trainer, has - had))
     }
 }
 

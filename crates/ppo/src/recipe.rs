@@ -253,7 +253,7 @@ pub struct StageRun {
     pub env: EnvConfig,
     /// Its run directory.
     pub dir: RunDir,
-    /// [`Started::replaced_network_note`](crate::setup::Started::replaced_network_note) of a
+    /// [`Started::note`](crate::setup::Started::note) of a
     /// stage just started.
     pub note: Option<String>,
 }
@@ -392,7 +392,7 @@ impl StagedRun {
                     let started = setup::start_resolved(stage.config.clone(), stage.env, &run)?;
                     StageRun {
                         index,
-                        note: started.replaced_network_note(),
+                        note: started.note(),
                         trainer: started.trainer,
                         env: started.env,
                         dir: started.dir,

@@ -100,7 +100,8 @@ pub fn policy_approach(
     if meta.env.observes_imu() && envs.iter().any(|e| *e != env::EnvName::Footstep3d) {
         return Err(PolicyIoError::Format {
             path: dir.join(META_FILE),
-            message: "the policy observes the simulated robot's IMU, which only footstep3d has"
+            message: "the policy observes the simulated robot's IMU, which only footstep3d has: \
+                      evaluate it in footstep3d alone (--envs footstep3d)"
                 .into(),
         });
     }

@@ -81,20 +81,35 @@ pub struct Started {
     /// With `init_from`, the configuration's network that the starting policy's replaced, in
     /// words, if they differ.
     pub replaced_network: Option<String>,
+    /// With `init_from`, how many observations the environment has after the starting
+    /// policy's own (they start with zero weights).
+    pub appended_inputs: usize,
 }
 
 impl Started {
-    /// A note for the user if the starting policy's network replaced the configuration's.
-    pub fn replaced_network_note(&self) -> Option<String> {
+    /// A note for the user if the starting policy's network replaced the configuration's, or
+    /// takes observations it did not have with zero weights.
+    pub fn note(&self) -> Option<String> {
         let c = self.trainer.config();
-        self.replaced_network.as_ref().map(|replaced| {
+        let replaced = self.replaced_network.as_ref().map(|replaced| {
             format!(
                 "note: the starting policy keeps its net_arch {:?}, activation_fn {} and distribution {} (not {replaced})",
                 c.net_arch,
                 c.activation_fn.name(),
                 c.distribution.name()
             )
-        })
+        });
+        let appended = (self.appended_inputs > 0).then(|| {
+            let all = self.trainer.model().spec().obs_dim;
+            format!(
+                "note: {} observes {all} values, the starting policy the first {}: the other {} start with zero weights",
+                self.env.describe(),
+                all - self.appended_inputs,
+                self.appended_inputs
+            )
+        });
+        let notes: Vec<String> = replaced.into_iter().chain(appended).collect();
+        (!notes.is_empty()).then(|| notes.join("\n"))
     }
 }
 
@@ -136,8 +151,8 @@ pub fn start_resolved(
         )
     };
     let asked = network(&config);
-    let trainer = match run.init_from {
-        None => Trainer::new(config, envs, run.seed)?,
+    let (trainer, appended_inputs) = match run.init_from {
+        None => (Trainer::new(config, envs, run.seed)?, 0),
         Some(path) => {
             let policy = |source| SetupError::Policy {
                 path: path.to_path_buf(),
@@ -164,6 +179,7 @@ pub fn start_resolved(
         env,
         dir,
         replaced_network: (kept != asked).then_some(asked),
+        appended_inputs,
     })
 }
 

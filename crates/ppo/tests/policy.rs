@@ -69,7 +69,7 @@ fn a_policy_takes_an_observation_extended_at_its_end_and_acts_as_before() {
     let mut imu = EnvConfig::new(EnvName::Footstep3d, false, false);
     imu.footstep3d.as_mut().unwrap().imu.observe = true;
     let labels = imu.observation_labels();
-    let started = Trainer::starting_from(
+    let (started, appended) = Trainer::starting_from(
         config.clone(),
         imu.build_many(1).unwrap(),
         5,
@@ -81,6 +81,7 @@ fn a_policy_takes_an_observation_extended_at_its_end_and_acts_as_before() {
     let (had, has) = (policy.spec().obs_dim, widened.spec().obs_dim);
     assert_eq!(has, labels.len());
     assert!(has > had);
+    assert_eq!(appended, has - had);
     let obs: Vec<f32> = (0..had * 3).map(|i| (i % 7) as f32 * 0.3 - 1.0).collect();
     let extended: Vec<f32> = obs
         .chunks(had)
@@ -106,6 +107,30 @@ fn a_policy_takes_an_observation_extended_at_its_end_and_acts_as_before() {
         .err()
         .expect("refused");
     assert!(err.to_string().contains("only footstep3d"), "{err}");
+
+    // A run started so says so: the obstacle task's 53 values begin with the 17 of the task
+    // without obstacles.
+    let out = tempfile::tempdir().unwrap();
+    let run = out.path().join("run");
+    let obstacles = ppo::setup::start(&ppo::setup::NewRun {
+        env: ppo::defaults::EnvChoice {
+            name: Some(EnvName::Footstep2d),
+            obstacles: true,
+            noise: false,
+        },
+        config_file: None,
+        steps: None,
+        envs: Some(2),
+        seed: 5,
+        out: Some(&run),
+        init_from: Some(dir.path()),
+    })
+    .unwrap();
+    let note = obstacles.note().expect("a note");
+    assert!(
+        note.contains("the first 17: the other 36 start with zero weights"),
+        "{note}"
+    );
 
     // Values of the same number that do not begin with the policy's own.
     let mut shuffled = labels.clone();

@@ -216,7 +216,7 @@ fn train(
 /// A new run: the configuration resolved and recorded, the trainer fresh or from --init-from.
 fn start(args: &Args) -> anyhow::Result<(Trainer<AnyEnv>, EnvConfig, RunDir)> {
     let started = setup::start(&new_run(args))?;
-    if let Some(note) = started.replaced_network_note() {
+    if let Some(note) = started.note() {
         eprintln!("{note}");
     }
     Ok((started.trainer, started.env, started.dir))
