@@ -12,6 +12,7 @@ use crate::buffer::RolloutBuffer;
 use crate::config::PpoConfig;
 use crate::distribution::to_vec;
 use crate::grad_clip::clip_global_norm;
+use crate::host_ops::helper;
 use crate::normalize::ObsNormalizer;
 use crate::objective::{Coefficients, Objective, Samples, clipped_surrogate_loss};
 use crate::policy::{ActorCritic, PolicySpec};
@@ -297,112 +298,116 @@ impl<E: Env> Trainer<E> {
         let mut entropy_samples = 0usize;
         let mut last_loss = 0.0;
         let mut early_stopped = false;
-        'epochs: for _ in 0..c.n_epochs {
-            shuffle(&mut indices, &mut self.rng);
-            for (k, mb) in indices.chunks(c.batch_size).enumerate() {
-                let m = mb.len();
-                let gather = |src: &[f32], width: usize| -> Vec<f32> {
-                    let mut rows = Vec::with_capacity(m * width);
-                    for &i in mb {
-                        rows.extend_from_slice(&src[i * width..(i + 1) * width]);
+        // The networks of each minibatch run on both cores (`host_ops::helper`).
+        helper::during(|| -> Result<(), TrainError> {
+            'epochs: for _ in 0..c.n_epochs {
+                shuffle(&mut indices, &mut self.rng);
+                for (k, mb) in indices.chunks(c.batch_size).enumerate() {
+                    let m = mb.len();
+                    let gather = |src: &[f32], width: usize| -> Vec<f32> {
+                        let mut rows = Vec::with_capacity(m * width);
+                        for &i in mb {
+                            rows.extend_from_slice(&src[i * width..(i + 1) * width]);
+                        }
+                        rows
+                    };
+                    let mut adv = gather(&self.buffer.advantages, 1);
+                    if c.normalize_advantage && m > 1 {
+                        let mean = adv.iter().sum::<f32>() / m as f32;
+                        let std = (adv.iter().map(|a| (a - mean).powi(2)).sum::<f32>()
+                            / (m - 1) as f32)
+                            .sqrt();
+                        adv.iter_mut().for_each(|a| *a = (*a - mean) / (std + 1e-8));
                     }
-                    rows
-                };
-                let mut adv = gather(&self.buffer.advantages, 1);
-                if c.normalize_advantage && m > 1 {
-                    let mean = adv.iter().sum::<f32>() / m as f32;
-                    let std = (adv.iter().map(|a| (a - mean).powi(2)).sum::<f32>()
-                        / (m - 1) as f32)
-                        .sqrt();
-                    adv.iter_mut().for_each(|a| *a = (*a - mean) / (std + 1e-8));
-                }
-                let obs = Tensor::<2>::from_data(
-                    TensorData::new(gather(&self.buffer.observations, obs_dim), [m, obs_dim]),
-                    &self.device,
-                );
-                let actions = Tensor::<2>::from_data(
-                    TensorData::new(gather(&self.buffer.actions, act_dim), [m, act_dim]),
-                    &self.device,
-                );
-                let (old_log_prob, old_values, returns) = (
-                    gather(&self.buffer.log_probs, 1),
-                    gather(&self.buffer.values, 1),
-                    gather(&self.buffer.returns, 1),
-                );
-                let (dist, values) = self.policy.distribution_and_value(obs);
-                let objective = Objective::new(
-                    dist.log_prob(actions),
-                    values,
-                    Samples {
-                        old_log_prob: &old_log_prob,
-                        advantages: &adv,
-                        returns: &returns,
-                        old_values: &old_values,
-                    },
-                    Coefficients {
-                        clip,
-                        clip_vf: c.clip_range_vf.map(|vf| vf as f32),
-                        vf_coef: c.vf_coef as f32,
-                    },
-                );
-                // Without an entropy bonus the entropy is only logged: computed off the graph,
-                // so the backward pass skips it, and on each epoch's first minibatch only (a
-                // Beta entropy costs as much as the rest of the loss). The loss and its
-                // gradients are the same.
-                let entropy_loss = if c.ent_coef != 0.0 {
-                    Some(dist.entropy().mean().neg())
-                } else {
-                    (k == 0).then(|| dist.without_autodiff().entropy().mean().neg())
-                };
-                let mut loss = objective.loss.clone();
-                if let Some(entropy_loss) = &entropy_loss
-                    && c.ent_coef != 0.0
-                {
-                    loss = loss + entropy_loss.clone().mul_scalar(c.ent_coef);
-                }
+                    let obs = Tensor::<2>::from_data(
+                        TensorData::new(gather(&self.buffer.observations, obs_dim), [m, obs_dim]),
+                        &self.device,
+                    );
+                    let actions = Tensor::<2>::from_data(
+                        TensorData::new(gather(&self.buffer.actions, act_dim), [m, act_dim]),
+                        &self.device,
+                    );
+                    let (old_log_prob, old_values, returns) = (
+                        gather(&self.buffer.log_probs, 1),
+                        gather(&self.buffer.values, 1),
+                        gather(&self.buffer.returns, 1),
+                    );
+                    let (dist, values) = self.policy.distribution_and_value(obs);
+                    let objective = Objective::new(
+                        dist.log_prob(actions),
+                        values,
+                        Samples {
+                            old_log_prob: &old_log_prob,
+                            advantages: &adv,
+                            returns: &returns,
+                            old_values: &old_values,
+                        },
+                        Coefficients {
+                            clip,
+                            clip_vf: c.clip_range_vf.map(|vf| vf as f32),
+                            vf_coef: c.vf_coef as f32,
+                        },
+                    );
+                    // Without an entropy bonus the entropy is only logged: computed off the graph,
+                    // so the backward pass skips it, and on each epoch's first minibatch only (a
+                    // Beta entropy costs as much as the rest of the loss). The loss and its
+                    // gradients are the same.
+                    let entropy_loss = if c.ent_coef != 0.0 {
+                        Some(dist.entropy().mean().neg())
+                    } else {
+                        (k == 0).then(|| dist.without_autodiff().entropy().mean().neg())
+                    };
+                    let mut loss = objective.loss.clone();
+                    if let Some(entropy_loss) = &entropy_loss
+                        && c.ent_coef != 0.0
+                    {
+                        loss = loss + entropy_loss.clone().mul_scalar(c.ent_coef);
+                    }
 
-                // Backward first: reading values out of the graph before it would consume its tape.
-                let mut grads = GradientsParams::from_grads(loss.backward(), &self.policy);
-                let terms = objective.terms();
-                let loss_v = f64::from(loss.into_scalar::<f32>());
-                if !loss_v.is_finite() {
-                    return Err(TrainError::NonFinite {
-                        what: "loss",
-                        value: loss_v,
-                        iteration: self.iteration + 1,
-                    });
-                }
-                // As stable-baselines3: past 1.5 × target_kl this minibatch's step is not taken.
-                if let Some(target) = c.target_kl
-                    && terms.approx_kl > 1.5 * target
-                {
-                    early_stopped = true;
-                    break 'epochs;
-                }
-                let grad_norm = clip_global_norm(&self.policy, &mut grads, c.max_grad_norm);
-                // A non-finite norm would slip past the clipping and poison every weight.
-                if !grad_norm.is_finite() {
-                    return Err(TrainError::NonFinite {
-                        what: "gradient norm",
-                        value: grad_norm,
-                        iteration: self.iteration + 1,
-                    });
-                }
-                self.policy = self.optim.step(lr, self.policy.clone(), grads);
+                    // Backward first: reading values out of the graph before it would consume its tape.
+                    let mut grads = GradientsParams::from_grads(loss.backward(), &self.policy);
+                    let terms = objective.terms();
+                    let loss_v = f64::from(loss.into_scalar::<f32>());
+                    if !loss_v.is_finite() {
+                        return Err(TrainError::NonFinite {
+                            what: "loss",
+                            value: loss_v,
+                            iteration: self.iteration + 1,
+                        });
+                    }
+                    // As stable-baselines3: past 1.5 × target_kl this minibatch's step is not taken.
+                    if let Some(target) = c.target_kl
+                        && terms.approx_kl > 1.5 * target
+                    {
+                        early_stopped = true;
+                        break 'epochs;
+                    }
+                    let grad_norm = clip_global_norm(&self.policy, &mut grads, c.max_grad_norm);
+                    // A non-finite norm would slip past the clipping and poison every weight.
+                    if !grad_norm.is_finite() {
+                        return Err(TrainError::NonFinite {
+                            what: "gradient norm",
+                            value: grad_norm,
+                            iteration: self.iteration + 1,
+                        });
+                    }
+                    self.policy = self.optim.step(lr, self.policy.clone(), grads);
 
-                sums[0] += terms.policy_gradient;
-                sums[1] += terms.value;
-                if let Some(entropy_loss) = entropy_loss {
-                    sums[2] += f64::from(entropy_loss.into_scalar::<f32>());
-                    entropy_samples += 1;
+                    sums[0] += terms.policy_gradient;
+                    sums[1] += terms.value;
+                    if let Some(entropy_loss) = entropy_loss {
+                        sums[2] += f64::from(entropy_loss.into_scalar::<f32>());
+                        entropy_samples += 1;
+                    }
+                    sums[3] += terms.approx_kl;
+                    sums[4] += terms.clip_fraction;
+                    sums[5] += grad_norm;
+                    last_loss = loss_v;
+                    batches += 1;
                 }
-                sums[3] += terms.approx_kl;
-                sums[4] += terms.clip_fraction;
-                sums[5] += grad_norm;
-                last_loss = loss_v;
-                batches += 1;
             }
-        }
+            Ok(())
+        })?;
         self.iteration += 1;
         let per = |s: f64| if batches > 0 { s / batches as f64 } else { 0.0 };
         let (ep_rew_mean, ep_len_mean, success_rate) = self.episode_stats();

@@ -3,7 +3,7 @@
 //! its activations instead of a dozen burn operations. Several networks on the same input (the
 //! actor and the critic of a minibatch) make one operation whose networks run on both cores.
 
-use super::{AdPrim, contiguous, f32s, flex, into_flex, strategy, to_autodiff};
+use super::{AdPrim, contiguous, f32s, flex, helper, into_flex, strategy, to_autodiff};
 use crate::policy::Activation;
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::{
@@ -16,12 +16,12 @@ use burn::backend::{
     Autodiff, DispatchKindConversion, DispatchTensor, Flex, GradientCheckpointingStrategy,
 };
 use burn::tensor::Tensor;
-use rayon::prelude::*;
 
-/// The smallest batch whose networks run in parallel: below it a network's pass (about 30 µs
-/// at 64 rows of 64 units) is shorter than a sleeping rayon thread takes to wake up, and
-/// handing it over made stable-baselines3's minibatch of 64 slower (0.80–0.86 ms a step
-/// against 0.55 ms), where 512 rows gain (3.09 → 2.00 ms).
+/// The smallest batch whose networks run in parallel on rayon's threads, outside an update's
+/// [`helper`]: below it a network's pass (about 30 µs at 64 rows of 64 units) is shorter than
+/// a sleeping rayon thread takes to wake up, and handing it over made stable-baselines3's
+/// minibatch of 64 slower (0.80–0.86 ms a step against 0.55 ms), where 512 rows gain
+/// (3.09 → 2.00 ms).
 const PARALLEL_BATCH: usize = 256;
 
 /// One network's layers: weight `[inputs, outputs]` and bias `[outputs]`, as burn's `Linear`
@@ -128,14 +128,21 @@ impl MlpBackward {
         1 + 2 * self.depths[..net].iter().sum::<usize>()
     }
 
-    /// Runs `f` for every network of a batch of `batch` rows, on rayon's threads when there
-    /// are several and the batch is at least [`PARALLEL_BATCH`]; results in the networks' order.
-    fn each_net<T: Send>(&self, batch: usize, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
+    /// Runs `f` for every network of a batch of `batch` rows, results in the networks' order:
+    /// the networks split over two threads when there are several and either the update's
+    /// [`helper`] is spinning or the batch is at least [`PARALLEL_BATCH`] (then on rayon's).
+    /// `f` learns whether they did, as its matrix multiplies should then keep to their thread.
+    fn each_net<T: Send>(&self, batch: usize, f: impl Fn(usize, bool) -> T + Sync) -> Vec<T> {
         let n = self.depths.len();
-        if n > 1 && batch >= PARALLEL_BATCH {
-            (0..n).into_par_iter().map(&f).collect()
+        if n > 1 && (helper::active() || batch >= PARALLEL_BATCH) {
+            let half = n / 2;
+            let run = |nets: std::ops::Range<usize>| nets.map(|net| f(net, true)).collect();
+            let (mut first, second): (Vec<T>, Vec<T>) =
+                helper::join(|| run(0..half), || run(half..n));
+            first.extend(second);
+            first
         } else {
-            (0..n).map(f).collect()
+            (0..n).map(|net| f(net, false)).collect()
         }
     }
 
@@ -144,7 +151,7 @@ impl MlpBackward {
     fn forward_host(&self, p: &[FlexTensor], keep: bool) -> (FlexTensor, Vec<Vec<Vec<f32>>>) {
         let [batch, inputs] = p[0].layout().shape().dims::<2>();
         let x = f32s(&p[0]);
-        let runs = self.each_net(batch, |net| {
+        let runs = self.each_net(batch, |net, parallel| {
             let first = self.first_input(net);
             let (mut width, mut hidden) = (inputs, Vec::new());
             let mut current: Option<Vec<f32>> = None; // None: the input is x, not copied
@@ -163,6 +170,7 @@ impl MlpBackward {
                     (f32s(w), n_out, 1),
                     1.0,
                     &mut z,
+                    parallel,
                 );
                 if l + 1 < self.depths[net] {
                     self.activation.forward_slice(&mut z);
@@ -205,6 +213,7 @@ impl MlpBackward {
         hidden: &[Vec<f32>],
         tracked: &[bool],
         mut g: Vec<f32>,
+        parallel: bool,
     ) -> NetGradients {
         let [batch, _] = prims[0].layout().shape().dims::<2>();
         let first = self.first_input(net);
@@ -226,6 +235,7 @@ impl MlpBackward {
                     (&g, n_out, 1),
                     0.0,
                     &mut dw,
+                    parallel,
                 );
                 out.push((iw, flex(dw, [n_in, n_out])));
             }
@@ -249,6 +259,7 @@ impl MlpBackward {
                 (w, 1, n_out),
                 0.0,
                 &mut gi,
+                parallel,
             );
             if l == 0 {
                 return (out, Some(gi));
@@ -279,7 +290,7 @@ impl<const N: usize> Backward<Flex, N> for MlpBackward {
                 prims[last].layout().shape()[1]
             })
             .collect();
-        let results = self.each_net(batch, |net| {
+        let results = self.each_net(batch, |net, parallel| {
             let (offset, width) = (widths[..net].iter().sum::<usize>(), widths[net]);
             let g = if width == total {
                 grad.to_vec()
@@ -289,7 +300,7 @@ impl<const N: usize> Backward<Flex, N> for MlpBackward {
                     .copied()
                     .collect()
             };
-            self.net_backward(net, &prims, &hidden[net], &tracked, g)
+            self.net_backward(net, &prims, &hidden[net], &tracked, g, parallel)
         });
         let mut dx: Option<Vec<f32>> = None;
         for (params, net_dx) in results {
@@ -366,14 +377,15 @@ fn fast_tanh(x: f32) -> f32 {
 /// `c[m×n] = β·c + a[m×k]·b[k×n]`, row-major `c`, `a` and `b` given as (slice, row stride,
 /// column stride). The `gemm` crate is burn-flex's own matrix multiply: runtime-selected SIMD
 /// kernels, no packing of operands as small as these, and above its size threshold the rows
-/// and columns of `c` split over rayon's threads (each element still sums in one order, so
-/// the result does not depend on the thread count).
+/// and columns of `c` split over rayon's threads unless the networks already run `parallel`
+/// (each element still sums in one order, so the result does not depend on the thread count).
 fn gemm(
     [m, k, n]: [usize; 3],
     a: (&[f32], usize, usize),
     b: (&[f32], usize, usize),
     beta: f32,
     c: &mut [f32],
+    parallel: bool,
 ) {
     let extent = |(s, rs, cs): (&[f32], usize, usize), rows: usize, cols: usize| {
         rows == 0 || cols == 0 || (rows - 1) * rs + (cols - 1) * cs < s.len()
@@ -401,7 +413,11 @@ fn gemm(
             false,
             false,
             false,
-            gemm::Parallelism::Rayon(0),
+            if parallel {
+                gemm::Parallelism::None
+            } else {
+                gemm::Parallelism::Rayon(0)
+            },
         );
     }
 }
@@ -541,6 +557,9 @@ mod tests {
             assert_eq!(batch >= PARALLEL_BATCH, batch == 300);
             two_networks_match_each_alone(batch);
         }
+        // On the update's helper thread, at any batch (bit for bit: which thread runs a
+        // network does not change its arithmetic).
+        helper::during(|| two_networks_match_each_alone(23));
     }
 
     fn two_networks_match_each_alone(batch: usize) {

@@ -8,7 +8,8 @@
 //! - [`beta`]: the Beta head's concentrations, log-density and entropy, with ln Γ, ψ and ψ′
 //!   in f64;
 //! - [`gaussian`]: the Gaussian head's log-density;
-//! - [`ppo_loss`]: PPO's loss of a minibatch, its clipped surrogate and value terms.
+//! - [`ppo_loss`]: PPO's loss of a minibatch, its clipped surrogate and value terms;
+//! - [`helper`]: the thread beside an update that runs one of two networks' passes.
 //!
 //! Parameters stay burn `Param`s: a backward pass registers each tracked input's gradient
 //! under its graph node, so `GradientsParams`, the gradient clipping and the optimiser see what
@@ -17,6 +18,7 @@
 
 pub mod beta;
 pub mod gaussian;
+pub mod helper;
 pub mod mlp;
 pub mod ppo_loss;
 
