@@ -161,8 +161,8 @@ pub fn active() -> bool {
 }
 
 /// Runs `a` on this thread and `b` on the helper of the [`during`] this thread is in (on
-/// rayon's pool outside one), and returns both results; a panic in either is resumed here
-/// once both have finished.
+/// rayon's pool outside one; both here when the helper is busy with an enclosing `join`'s),
+/// and returns both results; a panic in either is resumed here once both have finished.
 pub fn join<RA: Send, RB: Send>(
     a: impl FnOnce() -> RA + Send,
     b: impl FnOnce() -> RB + Send,
@@ -173,6 +173,10 @@ pub fn join<RA: Send, RB: Send>(
     }
     // SAFETY: a non-null `HELD` is the `'static` helper.
     let helper: &Helper = unsafe { &*held };
+    // A `join` inside the first closure of another finds the helper busy: both run here.
+    if helper.state.load(Ordering::Acquire) == SUBMITTED {
+        return (a(), b());
+    }
     let (mut b, mut rb) = (Some(b), None);
     let mut task = || rb = Some((b.take().expect("run once"))());
     let task: &mut (dyn FnMut() + Send + '_) = &mut task;
@@ -243,6 +247,22 @@ mod tests {
             let k = k as u64;
             assert_eq!(s, (0..k).sum::<u64>());
             assert_eq!(q, (0..k).map(|i| i * i).sum::<u64>());
+        }
+    }
+
+    #[test]
+    fn a_join_inside_a_join_runs_here_while_the_helper_is_busy() {
+        let nested = with_helper(|| {
+            join(
+                || join(|| 1, || 2),
+                || {
+                    std::thread::sleep(Duration::from_millis(5));
+                    3
+                },
+            )
+        });
+        if let Some(result) = nested {
+            assert_eq!(result, ((1, 2), 3));
         }
     }
 
