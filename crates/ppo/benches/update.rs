@@ -51,8 +51,8 @@ fn minibatch_step(c: &mut Criterion) {
 }
 
 /// The actor's and critic's passes alone (SB3's 2×64 tanh networks on footstep2d's 17 inputs,
-/// 2 and 1 outputs), forward and backward, split over the update's
-/// helper thread (without it, rayon splits them from 256 rows on).
+/// 2 and 1 outputs), forward and backward: with the update's helper thread, and without it
+/// (one after the other below 256 rows, on rayon's threads from 256 rows on).
 fn networks(c: &mut Criterion) {
     let mut group = c.benchmark_group("ppo/networks");
     let device = Device::flex().autodiff();

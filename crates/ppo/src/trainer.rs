@@ -55,6 +55,16 @@ pub enum TrainError {
     },
 }
 
+/// What one minibatch step measured, for the iteration's log.
+struct MinibatchStep {
+    terms: crate::objective::Terms,
+    /// The entropy loss, when the step computed it.
+    entropy_loss: Option<f64>,
+    /// The gradients' global norm before clipping.
+    grad_norm: f64,
+    loss: f64,
+}
+
 /// A PPO learner bound to its environments.
 pub struct Trainer<E: Env> {
     pub(crate) config: PpoConfig,
@@ -290,7 +300,6 @@ impl<E: Env> Trainer<E> {
         let progress = self.progress_remaining();
         let lr = c.learning_rate.value(progress);
         let clip = c.clip_range.value(progress) as f32;
-        let (obs_dim, act_dim) = (self.venv.obs_dim(), self.venv.act_dim());
         let len = self.buffer.len();
         let mut indices: Vec<usize> = (0..len).collect();
         let mut sums = [0.0f64; 6]; // pg, value, entropy, kl, clip fraction, grad norm
@@ -298,111 +307,26 @@ impl<E: Env> Trainer<E> {
         let mut entropy_samples = 0usize;
         let mut last_loss = 0.0;
         let mut early_stopped = false;
+        let (n_epochs, batch_size) = (c.n_epochs, c.batch_size);
         // The networks of each minibatch run on both cores (`host_ops::helper`).
         helper::during(|| -> Result<(), TrainError> {
-            'epochs: for _ in 0..c.n_epochs {
+            'epochs: for _ in 0..n_epochs {
                 shuffle(&mut indices, &mut self.rng);
-                for (k, mb) in indices.chunks(c.batch_size).enumerate() {
-                    let m = mb.len();
-                    let gather = |src: &[f32], width: usize| -> Vec<f32> {
-                        let mut rows = Vec::with_capacity(m * width);
-                        for &i in mb {
-                            rows.extend_from_slice(&src[i * width..(i + 1) * width]);
-                        }
-                        rows
-                    };
-                    let mut adv = gather(&self.buffer.advantages, 1);
-                    if c.normalize_advantage && m > 1 {
-                        let mean = adv.iter().sum::<f32>() / m as f32;
-                        let std = (adv.iter().map(|a| (a - mean).powi(2)).sum::<f32>()
-                            / (m - 1) as f32)
-                            .sqrt();
-                        adv.iter_mut().for_each(|a| *a = (*a - mean) / (std + 1e-8));
-                    }
-                    let obs = Tensor::<2>::from_data(
-                        TensorData::new(gather(&self.buffer.observations, obs_dim), [m, obs_dim]),
-                        &self.device,
-                    );
-                    let actions = Tensor::<2>::from_data(
-                        TensorData::new(gather(&self.buffer.actions, act_dim), [m, act_dim]),
-                        &self.device,
-                    );
-                    let (old_log_prob, old_values, returns) = (
-                        gather(&self.buffer.log_probs, 1),
-                        gather(&self.buffer.values, 1),
-                        gather(&self.buffer.returns, 1),
-                    );
-                    let (dist, values) = self.policy.distribution_and_value(obs);
-                    let objective = Objective::new(
-                        dist.log_prob(actions),
-                        values,
-                        Samples {
-                            old_log_prob: &old_log_prob,
-                            advantages: &adv,
-                            returns: &returns,
-                            old_values: &old_values,
-                        },
-                        Coefficients {
-                            clip,
-                            clip_vf: c.clip_range_vf.map(|vf| vf as f32),
-                            vf_coef: c.vf_coef as f32,
-                        },
-                    );
-                    // Without an entropy bonus the entropy is only logged: computed off the graph,
-                    // so the backward pass skips it, and on each epoch's first minibatch only (a
-                    // Beta entropy costs as much as the rest of the loss). The loss and its
-                    // gradients are the same.
-                    let entropy_loss = if c.ent_coef != 0.0 {
-                        Some(dist.entropy().mean().neg())
-                    } else {
-                        (k == 0).then(|| dist.without_autodiff().entropy().mean().neg())
-                    };
-                    let mut loss = objective.loss.clone();
-                    if let Some(entropy_loss) = &entropy_loss
-                        && c.ent_coef != 0.0
-                    {
-                        loss = loss + entropy_loss.clone().mul_scalar(c.ent_coef);
-                    }
-
-                    // Backward first: reading values out of the graph before it would consume its tape.
-                    let mut grads = GradientsParams::from_grads(loss.backward(), &self.policy);
-                    let terms = objective.terms();
-                    let loss_v = f64::from(loss.into_scalar::<f32>());
-                    if !loss_v.is_finite() {
-                        return Err(TrainError::NonFinite {
-                            what: "loss",
-                            value: loss_v,
-                            iteration: self.iteration + 1,
-                        });
-                    }
-                    // As stable-baselines3: past 1.5 × target_kl this minibatch's step is not taken.
-                    if let Some(target) = c.target_kl
-                        && terms.approx_kl > 1.5 * target
-                    {
+                for (k, mb) in indices.chunks(batch_size).enumerate() {
+                    let Some(step) = self.minibatch_step(mb, k == 0, lr, clip)? else {
                         early_stopped = true;
                         break 'epochs;
-                    }
-                    let grad_norm = clip_global_norm(&self.policy, &mut grads, c.max_grad_norm);
-                    // A non-finite norm would slip past the clipping and poison every weight.
-                    if !grad_norm.is_finite() {
-                        return Err(TrainError::NonFinite {
-                            what: "gradient norm",
-                            value: grad_norm,
-                            iteration: self.iteration + 1,
-                        });
-                    }
-                    self.policy = self.optim.step(lr, self.policy.clone(), grads);
-
-                    sums[0] += terms.policy_gradient;
-                    sums[1] += terms.value;
-                    if let Some(entropy_loss) = entropy_loss {
-                        sums[2] += f64::from(entropy_loss.into_scalar::<f32>());
+                    };
+                    sums[0] += step.terms.policy_gradient;
+                    sums[1] += step.terms.value;
+                    if let Some(entropy_loss) = step.entropy_loss {
+                        sums[2] += entropy_loss;
                         entropy_samples += 1;
                     }
-                    sums[3] += terms.approx_kl;
-                    sums[4] += terms.clip_fraction;
-                    sums[5] += grad_norm;
-                    last_loss = loss_v;
+                    sums[3] += step.terms.approx_kl;
+                    sums[4] += step.terms.clip_fraction;
+                    sums[5] += step.grad_norm;
+                    last_loss = step.loss;
                     batches += 1;
                 }
             }
@@ -439,6 +363,112 @@ impl<E: Env> Trainer<E> {
             minibatches: batches as u64,
             ..Default::default()
         })
+    }
+
+    /// One clipped-surrogate step on the minibatch of buffer rows `mb` at learning rate `lr`
+    /// and clip range `clip`, the entropy in the loss or, without an entropy bonus, logged when
+    /// `first` (of its epoch); `None`, and no step, past 1.5 × `target_kl`.
+    fn minibatch_step(
+        &mut self,
+        mb: &[usize],
+        first: bool,
+        lr: f64,
+        clip: f32,
+    ) -> Result<Option<MinibatchStep>, TrainError> {
+        let c = &self.config;
+        let (obs_dim, act_dim) = (self.venv.obs_dim(), self.venv.act_dim());
+        let m = mb.len();
+        let gather = |src: &[f32], width: usize| -> Vec<f32> {
+            let mut rows = Vec::with_capacity(m * width);
+            for &i in mb {
+                rows.extend_from_slice(&src[i * width..(i + 1) * width]);
+            }
+            rows
+        };
+        let mut adv = gather(&self.buffer.advantages, 1);
+        if c.normalize_advantage && m > 1 {
+            let mean = adv.iter().sum::<f32>() / m as f32;
+            let std = (adv.iter().map(|a| (a - mean).powi(2)).sum::<f32>() / (m - 1) as f32).sqrt();
+            adv.iter_mut().for_each(|a| *a = (*a - mean) / (std + 1e-8));
+        }
+        let obs = Tensor::<2>::from_data(
+            TensorData::new(gather(&self.buffer.observations, obs_dim), [m, obs_dim]),
+            &self.device,
+        );
+        let actions = Tensor::<2>::from_data(
+            TensorData::new(gather(&self.buffer.actions, act_dim), [m, act_dim]),
+            &self.device,
+        );
+        let (old_log_prob, old_values, returns) = (
+            gather(&self.buffer.log_probs, 1),
+            gather(&self.buffer.values, 1),
+            gather(&self.buffer.returns, 1),
+        );
+        let (dist, values) = self.policy.distribution_and_value(obs);
+        let objective = Objective::new(
+            dist.log_prob(actions),
+            values,
+            Samples {
+                old_log_prob: &old_log_prob,
+                advantages: &adv,
+                returns: &returns,
+                old_values: &old_values,
+            },
+            Coefficients {
+                clip,
+                clip_vf: c.clip_range_vf.map(|vf| vf as f32),
+                vf_coef: c.vf_coef as f32,
+            },
+        );
+        // Without an entropy bonus the entropy is only logged: computed off the graph,
+        // so the backward pass skips it, and on each epoch's first minibatch only (a
+        // Beta entropy costs as much as the rest of the loss). The loss and its
+        // gradients are the same.
+        let entropy_loss = if c.ent_coef != 0.0 {
+            Some(dist.entropy().mean().neg())
+        } else {
+            first.then(|| dist.without_autodiff().entropy().mean().neg())
+        };
+        let mut loss = objective.loss.clone();
+        if let Some(entropy_loss) = &entropy_loss
+            && c.ent_coef != 0.0
+        {
+            loss = loss + entropy_loss.clone().mul_scalar(c.ent_coef);
+        }
+
+        // Backward first: reading values out of the graph before it would consume its tape.
+        let mut grads = GradientsParams::from_grads(loss.backward(), &self.policy);
+        let terms = objective.terms();
+        let loss_v = f64::from(loss.into_scalar::<f32>());
+        if !loss_v.is_finite() {
+            return Err(TrainError::NonFinite {
+                what: "loss",
+                value: loss_v,
+                iteration: self.iteration + 1,
+            });
+        }
+        // As stable-baselines3: past 1.5 × target_kl this minibatch's step is not taken.
+        if let Some(target) = c.target_kl
+            && terms.approx_kl > 1.5 * target
+        {
+            return Ok(None);
+        }
+        let grad_norm = clip_global_norm(&self.policy, &mut grads, c.max_grad_norm);
+        // A non-finite norm would slip past the clipping and poison every weight.
+        if !grad_norm.is_finite() {
+            return Err(TrainError::NonFinite {
+                what: "gradient norm",
+                value: grad_norm,
+                iteration: self.iteration + 1,
+            });
+        }
+        self.policy = self.optim.step(lr, self.policy.clone(), grads);
+        Ok(Some(MinibatchStep {
+            terms,
+            entropy_loss: entropy_loss.map(|e| f64::from(e.into_scalar::<f32>())),
+            grad_norm,
+            loss: loss_v,
+        }))
     }
 
     /// The clipped surrogate loss of the current policy on the whole rollout buffer, with the
