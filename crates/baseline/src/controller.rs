@@ -201,6 +201,7 @@ impl BaselineController {
             obstacles: None,
             route: None,
             imu: false,
+            shield: None,
             envs,
             baseline: true,
             run_dir: None,

@@ -13,6 +13,8 @@
 //! noise = false              # footstep task: localization noise (spec §7)
 //! max_steps = 100            # episode truncation
 //! collision_margin = 0.0     # training only: a wider collision radius (0.1 m + this)
+//! [env.shield]               # footstep task: a safety layer that shortens unsafe steps
+//! margin = 0.0
 //! [env.layout]               # footstep task: obstacles of sampled training scenarios
 //! per_site = 3
 //! offset_sigma = 0.5
@@ -35,7 +37,7 @@
 use crate::api::{Env, EnvError, EnvSpec, Transition};
 use crate::evaluation::ScenarioEnv;
 use crate::footstep::task::{RewardTerms, TRAINING_MAX_STEPS, TaskConfig};
-use crate::footstep::{FootstepTask, ObstacleLayout, RouteOptions, Scenario};
+use crate::footstep::{FootstepTask, ObstacleLayout, RouteOptions, Scenario, ShieldOptions};
 use crate::footstep2d::{Footstep2d, Footstep2dConfig, Footstep2dOptions};
 use crate::footstep3d::{Footstep3d, Footstep3dConfig, Footstep3dOptions};
 use crate::pendulum::{PENDULUM_OBSERVATION_LABELS, Pendulum};
@@ -114,6 +116,10 @@ pub struct EnvConfig {
     /// thesis' rules, by default; evaluations always judge by them ([`EnvConfig::judged`]).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub collision_margin: f64,
+    /// Footstep task: the safety layer between the policy and the robot (none by default;
+    /// [`crate::footstep::shield`]). It is part of the controller: evaluations keep it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shield: Option<ShieldOptions>,
     /// Options of footstep2d (only with `name = "footstep2d"`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub footstep2d: Option<Footstep2dOptions>,
@@ -134,6 +140,7 @@ impl Default for EnvConfig {
             route: None,
             layout: None,
             collision_margin: 0.0,
+            shield: None,
             footstep2d: None,
             footstep3d: None,
         }
@@ -198,21 +205,25 @@ impl EnvConfig {
                 "env.obstacles and env.noise are options of the footstep environments, not of pendulum".into(),
             ));
         }
-        if let Some(route) = &self.route {
+        let footstep_only = |key: &str| {
             if self.name == EnvName::Pendulum {
-                return Err(EnvError::Config(
-                    "env.route: an option of the footstep environments, not of pendulum".into(),
-                ));
+                return Err(EnvError::Config(format!(
+                    "env.{key}: an option of the footstep environments, not of pendulum"
+                )));
             }
+            Ok(())
+        };
+        if let Some(route) = &self.route {
+            footstep_only("route")?;
             route.validate()?;
         }
         if let Some(layout) = &self.layout {
-            if self.name == EnvName::Pendulum {
-                return Err(EnvError::Config(
-                    "env.layout: an option of the footstep environments, not of pendulum".into(),
-                ));
-            }
+            footstep_only("layout")?;
             layout.validate().map_err(EnvError::Config)?;
+        }
+        if let Some(shield) = &self.shield {
+            footstep_only("shield")?;
+            shield.validate()?;
         }
         if self.collision_margin != 0.0 {
             if self.name == EnvName::Pendulum {
@@ -247,6 +258,7 @@ impl EnvConfig {
         task.route = self.route;
         task.layout = self.layout;
         task.collision_margin = self.collision_margin;
+        task.shield = self.shield;
         task
     }
 
@@ -364,6 +376,9 @@ impl EnvConfig {
         let route = self
             .route
             .map_or(String::new(), |r| format!(", {}", r.describe()));
+        let shield = self
+            .shield
+            .map_or(String::new(), |s| format!(", {}", s.describe()));
         let margin = if self.collision_margin > 0.0 {
             format!(
                 ", trained with a {} m collision margin",
@@ -372,7 +387,7 @@ impl EnvConfig {
         } else {
             String::new()
         };
-        format!("{}{options}{route}{margin}", self.name)
+        format!("{}{options}{route}{shield}{margin}", self.name)
     }
 }
 
@@ -481,106 +496,4 @@ impl Env for AnyEnv {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_policy_description_of_before_the_typed_config_still_reads() {
-        let old = r#"{"name": "footstep2d", "obstacles": true, "noise": false}"#;
-        let config: EnvConfig = serde_json::from_str(old).unwrap();
-        assert_eq!(
-            config.resolved(),
-            EnvConfig::new(EnvName::Footstep2d, true, false)
-        );
-    }
-
-    #[test]
-    fn unknown_and_misplaced_keys_and_bad_ranges_are_named() {
-        let err = toml::from_str::<EnvConfig>("name = \"footstep3d\"\nfricton = 1.0")
-            .unwrap_err()
-            .to_string();
-        assert!(err.contains("fricton"), "{err}");
-        let cases = [
-            (
-                "name = \"footstep2d\"\n[footstep3d]\nterminate_on_ball_contact = true",
-                "env.footstep3d",
-            ),
-            (
-                "name = \"footstep3d\"\n[footstep3d.physics]\ndt = 0.5",
-                "dt = 0.5",
-            ),
-            (
-                "name = \"footstep3d\"\n[footstep3d.randomisation]\nfriction = [0.9, 0.1]",
-                "randomisation.friction",
-            ),
-            ("max_steps = 0", "env.max_steps = 0"),
-            ("name = \"pendulum\"\nnoise = true", "pendulum"),
-            ("name = \"pendulum\"\n[route]", "env.route"),
-            ("[route]\nwaypoints = 40", "env.route.waypoints = 40"),
-            ("[route]\nspacing = -1", "env.route.spacing = -1"),
-            ("collision_margin = 0.5", "env.collision_margin = 0.5"),
-            ("collision_margin = -0.01", "env.collision_margin = -0.01"),
-            (
-                "name = \"pendulum\"\ncollision_margin = 0.02",
-                "env.collision_margin = 0.02",
-            ),
-        ];
-        for (text, named) in cases {
-            let config: EnvConfig = toml::from_str(text).unwrap();
-            let err = config.validate().unwrap_err().to_string();
-            assert!(err.contains(named), "{text}: {err}");
-        }
-    }
-
-    #[test]
-    fn a_resolved_configuration_round_trips_through_toml() {
-        let mut config = EnvConfig::new(EnvName::Footstep3d, true, true);
-        let options = config.footstep3d.as_mut().unwrap();
-        options.physics.ground_friction = 0.8;
-        options.randomisation.extra_mass_kg = Some([0.0, 1.4]);
-        config.route = Some(RouteOptions {
-            waypoints: 6,
-            ..RouteOptions::default()
-        });
-        let text = toml::to_string(&config).unwrap();
-        assert_eq!(toml::from_str::<EnvConfig>(&text).unwrap(), config);
-        // A route given by its table alone takes the defaults of the rest.
-        let config: EnvConfig = toml::from_str("obstacles = true\n[route]\nwaypoints = 2").unwrap();
-        let route = config.route.unwrap();
-        assert_eq!(
-            (route.waypoints, route.spacing),
-            (2, RouteOptions::default().spacing)
-        );
-        assert_eq!(config.task().observation_dim(), 53 + 4);
-    }
-
-    #[test]
-    fn the_collision_margin_reaches_training_and_not_the_judged_environment() {
-        let config: EnvConfig =
-            toml::from_str("obstacles = true\ncollision_margin = 0.02").unwrap();
-        config.validate().unwrap();
-        assert_eq!(config.task().collision_margin, 0.02);
-        assert_eq!(config.judged().task().collision_margin, 0.0);
-        assert!(config.describe().contains("0.02 m collision margin"));
-        // In footstep3d a margin turns the geometric rule on for training only.
-        let mut config = EnvConfig::new(EnvName::Footstep3d, true, false);
-        assert!(!config.footstep3d_config().task.collision_terminates);
-        config.collision_margin = 0.05;
-        config.validate().unwrap();
-        assert!(config.footstep3d_config().task.collision_terminates);
-        assert!(
-            !config
-                .judged()
-                .footstep3d_config()
-                .task
-                .collision_terminates
-        );
-        // Without a margin, a recorded configuration does not mention it.
-        let plain = EnvConfig::new(EnvName::Footstep2d, true, false);
-        assert!(
-            !toml::to_string(&plain)
-                .unwrap()
-                .contains("collision_margin")
-        );
-    }
-}
+mod tests;

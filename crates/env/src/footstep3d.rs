@@ -276,7 +276,13 @@ impl Env for Footstep3d {
         if self.over {
             return Err(EnvError::EpisodeOver);
         }
-        let a: [f64; ACTION_DIM] = std::array::from_fn(|i| f64::from(action[i]).clamp(-1.0, 1.0));
+        let proposed: [f64; ACTION_DIM] =
+            std::array::from_fn(|i| f64::from(action[i]).clamp(-1.0, 1.0));
+        let (feet, geometry) = (self.robot.feet(), &self.geometry);
+        let a = self.task.shield(&proposed, |step| {
+            let pose = feet.navigation_pose();
+            pose.to_local(&geometry.double_step(&feet, step).navigation_pose())
+        });
         let left = self.geometry.scale([a[0], a[1], a[2]]);
         let right = self.geometry.scale([a[3], a[4], a[5]]);
         let push = self.config.options.randomisation.push(&mut self.rng);

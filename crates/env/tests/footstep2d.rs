@@ -1,6 +1,6 @@
 //! `Footstep2d` and `VecEnv` through the public API: geometry, bad input, outcomes, determinism.
 
-use env::footstep::Circle;
+use env::footstep::{Circle, ShieldOptions};
 use env::seeding::derive_seed;
 use env::{Env, EnvError, Footstep2d, Footstep2dConfig, Outcome, Scenario, ScenarioEnv, VecEnv};
 use rand::{RngExt, SeedableRng};
@@ -83,6 +83,38 @@ fn walking_into_an_obstacle_ends_in_collision_and_stepping_on_is_refused() {
     assert_eq!(t.outcome, Some(Outcome::Collision));
     assert!(t.terminated);
     assert_eq!(env.step(&[0.0; 6], &mut obs), Err(EnvError::EpisodeOver));
+}
+
+#[test]
+fn the_shield_shortens_the_step_into_an_obstacle_and_the_history_holds_the_sent_step() {
+    let scenario = Scenario {
+        obstacles: vec![Circle {
+            x: 0.45,
+            y: 0.0,
+            radius: 0.2,
+        }],
+        ..Scenario::open(Pose2::new(1.5, 0.0, 0.0))
+    };
+    let mut config = Footstep2dConfig::new(true, false);
+    config.task.shield = Some(ShieldOptions::default());
+    let mut env = Footstep2d::new(config);
+    let mut obs = vec![0.0; env.spec().observation.dim()];
+    env.reset_to(scenario, 0, &mut obs).unwrap();
+    let full = [1.0, 0.0, 0.0, 1.0, 0.0, 0.0];
+    let t = env.step(&full, &mut obs).unwrap();
+    // The same step without the shield collides (above); with it the robot stops short.
+    assert_eq!(t.outcome, None);
+    let pose = env.pose();
+    assert!(pose.x > 0.0 && 0.45 - 0.2 - pose.x >= 0.1, "{pose:?}");
+    let sent = &obs[5..11];
+    assert!(
+        sent[0] > 0.0 && sent[0] < 1.0 && sent[0] == sent[3],
+        "{sent:?}"
+    );
+    // Far from the obstacle, a step goes through unchanged.
+    let (mut free, mut free_obs) = env_at(Scenario::open(Pose2::new(1.5, 0.0, 0.0)), true);
+    free.step(&full, &mut free_obs).unwrap();
+    assert_eq!(free_obs[5..11], [1.0, 0.0, 0.0, 1.0, 0.0, 0.0]);
 }
 
 #[test]

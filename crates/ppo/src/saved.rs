@@ -112,6 +112,7 @@ pub fn policy_approach(
         obstacles: Some(meta.env.obstacles),
         route: meta.env.route,
         imu: meta.env.observes_imu(),
+        shield: meta.env.shield,
         envs,
         baseline: false,
         run_dir: env::evaluation::suite::run_dir_of(path, &dir),

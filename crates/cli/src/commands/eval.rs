@@ -5,6 +5,8 @@ use super::EnvName;
 use anyhow::{Context, bail};
 use baseline::{BaselineController, BaselineParams, Preset};
 use env::evaluation::{Controller, Summary, run_set, write_episodes_csv};
+use env::footstep::ShieldOptions;
+use env::footstep::shield::MAX_SHIELD_MARGIN;
 use env::footstep::task::EVALUATION_MAX_STEPS;
 use env::{EnvConfig, Outcome, ScenarioSet};
 use ppo::saved::Policy;
@@ -84,6 +86,14 @@ pub struct RunArgs {
     /// still decide the rest.
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// Put the shield between the controller and the robot: a safety layer that shortens a
+    /// step whose torso would come within 0.1 m + MARGIN of an obstacle (env::footstep::shield)
+    /// [default: the policy's own, if it was trained with one]
+    #[arg(long, value_name = "MARGIN", conflicts_with = "no_shield")]
+    pub shield: Option<f64>,
+    /// Run a policy trained with a shield without it.
+    #[arg(long)]
+    pub no_shield: bool,
 }
 
 /// A controller ready to run, with its label and the environment it runs in.
@@ -110,6 +120,7 @@ impl RunArgs {
     /// if the policy does (the baseline: if the set has them).
     pub fn load(&self, set: &ScenarioSet) -> anyhow::Result<Loaded> {
         // What the controller observes: the policy's training options, the baseline the set's.
+        let mut trained_shield = None;
         let (controller, label, trained_in, observes): (Box<dyn Controller>, _, _, _) =
             match self.controller {
                 ControllerKind::Policy => {
@@ -120,6 +131,7 @@ impl RunArgs {
                     let dir = ppo::policy_dir(path)?;
                     let (policy, meta) = Policy::load_footstep(&dir)?;
                     let observes = (meta.env.obstacles, meta.env.route, meta.env.observes_imu());
+                    trained_shield = meta.env.shield;
                     (
                         Box::new(policy),
                         dir.display().to_string(),
@@ -144,6 +156,14 @@ impl RunArgs {
         let mut env = options_file(name, self.config.as_deref())?;
         let imu;
         ((env.obstacles, env.route, imu), env.noise) = (observes, self.noise);
+        env.shield = match (self.no_shield, self.shield) {
+            (true, _) => None,
+            (false, Some(margin)) if !(0.0..=MAX_SHIELD_MARGIN).contains(&margin) => {
+                bail!("--shield {margin}: the margin must be in [0, {MAX_SHIELD_MARGIN}] m")
+            }
+            (false, Some(margin)) => Some(ShieldOptions { margin }),
+            (false, None) => env.shield.or(trained_shield),
+        };
         if imu {
             let options = env.footstep3d.as_mut().with_context(|| {
                 format!(
@@ -209,10 +229,14 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
     )?;
     let summary = Summary::new(&results);
     let label = format!(
-        "{} in {}{}",
+        "{} in {}{}{}",
         loaded.label,
         loaded.env.name,
-        if run.noise { " (noise)" } else { "" }
+        if run.noise { " (noise)" } else { "" },
+        loaded
+            .env
+            .shield
+            .map_or(String::new(), |s| format!(" ({})", s.describe()))
     );
     writeln!(out, "{}", Summary::markdown_header())?;
     writeln!(out, "{}", summary.markdown_row(&label))?;

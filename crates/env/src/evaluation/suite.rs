@@ -9,7 +9,7 @@ use super::trace::{Trace, trace_in};
 use super::{Controller, EpisodeResult, Percept, Summary, run_set};
 use crate::api::EnvError;
 use crate::config::{EnvConfig, EnvName};
-use crate::footstep::{RouteOptions, ScenarioSet};
+use crate::footstep::{RouteOptions, ScenarioSet, ShieldOptions};
 use crate::footstep3d::options::Footstep3dOptions;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -74,6 +74,8 @@ pub struct Approach {
     pub route: Option<RouteOptions>,
     /// For a policy: whether it observes the simulated robot's IMU (footstep3d only).
     pub imu: bool,
+    /// For a policy: the shield it was trained with, if any (`env.shield`), which it keeps.
+    pub shield: Option<ShieldOptions>,
     /// The environments it runs in.
     pub envs: Vec<EnvName>,
     /// Whether it is the baseline the others' times are compared with.
@@ -254,6 +256,7 @@ impl Suite {
         let mut config = EnvConfig::new(env, approach.obstacles.unwrap_or(set.obstacles), noise)
             .with_max_steps(self.max_steps);
         config.route = approach.route;
+        config.shield = approach.shield;
         if env == EnvName::Footstep3d {
             let mut options = self.footstep3d;
             options.imu.observe |= approach.imu;

@@ -6,9 +6,11 @@ pub mod replay;
 pub mod route;
 pub mod scenario;
 pub mod scenario_set;
+pub mod shield;
 pub mod task;
 
 pub use route::RouteOptions;
 pub use scenario::{Circle, ObstacleLayout, Scenario, ScenarioProblem};
 pub use scenario_set::{ScenarioSet, ScenarioSetError};
+pub use shield::ShieldOptions;
 pub use task::{FootstepTask, RewardTerms, RewardWeights, StepEvents, TaskConfig};

@@ -8,6 +8,7 @@
 use super::rays::{NUM_RAYS, RAY_RANGE, cast_rays};
 use super::route::{self, RouteOptions};
 use super::scenario::{ObstacleLayout, ROBOT_RADIUS, Scenario};
+use super::shield::{self, ShieldOptions, keep_out_radius};
 use crate::api::{BoxSpace, Outcome, Transition};
 use crate::seeding::EnvRng;
 use nav::Route;
@@ -117,6 +118,9 @@ pub struct TaskConfig {
     /// 0 (the thesis' rule) by default and in every evaluation.
     #[serde(default)]
     pub collision_margin: f64,
+    /// The safety layer between the policy and the robot (see [`shield`]); none by default.
+    #[serde(default)]
+    pub shield: Option<ShieldOptions>,
 }
 
 impl TaskConfig {
@@ -130,6 +134,7 @@ impl TaskConfig {
             route: None,
             layout: None,
             collision_margin: 0.0,
+            shield: None,
         }
     }
 
@@ -354,11 +359,25 @@ impl FootstepTask {
             return nearest < ROBOT_RADIUS;
         }
         let goal = &self.scenario.goal;
-        self.scenario.circles().any(|c| {
-            let radius = (c.surface_distance(goal.x, goal.y) - SUCCESS_DISTANCE)
-                .clamp(ROBOT_RADIUS, ROBOT_RADIUS + margin);
-            c.surface_distance(pose.x, pose.y) < radius
-        })
+        self.scenario
+            .circles()
+            .any(|c| c.surface_distance(pose.x, pose.y) < keep_out_radius(c, goal, margin))
+    }
+
+    /// The step to send for the policy's `proposed` one: itself without a shield, else the
+    /// shield's choice ([`shield::filter`]) for the robot at its pose estimate, with
+    /// `motion(step)` the navigation pose's displacement by a step in the robot frame.
+    pub fn shield(
+        &self,
+        proposed: &[f64; ACTION_DIM],
+        motion: impl Fn(&[f64; ACTION_DIM]) -> Pose2,
+    ) -> [f64; ACTION_DIM] {
+        match &self.config.shield {
+            None => *proposed,
+            Some(options) => {
+                shield::filter(options, &self.scenario, &self.observed, proposed, motion)
+            }
+        }
     }
 
     /// The reward of spec §4 (thesis §5.5).

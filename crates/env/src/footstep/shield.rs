@@ -1,0 +1,240 @@
+//! The shield: a safety layer between the policy and the robot (`[env.shield]`).
+//!
+//! The policy proposes a double step. The shield predicts where that step would take the torso
+//! and checks the prediction against the scenario's obstacles and ball. If the torso would come
+//! closer than the thesis' collision radius (0.1 m, spec §2) plus a margin, the shield walks a
+//! fixed list of alternatives and sends the first whose prediction keeps clear:
+//! - the proposed step shortened to 80, 60, 40 and 20 %;
+//! - its turns alone;
+//! - the feet back to their resting poses;
+//! - its translations reversed, at 30 and 60 %, without the turns.
+//!
+//! If none keeps clear, it sends the one that comes least close. This is a safety layer in the
+//! sense of safe reinforcement learning: the learned policy stays the controller, and the layer
+//! changes its step only where the map says the step is unsafe. The layer sees what the route's
+//! planner sees (the obstacles as circles), predicts from the robot's pose estimate, as a robot
+//! would with its localization, and uses the footstep geometry of the 2D model for the step's
+//! motion. So in footstep2d without noise its prediction is exact, and in footstep3d or with
+//! noise it is not. Rewards, the observed action history and the outcome see the step that was
+//! sent, and the collision rule of every evaluation stays the thesis' own.
+
+use super::scenario::{Circle, ROBOT_RADIUS, Scenario};
+use super::task::{ACTION_DIM, SUCCESS_DISTANCE};
+use crate::api::EnvError;
+use serde::{Deserialize, Serialize};
+use walk::Pose2;
+
+/// The widest margin a configuration may ask for [m]: the robot's own radius again.
+pub const MAX_SHIELD_MARGIN: f64 = 0.1;
+
+/// Options of the shield (`[env.shield]`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ShieldOptions {
+    /// The clearance beyond the 0.1 m collision radius the predicted torso must keep [m];
+    /// a circle near the goal gets less, so that the goal's success disc stays reachable.
+    /// 0 by default.
+    pub margin: f64,
+}
+
+impl ShieldOptions {
+    /// Checks the range; the error names the key, its value and what is allowed.
+    pub fn validate(&self) -> Result<(), EnvError> {
+        if !(0.0..=MAX_SHIELD_MARGIN).contains(&self.margin) {
+            return Err(EnvError::Config(format!(
+                "env.shield.margin = {}: must be in [0, {MAX_SHIELD_MARGIN}] m",
+                self.margin
+            )));
+        }
+        Ok(())
+    }
+
+    /// The options in words: `shielded with a 0.02 m margin`.
+    pub fn describe(&self) -> String {
+        format!("shielded with a {} m margin", self.margin)
+    }
+}
+
+/// How far a torso must keep from `circle`'s surface: the collision radius plus `margin`, but
+/// never so much that a torso on the goal's success disc (round `goal`) would be too close,
+/// and never less than the collision radius.
+pub fn keep_out_radius(circle: &Circle, goal: &Pose2, margin: f64) -> f64 {
+    if margin <= 0.0 {
+        return ROBOT_RADIUS;
+    }
+    (circle.surface_distance(goal.x, goal.y) - SUCCESS_DISTANCE)
+        .clamp(ROBOT_RADIUS, ROBOT_RADIUS + margin)
+}
+
+/// The shortened fractions of the proposed step the shield tries, longest first.
+const SHORTENED: [f64; 4] = [0.8, 0.6, 0.4, 0.2];
+/// The fractions of the proposed translations the shield tries reversed.
+const REVERSED: [f64; 2] = [0.3, 0.6];
+
+/// The steps the shield tries, in order of preference: the proposal, shortened, its turns
+/// alone, the resting step, and its translations reversed.
+fn alternatives(proposed: &[f64; ACTION_DIM]) -> impl Iterator<Item = [f64; ACTION_DIM]> {
+    let shortened = SHORTENED.map(|s| proposed.map(|a| a * s));
+    let turns = {
+        let mut turns = [0.0; ACTION_DIM];
+        (turns[2], turns[5]) = (proposed[2], proposed[5]);
+        turns
+    };
+    let reversed = REVERSED.map(|s| {
+        let mut back = proposed.map(|a| -a * s);
+        (back[2], back[5]) = (0.0, 0.0);
+        back
+    });
+    std::iter::once(*proposed)
+        .chain(shortened)
+        .chain([turns, [0.0; ACTION_DIM]])
+        .chain(reversed)
+}
+
+/// The step to send for the `proposed` one in `scenario`: the first alternative whose
+/// predicted torso keeps clear of every obstacle and the ball, else the one that comes least
+/// close. `believed` is the robot's pose estimate and `motion(step)` the navigation pose's
+/// displacement by a step in the robot's frame.
+pub fn filter(
+    options: &ShieldOptions,
+    scenario: &Scenario,
+    believed: &Pose2,
+    proposed: &[f64; ACTION_DIM],
+    motion: impl Fn(&[f64; ACTION_DIM]) -> Pose2,
+) -> [f64; ACTION_DIM] {
+    // The least clearance over the circles, beyond each one's keep-out radius.
+    let clearance = |step: &[f64; ACTION_DIM]| {
+        let p = believed.compose(&motion(step));
+        scenario
+            .circles()
+            .map(|c| {
+                c.surface_distance(p.x, p.y) - keep_out_radius(c, &scenario.goal, options.margin)
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    let mut least_close = (f64::NEG_INFINITY, *proposed);
+    for step in alternatives(proposed) {
+        let c = clearance(&step);
+        if c >= 0.0 {
+            return step;
+        }
+        if c > least_close.0 {
+            least_close = (c, step);
+        }
+    }
+    least_close.1
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use walk::{Feet, FootstepGeometry};
+
+    fn circle(x: f64, y: f64, radius: f64) -> Circle {
+        Circle { x, y, radius }
+    }
+
+    /// The 2D model's displacement of the navigation pose from standing feet.
+    fn motion_from_standing(step: &[f64; ACTION_DIM]) -> Pose2 {
+        let geometry = FootstepGeometry::default();
+        let feet = Feet::standing(geometry.foot_distance);
+        feet.navigation_pose()
+            .to_local(&geometry.double_step(&feet, step).navigation_pose())
+    }
+
+    /// The least distance of the torso after `step` (from standing at the origin) to a surface.
+    fn nearest(circles: &[Circle], step: &[f64; ACTION_DIM]) -> f64 {
+        let p = motion_from_standing(step);
+        circles
+            .iter()
+            .map(|c| c.surface_distance(p.x, p.y))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    fn filtered(circles: &[Circle], proposed: [f64; ACTION_DIM]) -> [f64; ACTION_DIM] {
+        let scenario = Scenario {
+            obstacles: circles.to_vec(),
+            ..Scenario::open(Pose2::new(3.0, 0.0, 0.0))
+        };
+        filter(
+            &ShieldOptions::default(),
+            &scenario,
+            &Pose2::IDENTITY,
+            &proposed,
+            motion_from_standing,
+        )
+    }
+
+    /// Asserts that `sent` keeps clear and that every alternative before it does not.
+    fn assert_first_clear(circles: &[Circle], proposed: &[f64; ACTION_DIM], sent: &[f64; 6]) {
+        assert!(nearest(circles, sent) >= ROBOT_RADIUS, "{sent:?}");
+        for step in alternatives(proposed).take_while(|step| step != sent) {
+            assert!(
+                nearest(circles, &step) < ROBOT_RADIUS,
+                "{step:?} kept clear"
+            );
+        }
+    }
+
+    const FULL_AHEAD: [f64; ACTION_DIM] = [1.0, 0.0, 0.0, 1.0, 0.0, 0.0];
+
+    #[test]
+    fn a_step_that_keeps_clear_is_sent_unchanged() {
+        let far = [circle(2.0, 2.0, 0.2)];
+        let proposed = [0.3, -0.2, 0.5, 0.7, 0.1, -0.4];
+        assert_eq!(filtered(&far, proposed), proposed);
+        assert_eq!(filtered(&[], proposed), proposed);
+    }
+
+    #[test]
+    fn a_step_into_an_obstacle_is_shortened_to_the_longest_that_keeps_clear() {
+        let ahead = [circle(0.45, 0.0, 0.2)];
+        assert!(nearest(&ahead, &FULL_AHEAD) < ROBOT_RADIUS);
+        let sent = filtered(&ahead, FULL_AHEAD);
+        assert!(sent[0] > 0.0 && sent[0] < 1.0, "{sent:?}");
+        assert_first_clear(&ahead, &FULL_AHEAD, &sent);
+    }
+
+    #[test]
+    fn with_no_shorter_step_clear_it_rests_and_too_close_already_it_backs_away() {
+        // 0.12 m from the surface: standing keeps clear, a fifth of a step does not.
+        let close = [circle(0.22, 0.0, 0.1)];
+        let sent = filtered(&close, FULL_AHEAD);
+        assert_eq!(sent, [0.0; ACTION_DIM]);
+        assert_first_clear(&close, &FULL_AHEAD, &sent);
+        // 0.08 m: only backing away keeps clear.
+        let touching = [circle(0.18, 0.0, 0.1)];
+        let sent = filtered(&touching, FULL_AHEAD);
+        assert!(sent[0] < 0.0 && sent[3] < 0.0, "{sent:?}");
+        assert_first_clear(&touching, &FULL_AHEAD, &sent);
+    }
+
+    #[test]
+    fn with_no_way_out_it_sends_the_step_that_comes_least_close() {
+        let both_sides = [circle(0.18, 0.0, 0.1), circle(-0.18, 0.0, 0.1)];
+        let sent = filtered(&both_sides, FULL_AHEAD);
+        let best = nearest(&both_sides, &sent);
+        assert!(best < ROBOT_RADIUS);
+        assert!(alternatives(&FULL_AHEAD).all(|step| nearest(&both_sides, &step) <= best));
+    }
+
+    #[test]
+    fn the_margin_keeps_the_goal_reachable() {
+        let goal = Pose2::new(0.5, 0.0, 0.0);
+        // The ball's surface is 0.13 m from its goal: no margin at all.
+        let ball = circle(0.7, 0.0, 0.07);
+        assert_eq!(keep_out_radius(&ball, &goal, 0.05), ROBOT_RADIUS);
+        let far = circle(3.0, 0.0, 0.2);
+        assert!((keep_out_radius(&far, &goal, 0.05) - 0.15).abs() < 1e-12);
+        assert_eq!(keep_out_radius(&far, &goal, 0.0), ROBOT_RADIUS);
+    }
+
+    #[test]
+    fn margins_outside_their_range_are_refused_by_name() {
+        for margin in [-0.01, 0.2, f64::NAN] {
+            let err = ShieldOptions { margin }.validate().unwrap_err().to_string();
+            assert!(err.contains("env.shield.margin"), "{err}");
+        }
+        assert!(ShieldOptions { margin: 0.05 }.validate().is_ok());
+    }
+}
