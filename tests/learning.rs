@@ -224,7 +224,7 @@ fn obstacle_summary(run: &Path, name: EnvName, noise: bool) -> Summary {
     let (mut policy, meta) = Policy::load_footstep(&run.join("best")).unwrap();
     let set = ScenarioSet::generate(500, cli::commands::scenarios::DEFAULT_SEED, true);
     let mut env = EnvConfig::new(name, true, noise).with_max_steps(EVALUATION_MAX_STEPS);
-    env.route = meta.env.route;
+    (env.route, env.shield) = (meta.env.route, meta.env.shield);
     let results = env::evaluation::run_set(&env, &set.scenarios, 0, &mut policy).unwrap();
     let summary = Summary::new(&results);
     eprintln!("{name}, noise {noise}: {}", summary.markdown_row("recipe"));

@@ -2,12 +2,14 @@
 //!
 //! The policy proposes a double step. The shield predicts where that step would take the torso
 //! and checks the prediction against the scenario's obstacles and ball. If the torso would come
-//! closer than the thesis' collision radius (0.1 m, spec §2) plus a margin, the shield walks a
-//! fixed list of alternatives and sends the first whose prediction keeps clear:
+//! closer than the thesis' collision radius (0.1 m, spec §2) plus a margin, the shield sends
+//! instead the alternative nearest to the proposal (in action space) whose prediction keeps
+//! clear. The alternatives are:
 //! - the proposed step shortened to 80, 60, 40 and 20 %;
-//! - its turns alone;
-//! - the feet back to their resting poses;
-//! - its translations reversed, at 30 and 60 %, without the turns.
+//! - its turns alone, and the feet back to their resting poses;
+//! - its translations reversed, at 30 and 60 %, without the turns;
+//! - its translations at 100 to 0 % with its turns and a sidestep of ±0.5 or ±1 (in action
+//!   units) added to both feet, so that a robot pressed against an obstacle slides along it.
 //!
 //! If none keeps clear, it sends the one that comes least close. This is a safety layer in the
 //! sense of safe reinforcement learning: the learned policy stays the controller, and the layer
@@ -66,34 +68,50 @@ pub fn keep_out_radius(circle: &Circle, goal: &Pose2, margin: f64) -> f64 {
         .clamp(ROBOT_RADIUS, ROBOT_RADIUS + margin)
 }
 
-/// The shortened fractions of the proposed step the shield tries, longest first.
+/// The fractions of the proposed step the shield tries shortened.
 const SHORTENED: [f64; 4] = [0.8, 0.6, 0.4, 0.2];
 /// The fractions of the proposed translations the shield tries reversed.
 const REVERSED: [f64; 2] = [0.3, 0.6];
+/// The fractions of the proposed translations the shield tries with a sidestep.
+const SIDESTEPPED: [f64; 6] = [1.0, 0.8, 0.6, 0.4, 0.2, 0.0];
+/// The sidesteps the shield adds to both steps' lateral components (in action units).
+const SIDESTEPS: [f64; 4] = [-1.0, -0.5, 0.5, 1.0];
 
-/// The steps the shield tries, in order of preference: the proposal, shortened, its turns
-/// alone, the resting step, and its translations reversed.
+/// The steps the shield may send for the `proposed` one: the proposal, shortened, its turns
+/// alone, the resting step, its translations reversed, and its translations shortened with
+/// a sidestep to either side (turns kept), so that the robot can slide along an obstacle.
 fn alternatives(proposed: &[f64; ACTION_DIM]) -> impl Iterator<Item = [f64; ACTION_DIM]> {
-    let shortened = SHORTENED.map(|s| proposed.map(|a| a * s));
-    let turns = {
-        let mut turns = [0.0; ACTION_DIM];
-        (turns[2], turns[5]) = (proposed[2], proposed[5]);
-        turns
+    let with_turns = |mut step: [f64; ACTION_DIM]| {
+        (step[2], step[5]) = (proposed[2], proposed[5]);
+        step
     };
+    let translated = |s: f64| proposed.map(|a| a * s);
+    let shortened = SHORTENED.map(translated);
     let reversed = REVERSED.map(|s| {
-        let mut back = proposed.map(|a| -a * s);
+        let mut back = translated(-s);
         (back[2], back[5]) = (0.0, 0.0);
         back
     });
+    let sidestepped = SIDESTEPPED.into_iter().flat_map(move |s| {
+        SIDESTEPS.map(|side| {
+            let mut step = with_turns(translated(s));
+            for lateral in [1, 4] {
+                step[lateral] = (step[lateral] + side).clamp(-1.0, 1.0);
+            }
+            step
+        })
+    });
     std::iter::once(*proposed)
         .chain(shortened)
-        .chain([turns, [0.0; ACTION_DIM]])
+        .chain([with_turns([0.0; ACTION_DIM]), [0.0; ACTION_DIM]])
         .chain(reversed)
+        .chain(sidestepped)
 }
 
-/// The step to send for the `proposed` one in `scenario`: the first alternative whose
-/// predicted torso keeps clear of every obstacle and the ball, else the one that comes least
-/// close. `believed` is the robot's pose estimate and `motion(step)` the navigation pose's
+/// The step to send for the `proposed` one in `scenario`: of the alternatives whose
+/// predicted torso keeps clear of every obstacle and the ball, the nearest to the proposal
+/// (Euclidean, in action space; the earlier on a tie), else the one that comes least close.
+/// `believed` is the robot's pose estimate and `motion(step)` the navigation pose's
 /// displacement by a step in the robot's frame.
 pub fn filter(
     options: &ShieldOptions,
@@ -112,17 +130,28 @@ pub fn filter(
             })
             .fold(f64::INFINITY, f64::min)
     };
-    let mut least_close = (f64::NEG_INFINITY, *proposed);
+    if clearance(proposed) >= 0.0 {
+        return *proposed;
+    }
+    let change = |step: &[f64; ACTION_DIM]| -> f64 {
+        step.iter()
+            .zip(proposed)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum()
+    };
+    let (mut nearest_clear, mut least_close) = (None, (f64::NEG_INFINITY, *proposed));
     for step in alternatives(proposed) {
         let c = clearance(&step);
         if c >= 0.0 {
-            return step;
-        }
-        if c > least_close.0 {
+            let d = change(&step);
+            if nearest_clear.is_none_or(|(best, _)| d < best) {
+                nearest_clear = Some((d, step));
+            }
+        } else if c > least_close.0 {
             least_close = (c, step);
         }
     }
-    least_close.1
+    nearest_clear.map_or(least_close.1, |(_, step)| step)
 }
 
 #[cfg(test)]
@@ -165,14 +194,23 @@ mod tests {
         )
     }
 
-    /// Asserts that `sent` keeps clear and that every alternative before it does not.
-    fn assert_first_clear(circles: &[Circle], proposed: &[f64; ACTION_DIM], sent: &[f64; 6]) {
+    /// Asserts that `sent` keeps clear and that no alternative that keeps clear is nearer to
+    /// the proposal.
+    fn assert_nearest_clear(circles: &[Circle], proposed: &[f64; ACTION_DIM], sent: &[f64; 6]) {
+        let change = |step: &[f64; ACTION_DIM]| -> f64 {
+            step.iter()
+                .zip(proposed)
+                .map(|(a, b)| (a - b).powi(2))
+                .sum()
+        };
         assert!(nearest(circles, sent) >= ROBOT_RADIUS, "{sent:?}");
-        for step in alternatives(proposed).take_while(|step| step != sent) {
-            assert!(
-                nearest(circles, &step) < ROBOT_RADIUS,
-                "{step:?} kept clear"
-            );
+        for step in alternatives(proposed) {
+            if nearest(circles, &step) >= ROBOT_RADIUS {
+                assert!(
+                    change(&step) >= change(sent),
+                    "{step:?} is clear and nearer"
+                );
+            }
         }
     }
 
@@ -187,35 +225,40 @@ mod tests {
     }
 
     #[test]
-    fn a_step_into_an_obstacle_is_shortened_to_the_longest_that_keeps_clear() {
+    fn a_step_into_an_obstacle_becomes_the_nearest_that_keeps_clear() {
         let ahead = [circle(0.45, 0.0, 0.2)];
         assert!(nearest(&ahead, &FULL_AHEAD) < ROBOT_RADIUS);
         let sent = filtered(&ahead, FULL_AHEAD);
-        assert!(sent[0] > 0.0 && sent[0] < 1.0, "{sent:?}");
-        assert_first_clear(&ahead, &FULL_AHEAD, &sent);
+        // Here that is the proposal shortened: 60 % of it keeps 0.11 m.
+        assert_eq!(sent, FULL_AHEAD.map(|a| a * 0.6));
+        assert_nearest_clear(&ahead, &FULL_AHEAD, &sent);
     }
 
     #[test]
-    fn with_no_shorter_step_clear_it_rests_and_too_close_already_it_backs_away() {
-        // 0.12 m from the surface: standing keeps clear, a fifth of a step does not.
-        let close = [circle(0.22, 0.0, 0.1)];
-        let sent = filtered(&close, FULL_AHEAD);
-        assert_eq!(sent, [0.0; ACTION_DIM]);
-        assert_first_clear(&close, &FULL_AHEAD, &sent);
-        // 0.08 m: only backing away keeps clear.
+    fn pressed_against_an_obstacle_it_slides_along_or_backs_away() {
+        for obstacle in [circle(0.22, 0.0, 0.1), circle(0.18, 0.0, 0.1)] {
+            let sent = filtered(&[obstacle], FULL_AHEAD);
+            assert_ne!(sent, FULL_AHEAD);
+            assert_nearest_clear(&[obstacle], &FULL_AHEAD, &sent);
+        }
+        // Too close already (0.08 m), it gains clearance.
         let touching = [circle(0.18, 0.0, 0.1)];
         let sent = filtered(&touching, FULL_AHEAD);
-        assert!(sent[0] < 0.0 && sent[3] < 0.0, "{sent:?}");
-        assert_first_clear(&touching, &FULL_AHEAD, &sent);
+        assert!(nearest(&touching, &sent) > nearest(&touching, &[0.0; ACTION_DIM]));
     }
 
     #[test]
     fn with_no_way_out_it_sends_the_step_that_comes_least_close() {
-        let both_sides = [circle(0.18, 0.0, 0.1), circle(-0.18, 0.0, 0.1)];
-        let sent = filtered(&both_sides, FULL_AHEAD);
-        let best = nearest(&both_sides, &sent);
+        let walls = [
+            circle(0.18, 0.0, 0.1),
+            circle(-0.18, 0.0, 0.1),
+            circle(0.0, 0.18, 0.1),
+            circle(0.0, -0.18, 0.1),
+        ];
+        let sent = filtered(&walls, FULL_AHEAD);
+        let best = nearest(&walls, &sent);
         assert!(best < ROBOT_RADIUS);
-        assert!(alternatives(&FULL_AHEAD).all(|step| nearest(&both_sides, &step) <= best));
+        assert!(alternatives(&FULL_AHEAD).all(|step| nearest(&walls, &step) <= best));
     }
 
     #[test]
