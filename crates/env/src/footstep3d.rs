@@ -279,7 +279,7 @@ impl Env for Footstep3d {
         let proposed: [f64; ACTION_DIM] =
             std::array::from_fn(|i| f64::from(action[i]).clamp(-1.0, 1.0));
         let (feet, geometry) = (self.robot.feet(), &self.geometry);
-        let a = self.task.shield(&proposed, |step| {
+        let a = self.task.shield(&self.robot.pose(), &proposed, |step| {
             let pose = feet.navigation_pose();
             pose.to_local(&geometry.double_step(&feet, step).navigation_pose())
         });

@@ -86,9 +86,9 @@ pub struct RunArgs {
     /// still decide the rest.
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Put the shield between the controller and the robot: a safety layer that shortens a
-    /// step whose torso would come within 0.1 m + MARGIN of an obstacle (env::footstep::shield)
-    /// [default: the policy's own, if it was trained with one]
+    /// Put the shield between the controller and the robot: a safety layer that changes a
+    /// step whose torso would come within 0.1 m + MARGIN of a point the rays hit
+    /// (env::footstep::shield) [default: the policy's own, if it was trained with one]
     #[arg(long, value_name = "MARGIN", conflicts_with = "no_shield")]
     pub shield: Option<f64>,
     /// Run a policy trained with a shield without it.

@@ -25,6 +25,16 @@ fn ray_directions() -> &'static ([f32; NUM_RAYS], [f32; NUM_RAYS]) {
     })
 }
 
+/// The points the rays hit, in the robot frame (x forward, y left), one per ray that hit
+/// something within [`RAY_RANGE`].
+pub fn hit_points(rays: &[f32; NUM_RAYS]) -> impl Iterator<Item = (f64, f64)> + '_ {
+    let (cos_k, sin_k) = ray_directions();
+    (0..NUM_RAYS).filter(|&k| rays[k] < RAY_RANGE).map(|k| {
+        let r = f64::from(rays[k]);
+        (r * f64::from(cos_k[k]), r * f64::from(sin_k[k]))
+    })
+}
+
 /// Casts the rays from `pose` against `circles` and writes the 36 distances into `out`.
 ///
 /// Single precision, as the observation is: the inner loop over the rays has no branches, so

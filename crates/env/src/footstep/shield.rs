@@ -1,10 +1,12 @@
 //! The shield: a safety layer between the policy and the robot (`[env.shield]`).
 //!
 //! The policy proposes a double step. The shield predicts where that step would take the torso
-//! and checks the prediction against the scenario's obstacles and ball. If the torso would come
-//! closer than the thesis' collision radius (0.1 m, spec §2) plus a margin, the shield sends
-//! instead the alternative nearest to the proposal (in action space) whose prediction keeps
-//! clear. The alternatives are:
+//! and checks the prediction against the obstacles as the robot senses them: the points its 36
+//! rays hit (spec §3), which are measured from the true pose, so localization noise does not
+//! reach them. If the torso, on its straight path to the predicted pose, would come closer than
+//! the thesis' collision radius (0.1 m, spec §2) plus a margin to one of those points (the rays
+//! see only an obstacle's near side), the shield sends instead the alternative nearest
+//! to the proposal (in action space) whose prediction keeps clear. The alternatives are:
 //! - the proposed step shortened to 80, 60, 40 and 20 %;
 //! - its turns alone, and the feet back to their resting poses;
 //! - its translations reversed, at 30 and 60 %, without the turns;
@@ -13,15 +15,16 @@
 //!
 //! If none keeps clear, it sends the one that comes least close. This is a safety layer in the
 //! sense of safe reinforcement learning: the learned policy stays the controller, and the layer
-//! changes its step only where the map says the step is unsafe. The layer sees what the route's
-//! planner sees (the obstacles as circles), predicts from the robot's pose estimate, as a robot
-//! would with its localization, and uses the footstep geometry of the 2D model for the step's
-//! motion. So in footstep2d without noise its prediction is exact, and in footstep3d or with
-//! noise it is not. Rewards, the observed action history and the outcome see the step that was
-//! sent, and the collision rule of every evaluation stays the thesis' own.
+//! changes its step only where its sensing says the step is unsafe, as a robot's reflex on its
+//! range sensor would. It predicts the step's motion with the footstep geometry of the 2D
+//! model, which the simulated robot of footstep3d follows only roughly. The rays sample the
+//! obstacles' surfaces 10° apart, so between two rays a surface can lie a few millimetres
+//! closer than the nearest point. Rewards, the observed action history and the outcome see the
+//! step that was sent, and the collision rule of every evaluation stays the thesis' own.
 
-use super::scenario::{Circle, ROBOT_RADIUS, Scenario};
-use super::task::{ACTION_DIM, SUCCESS_DISTANCE};
+use super::rays::{NUM_RAYS, hit_points};
+use super::scenario::ROBOT_RADIUS;
+use super::task::ACTION_DIM;
 use crate::api::EnvError;
 use serde::{Deserialize, Serialize};
 use walk::Pose2;
@@ -33,9 +36,9 @@ pub const MAX_SHIELD_MARGIN: f64 = 0.1;
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ShieldOptions {
-    /// The clearance beyond the 0.1 m collision radius the predicted torso must keep [m];
-    /// a circle near the goal gets less, so that the goal's success disc stays reachable.
-    /// 0 by default.
+    /// The clearance beyond the 0.1 m collision radius the predicted torso must keep from
+    /// every point the rays hit [m]; 0 by default. A margin also keeps the torso that much
+    /// farther from the ball, whose keep-out then covers more of the goal's success disc.
     pub margin: f64,
 }
 
@@ -57,17 +60,8 @@ impl ShieldOptions {
     }
 }
 
-/// How far a torso must keep from `circle`'s surface: the collision radius plus `margin`, but
-/// never so much that a torso on the goal's success disc (round `goal`) would be too close,
-/// and never less than the collision radius.
-pub fn keep_out_radius(circle: &Circle, goal: &Pose2, margin: f64) -> f64 {
-    if margin <= 0.0 {
-        return ROBOT_RADIUS;
-    }
-    (circle.surface_distance(goal.x, goal.y) - SUCCESS_DISTANCE)
-        .clamp(ROBOT_RADIUS, ROBOT_RADIUS + margin)
-}
-
+/// Where along the straight path to a predicted pose the shield checks the clearance.
+const PATH_FRACTIONS: [f64; 4] = [0.25, 0.5, 0.75, 1.0];
 /// The fractions of the proposed step the shield tries shortened.
 const SHORTENED: [f64; 4] = [0.8, 0.6, 0.4, 0.2];
 /// The fractions of the proposed translations the shield tries reversed.
@@ -108,27 +102,28 @@ fn alternatives(proposed: &[f64; ACTION_DIM]) -> impl Iterator<Item = [f64; ACTI
         .chain(sidestepped)
 }
 
-/// The step to send for the `proposed` one in `scenario`: of the alternatives whose
-/// predicted torso keeps clear of every obstacle and the ball, the nearest to the proposal
-/// (Euclidean, in action space; the earlier on a tie), else the one that comes least close.
-/// `believed` is the robot's pose estimate and `motion(step)` the navigation pose's
-/// displacement by a step in the robot's frame.
+/// The step to send for the `proposed` one: of the alternatives whose predicted torso keeps
+/// clear of every point the `rays` hit, the nearest to the proposal (Euclidean, in action
+/// space; the earlier on a tie), else the one that comes least close. `rays` are the ray
+/// distances from the robot's pose (as [`super::rays::cast_rays`] measures them) and
+/// `motion(step)` the navigation pose's displacement by a step in the robot's frame.
 pub fn filter(
     options: &ShieldOptions,
-    scenario: &Scenario,
-    believed: &Pose2,
+    rays: &[f32; NUM_RAYS],
     proposed: &[f64; ACTION_DIM],
     motion: impl Fn(&[f64; ACTION_DIM]) -> Pose2,
 ) -> [f64; ACTION_DIM] {
-    // The least clearance over the circles, beyond each one's keep-out radius.
+    let keep_out = ROBOT_RADIUS + options.margin;
+    // The least distance to a hit point beyond the keep-out radius, along the straight path
+    // to the predicted pose (the rays see only the near side of an obstacle, so an end pose
+    // behind it would seem clear).
     let clearance = |step: &[f64; ACTION_DIM]| {
-        let p = believed.compose(&motion(step));
-        scenario
-            .circles()
-            .map(|c| {
-                c.surface_distance(p.x, p.y) - keep_out_radius(c, &scenario.goal, options.margin)
-            })
+        let p = motion(step);
+        PATH_FRACTIONS
+            .iter()
+            .flat_map(|f| hit_points(rays).map(move |(x, y)| (x - f * p.x).hypot(y - f * p.y)))
             .fold(f64::INFINITY, f64::min)
+            - keep_out
     };
     if clearance(proposed) >= 0.0 {
         return *proposed;
@@ -156,6 +151,8 @@ pub fn filter(
 
 #[cfg(test)]
 mod tests {
+    use super::super::rays::cast_rays;
+    use super::super::scenario::Circle;
     use super::*;
     use walk::{Feet, FootstepGeometry};
 
@@ -171,31 +168,41 @@ mod tests {
             .to_local(&geometry.double_step(&feet, step).navigation_pose())
     }
 
-    /// The least distance of the torso after `step` (from standing at the origin) to a surface.
-    fn nearest(circles: &[Circle], step: &[f64; ACTION_DIM]) -> f64 {
+    /// The rays from the origin, heading along x.
+    fn rays(circles: &[Circle]) -> [f32; NUM_RAYS] {
+        let mut rays = [0.0; NUM_RAYS];
+        cast_rays(&Pose2::IDENTITY, circles, &mut rays);
+        rays
+    }
+
+    /// The least distance of the torso after `step` (from standing at the origin) to a
+    /// surface, and to a point the rays hit along its path there.
+    fn nearest(circles: &[Circle], step: &[f64; ACTION_DIM]) -> (f64, f64) {
         let p = motion_from_standing(step);
-        circles
+        let surface = circles
             .iter()
             .map(|c| c.surface_distance(p.x, p.y))
-            .fold(f64::INFINITY, f64::min)
+            .fold(f64::INFINITY, f64::min);
+        let rays = rays(circles);
+        let sensed = PATH_FRACTIONS
+            .iter()
+            .flat_map(|f| hit_points(&rays).map(move |(x, y)| (x - f * p.x).hypot(y - f * p.y)))
+            .fold(f64::INFINITY, f64::min);
+        (surface, sensed)
     }
 
     fn filtered(circles: &[Circle], proposed: [f64; ACTION_DIM]) -> [f64; ACTION_DIM] {
-        let scenario = Scenario {
-            obstacles: circles.to_vec(),
-            ..Scenario::open(Pose2::new(3.0, 0.0, 0.0))
-        };
         filter(
             &ShieldOptions::default(),
-            &scenario,
-            &Pose2::IDENTITY,
+            &rays(circles),
             &proposed,
             motion_from_standing,
         )
     }
 
-    /// Asserts that `sent` keeps clear and that no alternative that keeps clear is nearer to
-    /// the proposal.
+    /// Asserts that `sent` keeps clear of the sensed points (and of the surfaces, but for the
+    /// few millimetres the rays miss between them), and that no alternative that keeps clear
+    /// is nearer to the proposal.
     fn assert_nearest_clear(circles: &[Circle], proposed: &[f64; ACTION_DIM], sent: &[f64; 6]) {
         let change = |step: &[f64; ACTION_DIM]| -> f64 {
             step.iter()
@@ -203,9 +210,13 @@ mod tests {
                 .map(|(a, b)| (a - b).powi(2))
                 .sum()
         };
-        assert!(nearest(circles, sent) >= ROBOT_RADIUS, "{sent:?}");
+        let (surface, sensed) = nearest(circles, sent);
+        assert!(
+            sensed >= ROBOT_RADIUS && surface > ROBOT_RADIUS - 0.005,
+            "{sent:?}"
+        );
         for step in alternatives(proposed) {
-            if nearest(circles, &step) >= ROBOT_RADIUS {
+            if nearest(circles, &step).1 >= ROBOT_RADIUS {
                 assert!(
                     change(&step) >= change(sent),
                     "{step:?} is clear and nearer"
@@ -227,7 +238,7 @@ mod tests {
     #[test]
     fn a_step_into_an_obstacle_becomes_the_nearest_that_keeps_clear() {
         let ahead = [circle(0.45, 0.0, 0.2)];
-        assert!(nearest(&ahead, &FULL_AHEAD) < ROBOT_RADIUS);
+        assert!(nearest(&ahead, &FULL_AHEAD).0 < ROBOT_RADIUS);
         let sent = filtered(&ahead, FULL_AHEAD);
         // Here that is the proposal shortened: 60 % of it keeps 0.11 m.
         assert_eq!(sent, FULL_AHEAD.map(|a| a * 0.6));
@@ -244,32 +255,35 @@ mod tests {
         // Too close already (0.08 m), it gains clearance.
         let touching = [circle(0.18, 0.0, 0.1)];
         let sent = filtered(&touching, FULL_AHEAD);
-        assert!(nearest(&touching, &sent) > nearest(&touching, &[0.0; ACTION_DIM]));
+        assert!(nearest(&touching, &sent).0 > nearest(&touching, &[0.0; ACTION_DIM]).0);
     }
 
     #[test]
     fn with_no_way_out_it_sends_the_step_that_comes_least_close() {
         let walls = [
-            circle(0.18, 0.0, 0.1),
-            circle(-0.18, 0.0, 0.1),
-            circle(0.0, 0.18, 0.1),
-            circle(0.0, -0.18, 0.1),
+            circle(0.18, 0.0, 0.12),
+            circle(-0.18, 0.0, 0.12),
+            circle(0.0, 0.18, 0.12),
+            circle(0.0, -0.18, 0.12),
         ];
         let sent = filtered(&walls, FULL_AHEAD);
-        let best = nearest(&walls, &sent);
+        let best = nearest(&walls, &sent).1;
         assert!(best < ROBOT_RADIUS);
-        assert!(alternatives(&FULL_AHEAD).all(|step| nearest(&walls, &step) <= best));
+        assert!(alternatives(&FULL_AHEAD).all(|step| nearest(&walls, &step).1 <= best));
     }
 
     #[test]
-    fn the_margin_keeps_the_goal_reachable() {
-        let goal = Pose2::new(0.5, 0.0, 0.0);
-        // The ball's surface is 0.13 m from its goal: no margin at all.
-        let ball = circle(0.7, 0.0, 0.07);
-        assert_eq!(keep_out_radius(&ball, &goal, 0.05), ROBOT_RADIUS);
-        let far = circle(3.0, 0.0, 0.2);
-        assert!((keep_out_radius(&far, &goal, 0.05) - 0.15).abs() < 1e-12);
-        assert_eq!(keep_out_radius(&far, &goal, 0.0), ROBOT_RADIUS);
+    fn a_margin_keeps_the_torso_farther() {
+        let ahead = [circle(0.45, 0.0, 0.2)];
+        let wide = filter(
+            &ShieldOptions { margin: 0.05 },
+            &rays(&ahead),
+            &FULL_AHEAD,
+            motion_from_standing,
+        );
+        let (_, sensed) = nearest(&ahead, &wide);
+        assert!(sensed >= ROBOT_RADIUS + 0.05, "{wide:?}");
+        assert!(wide[0] < filtered(&ahead, FULL_AHEAD)[0]);
     }
 
     #[test]

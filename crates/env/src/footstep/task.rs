@@ -8,7 +8,7 @@
 use super::rays::{NUM_RAYS, RAY_RANGE, cast_rays};
 use super::route::{self, RouteOptions};
 use super::scenario::{ObstacleLayout, ROBOT_RADIUS, Scenario};
-use super::shield::{self, ShieldOptions, keep_out_radius};
+use super::shield::{self, ShieldOptions};
 use crate::api::{BoxSpace, Outcome, Transition};
 use crate::seeding::EnvRng;
 use nav::Route;
@@ -359,25 +359,29 @@ impl FootstepTask {
             return nearest < ROBOT_RADIUS;
         }
         let goal = &self.scenario.goal;
-        self.scenario
-            .circles()
-            .any(|c| c.surface_distance(pose.x, pose.y) < keep_out_radius(c, goal, margin))
+        self.scenario.circles().any(|c| {
+            let radius = (c.surface_distance(goal.x, goal.y) - SUCCESS_DISTANCE)
+                .clamp(ROBOT_RADIUS, ROBOT_RADIUS + margin);
+            c.surface_distance(pose.x, pose.y) < radius
+        })
     }
 
     /// The step to send for the policy's `proposed` one: itself without a shield, else the
-    /// shield's choice ([`shield::filter`]) for the robot at its pose estimate, with
-    /// `motion(step)` the navigation pose's displacement by a step in the robot frame.
+    /// shield's choice ([`shield::filter`]) by the rays cast from the robot's true `pose`
+    /// (as the observation's are), with `motion(step)` the navigation pose's displacement by
+    /// a step in the robot frame.
     pub fn shield(
         &self,
+        pose: &Pose2,
         proposed: &[f64; ACTION_DIM],
         motion: impl Fn(&[f64; ACTION_DIM]) -> Pose2,
     ) -> [f64; ACTION_DIM] {
-        match &self.config.shield {
-            None => *proposed,
-            Some(options) => {
-                shield::filter(options, &self.scenario, &self.observed, proposed, motion)
-            }
-        }
+        let Some(options) = &self.config.shield else {
+            return *proposed;
+        };
+        let mut rays = [0.0; NUM_RAYS];
+        cast_rays(pose, self.scenario.circles(), &mut rays);
+        shield::filter(options, &rays, proposed, motion)
     }
 
     /// The reward of spec §4 (thesis §5.5).
