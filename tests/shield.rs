@@ -39,8 +39,14 @@ fn a_shielded_policy_keeps_its_shield_in_evaluation_and_collides_less_with_it() 
         p(&run),
     ]);
     run_cli(&args).unwrap();
-    let meta = std::fs::read_to_string(run.join("final/policy.json")).unwrap();
-    assert!(meta.contains("shield"), "{meta}");
+    let device = ppo::config::Backend::Flex.device();
+    let (_, meta) = ppo::saved::Policy::load(&run.join("final"), &device).unwrap();
+    assert_eq!(meta.env.shield.map(|s| s.margin), Some(0.02));
+    assert!(
+        meta.describe().ends_with("shielded with a 0.02 m margin"),
+        "{}",
+        meta.describe()
+    );
 
     run_cli(&["scenarios", "--obstacles", "--n", "60", "--out", p(&set)]).unwrap();
     let eval = |extra: &[&str]| {

@@ -62,8 +62,11 @@ impl PolicyMeta {
         let route = env
             .route
             .map_or(String::new(), |r| format!(", {}", r.describe()));
+        let shield = env
+            .shield
+            .map_or(String::new(), |s| format!(", {}", s.describe()));
         format!(
-            "{:?} policy, {:?} {:?}, trained {} steps{before} in {}{}{}{route}",
+            "{:?} policy, {:?} {:?}, trained {} steps{before} in {}{}{}{route}{shield}",
             self.spec.distribution,
             self.spec.activation,
             self.spec.net_arch,
