@@ -67,17 +67,21 @@ fn out_of_range_actions_are_clipped_and_bad_ones_refused() {
     ));
 }
 
-#[test]
-fn walking_into_an_obstacle_ends_in_collision_and_stepping_on_is_refused() {
-    let scenario = Scenario {
+/// A goal 1.5 m ahead behind an obstacle of radius 0.2 m at x = 0.45 m.
+fn obstacle_ahead() -> Scenario {
+    Scenario {
         obstacles: vec![Circle {
             x: 0.45,
             y: 0.0,
             radius: 0.2,
         }],
         ..Scenario::open(Pose2::new(1.5, 0.0, 0.0))
-    };
-    let (mut env, mut obs) = env_at(scenario, true);
+    }
+}
+
+#[test]
+fn walking_into_an_obstacle_ends_in_collision_and_stepping_on_is_refused() {
+    let (mut env, mut obs) = env_at(obstacle_ahead(), true);
     let t = env.step(&[1.0, 0.0, 0.0, 1.0, 0.0, 0.0], &mut obs).unwrap();
     // Robot centre at x = 0.234 is 0.016 from the obstacle surface (< 0.1).
     assert_eq!(t.outcome, Some(Outcome::Collision));
@@ -87,19 +91,11 @@ fn walking_into_an_obstacle_ends_in_collision_and_stepping_on_is_refused() {
 
 #[test]
 fn the_shield_shortens_the_step_into_an_obstacle_and_the_history_holds_the_sent_step() {
-    let scenario = Scenario {
-        obstacles: vec![Circle {
-            x: 0.45,
-            y: 0.0,
-            radius: 0.2,
-        }],
-        ..Scenario::open(Pose2::new(1.5, 0.0, 0.0))
-    };
     let mut config = Footstep2dConfig::new(true, false);
     config.task.shield = Some(ShieldOptions::default());
     let mut env = Footstep2d::new(config);
     let mut obs = vec![0.0; env.spec().observation.dim()];
-    env.reset_to(scenario, 0, &mut obs).unwrap();
+    env.reset_to(obstacle_ahead(), 0, &mut obs).unwrap();
     let full = [1.0, 0.0, 0.0, 1.0, 0.0, 0.0];
     let t = env.step(&full, &mut obs).unwrap();
     // The same step without the shield collides (above); with it the robot stops short.
