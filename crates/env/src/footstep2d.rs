@@ -149,13 +149,9 @@ impl Env for Footstep2d {
         }
         let proposed: [f64; ACTION_DIM] =
             std::array::from_fn(|i| f64::from(action[i]).clamp(-1.0, 1.0));
-        let (feet, geometry) = (&self.feet, &self.geometry);
         let a = self
             .task
-            .shield(&feet.navigation_pose(), &proposed, |step| {
-                let pose = feet.navigation_pose();
-                pose.to_local(&geometry.double_step(feet, step).navigation_pose())
-            });
+            .shield(&self.pose(), &self.feet, &self.geometry, &proposed);
         self.feet = self.geometry.double_step(&self.feet, &a);
         let t = self
             .task

@@ -278,11 +278,12 @@ impl Env for Footstep3d {
         }
         let proposed: [f64; ACTION_DIM] =
             std::array::from_fn(|i| f64::from(action[i]).clamp(-1.0, 1.0));
-        let (feet, geometry) = (self.robot.feet(), &self.geometry);
-        let a = self.task.shield(&self.robot.pose(), &proposed, |step| {
-            let pose = feet.navigation_pose();
-            pose.to_local(&geometry.double_step(&feet, step).navigation_pose())
-        });
+        let a = self.task.shield(
+            &self.robot.pose(),
+            &self.robot.feet(),
+            &self.geometry,
+            &proposed,
+        );
         let left = self.geometry.scale([a[0], a[1], a[2]]);
         let right = self.geometry.scale([a[3], a[4], a[5]]);
         let push = self.config.options.randomisation.push(&mut self.rng);

@@ -114,6 +114,11 @@ pub fn filter(
     motion: impl Fn(&[f64; ACTION_DIM]) -> Pose2,
 ) -> [f64; ACTION_DIM] {
     let keep_out = ROBOT_RADIUS + options.margin;
+    let (mut hits, mut n) = ([(0.0, 0.0); NUM_RAYS], 0);
+    for point in hit_points(rays) {
+        (hits[n], n) = (point, n + 1);
+    }
+    let hits = &hits[..n];
     // The least distance to a hit point beyond the keep-out radius, along the straight path
     // to the predicted pose (the rays see only the near side of an obstacle, so an end pose
     // behind it would seem clear).
@@ -121,11 +126,15 @@ pub fn filter(
         let p = motion(step);
         PATH_FRACTIONS
             .iter()
-            .flat_map(|f| hit_points(rays).map(move |(x, y)| (x - f * p.x).hypot(y - f * p.y)))
+            .flat_map(|f| {
+                hits.iter()
+                    .map(move |(x, y)| (x - f * p.x).hypot(y - f * p.y))
+            })
             .fold(f64::INFINITY, f64::min)
             - keep_out
     };
-    if clearance(proposed) >= 0.0 {
+    let own = clearance(proposed);
+    if own >= 0.0 {
         return *proposed;
     }
     let change = |step: &[f64; ACTION_DIM]| -> f64 {
@@ -134,8 +143,9 @@ pub fn filter(
             .map(|(a, b)| (a - b).powi(2))
             .sum()
     };
-    let (mut nearest_clear, mut least_close) = (None, (f64::NEG_INFINITY, *proposed));
-    for step in alternatives(proposed) {
+    let (mut nearest_clear, mut least_close) = (None, (own, *proposed));
+    // The proposal, the first alternative, was just found too close.
+    for step in alternatives(proposed).skip(1) {
         let c = clearance(&step);
         if c >= 0.0 {
             let d = change(&step);

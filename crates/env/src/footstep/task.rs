@@ -15,7 +15,7 @@ use nav::Route;
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
-use walk::{Pose2, wrap_angle};
+use walk::{Feet, FootstepGeometry, Pose2, wrap_angle};
 
 /// Dimension of one action: two footsteps of (x, y, θ) (spec §1).
 pub const ACTION_DIM: usize = 6;
@@ -368,20 +368,23 @@ impl FootstepTask {
 
     /// The step to send for the policy's `proposed` one: itself without a shield, else the
     /// shield's choice ([`shield::filter`]) by the rays cast from the robot's true `pose`
-    /// (as the observation's are), with `motion(step)` the navigation pose's displacement by
-    /// a step in the robot frame.
+    /// (as the observation's are), predicting each step's motion by `geometry` from `feet`.
     pub fn shield(
         &self,
         pose: &Pose2,
+        feet: &Feet,
+        geometry: &FootstepGeometry,
         proposed: &[f64; ACTION_DIM],
-        motion: impl Fn(&[f64; ACTION_DIM]) -> Pose2,
     ) -> [f64; ACTION_DIM] {
         let Some(options) = &self.config.shield else {
             return *proposed;
         };
         let mut rays = [0.0; NUM_RAYS];
         cast_rays(pose, self.scenario.circles(), &mut rays);
-        shield::filter(options, &rays, proposed, motion)
+        let standing = feet.navigation_pose();
+        shield::filter(options, &rays, proposed, |step| {
+            standing.to_local(&geometry.double_step(feet, step).navigation_pose())
+        })
     }
 
     /// The reward of spec §4 (thesis §5.5).
