@@ -37,19 +37,15 @@ fn section<'a>(report: &'a str, set: &str, noise: bool) -> &'a str {
     &body[..body.find("\n#").unwrap_or(body.len())]
 }
 
-/// `episodes.csv` rows of one evaluation, as (scenario, outcome, steps, time, return).
+/// `episodes.csv` rows of one evaluation, without the five columns naming the evaluation
+/// (approach, environment, set, obstacles, noise): the columns of `cli eval --episodes-csv`.
 fn report_episodes(dir: &Path, approach: &str, set: &str, noise: bool) -> Vec<Vec<String>> {
     let mut reader = csv::Reader::from_path(dir.join("episodes.csv")).unwrap();
     reader
         .records()
         .map(Result::unwrap)
         .filter(|r| &r[0] == approach && &r[2] == set && r[4] == noise.to_string())
-        .map(|r| {
-            [5, 9, 10, 11, 12]
-                .iter()
-                .map(|&i| r[i].to_string())
-                .collect()
-        })
+        .map(|r| r.iter().skip(5).map(str::to_string).collect())
         .collect()
 }
 

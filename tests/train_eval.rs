@@ -60,6 +60,14 @@ fn train_writes_a_run_that_eval_and_resume_accept() {
         .collect();
     let csv = std::fs::read_to_string(&episodes).unwrap();
     assert_eq!(csv.lines().count(), 13);
+    let column = |name: &str| {
+        csv.lines()
+            .next()
+            .unwrap()
+            .split(',')
+            .position(|c| c == name)
+    };
+    let outcome_column = column("outcome").expect("an outcome column");
     // Each rate of the table is its outcome's share of the episodes written.
     for (rate, outcome) in rates
         .iter()
@@ -68,12 +76,29 @@ fn train_writes_a_run_that_eval_and_resume_accept() {
         let n = csv
             .lines()
             .skip(1)
-            .filter(|l| l.split(',').nth(1) == Some(outcome))
+            .filter(|l| l.split(',').nth(outcome_column) == Some(outcome))
             .count();
         assert!(
             (rate - n as f64 / 12.0).abs() < 1e-3,
             "{outcome}: {rate} vs {n} of 12\n{table}\n{csv}"
         );
+    }
+
+    // Where each episode ended: a success within the goal's bounds (d < 0.05 m, |α| < 10°).
+    let (distance, heading) = (
+        column("end_distance").unwrap(),
+        column("end_heading").unwrap(),
+    );
+    for row in csv.lines().skip(1) {
+        let cells: Vec<&str> = row.split(',').collect();
+        let (d, a): (f64, f64) = (
+            cells[distance].parse().unwrap(),
+            cells[heading].parse().unwrap(),
+        );
+        assert!(d >= 0.0 && (0.0..=180.0).contains(&a), "{row}");
+        if cells[outcome_column] == "success" {
+            assert!(d < 0.05 && a < 10.0, "{row}");
+        }
     }
 
     assert_png(&run.join("learning-curve.png"), (1000, 700));

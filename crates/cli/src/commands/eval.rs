@@ -203,7 +203,9 @@ pub struct Args {
     /// The controller, scenarios and environment.
     #[command(flatten)]
     pub run: RunArgs,
-    /// Also write one row per episode (scenario, outcome, steps, time, return) to this CSV file.
+    /// Also write one row per episode to this CSV file: the scenario, its goal and the gap
+    /// between the goal and the nearest obstacle's surface, the outcome, steps, time and return,
+    /// and where the robot ended (distance [m] and heading difference [°] from the goal).
     #[arg(long)]
     pub episodes_csv: Option<PathBuf>,
     /// Draw every episode that did not succeed into this directory (created if needed), as
@@ -241,7 +243,7 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
     writeln!(out, "{}", Summary::markdown_header())?;
     writeln!(out, "{}", summary.markdown_row(&label))?;
     if let Some(path) = &args.episodes_csv {
-        write_episodes_csv(path, &results)
+        write_episodes_csv(path, &results, &set.scenarios)
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
     if let Some(dir) = &args.render_failures {

@@ -16,7 +16,7 @@ pub mod trace;
 
 use crate::api::{Env, EnvError, Outcome};
 use crate::config::{EnvConfig, FootstepEnv};
-use crate::footstep::task::{DOUBLE_STEP_PERIOD, RewardTerms};
+use crate::footstep::task::{DOUBLE_STEP_PERIOD, RewardTerms, goal_geometry};
 use crate::footstep::{FootstepTask, Scenario};
 use crate::seeding::derive_seed;
 use rayon::prelude::*;
@@ -85,6 +85,31 @@ pub struct EpisodeResult {
     pub time: f64,
     /// Sum of rewards.
     pub episode_return: f64,
+    /// Where the robot stood at the end, from the goal (footstep tasks; results written before
+    /// it was recorded read as `None`).
+    #[serde(default)]
+    pub end: Option<GoalOffset>,
+}
+
+/// How far from its goal an episode of the footstep task ended, by the true pose: what a
+/// timeout missed by (spec §2: success needs d < 0.05 m and |α| < 10°).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GoalOffset {
+    /// Distance d from the goal position [m].
+    pub distance: f64,
+    /// |α|, the heading's difference from the goal heading [rad], in [0, π].
+    pub heading: f64,
+}
+
+impl GoalOffset {
+    /// The offset of the robot at `pose` from `goal`.
+    pub fn of(pose: &Pose2, goal: &Pose2) -> Self {
+        let (distance, alpha, _) = goal_geometry(pose, goal);
+        GoalOffset {
+            distance,
+            heading: alpha.abs(),
+        }
+    }
 }
 
 /// Runs every scenario once with `controller`, `envs[i]` for scenario `i`; the noise of
@@ -107,6 +132,7 @@ pub fn run_scenarios<E: ScenarioEnv>(
                 steps: task.steps(),
             })
         },
+        |env| Some(GoalOffset::of(&env.pose(), &env.task().scenario().goal)),
         controller,
     )
 }
@@ -136,17 +162,19 @@ pub fn run_seeded<E: Env>(
         envs,
         |i, env, obs| env.reset(Some(derive_seed(seed, i as u64)), obs),
         |_| None,
+        |_| None,
         controller,
     )
 }
 
 /// Resets environment `i` with `reset(i, env, obs)`, then steps all of them with one batched
 /// controller call per step until every episode has ended; `state` tells the controller
-/// what the environment knows beyond the observation.
+/// what the environment knows beyond the observation, `end` where an episode ended.
 fn run_batch<E: Env>(
     envs: &mut [E],
     mut reset: impl FnMut(usize, &mut E, &mut [f32]) -> Result<(), EnvError>,
     state: impl for<'e> Fn(&'e E) -> Option<TaskState<'e>>,
+    end: impl Fn(&E) -> Option<GoalOffset>,
     controller: &mut dyn Controller,
 ) -> Result<Vec<EpisodeResult>, EnvError> {
     let Some(first) = envs.first() else {
@@ -208,6 +236,7 @@ fn run_batch<E: Env>(
                     steps: steps[i],
                     time: f64::from(steps[i]) * DOUBLE_STEP_PERIOD,
                     episode_return: returns[i],
+                    end: end(&envs[i]),
                 });
             }
         }
@@ -316,20 +345,57 @@ pub fn mean_std_cell((mean, std): (f64, f64), digits: usize) -> String {
     }
 }
 
-/// Writes per-episode results as CSV (scenario, outcome, steps, time, return), atomically.
-pub fn write_episodes_csv(path: &Path, results: &[EpisodeResult]) -> std::io::Result<()> {
-    let mut text = String::from("scenario,outcome,steps,time,return\n");
+/// The columns of one episode in the episode files of `cli eval` and `cli report`, as
+/// [`episode_row`] fills them: the scenario's goal and how close it lies to an obstacle, the
+/// outcome, and where the robot ended, from the goal (`end_heading` in degrees).
+pub const EPISODE_COLUMNS: [&str; 11] = [
+    "scenario",
+    "goal_x",
+    "goal_y",
+    "goal_theta",
+    "goal_obstacle_gap",
+    "outcome",
+    "steps",
+    "time",
+    "return",
+    "end_distance",
+    "end_heading",
+];
+
+/// One episode's cells of [`EPISODE_COLUMNS`], run in `scenario`; a cell is empty where the
+/// scenario has no obstacles or the result no end pose.
+pub fn episode_row(r: &EpisodeResult, scenario: &Scenario) -> [String; 11] {
+    let cell = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.4}"));
+    let goal = scenario.goal;
+    [
+        r.scenario.to_string(),
+        cell(Some(goal.x)),
+        cell(Some(goal.y)),
+        cell(Some(goal.theta)),
+        cell(scenario.goal_obstacle_gap()),
+        r.outcome.name().into(),
+        r.steps.to_string(),
+        cell(Some(r.time)),
+        cell(Some(r.episode_return)),
+        cell(r.end.map(|e| e.distance)),
+        cell(r.end.map(|e| e.heading.to_degrees())),
+    ]
+}
+
+/// Writes per-episode results of a run over `scenarios` as CSV ([`EPISODE_COLUMNS`]),
+/// atomically.
+pub fn write_episodes_csv(
+    path: &Path,
+    results: &[EpisodeResult],
+    scenarios: &[Scenario],
+) -> std::io::Result<()> {
+    let mut writer = csv::Writer::from_writer(Vec::new());
+    writer.write_record(EPISODE_COLUMNS)?;
     for r in results {
-        text += &format!(
-            "{},{},{},{:.4},{:.4}\n",
-            r.scenario,
-            r.outcome.name(),
-            r.steps,
-            r.time,
-            r.episode_return
-        );
+        writer.write_record(episode_row(r, &scenarios[r.scenario]))?;
     }
-    crate::files::write_atomic(path, text.as_bytes())
+    let bytes = writer.into_inner().map_err(|e| e.into_error())?;
+    crate::files::write_atomic(path, &bytes)
 }
 
 #[cfg(test)]
@@ -395,23 +461,17 @@ mod tests {
         );
         let dir = tempfile::tempdir().unwrap();
         let csv = dir.path().join("e.csv");
-        write_episodes_csv(&csv, &results).unwrap();
+        write_episodes_csv(&csv, &results, &scenarios).unwrap();
         let text = std::fs::read_to_string(csv).unwrap();
-        assert_eq!(
-            text.lines().next(),
-            Some("scenario,outcome,steps,time,return")
-        );
-        assert!(
-            text.lines()
-                .nth(3)
-                .unwrap()
-                .starts_with("2,timeout,5,2.5467,")
-        );
-        assert!(
-            text.lines()
-                .nth(4)
-                .unwrap()
-                .starts_with("3,collision,1,0.5093,")
-        );
+        let rows: Vec<&str> = text.lines().collect();
+        assert_eq!(rows[0], EPISODE_COLUMNS.join(","));
+        // Reached: the end lies within the success radius.
+        let end = |r: &EpisodeResult| r.end.expect("a footstep episode records its end");
+        assert!(end(&results[0]).distance < 0.05 && end(&results[1]).distance < 0.05);
+        // Walked 0.234 + 4 × 0.312 = 1.482 m away from the goal 1 m behind, never turning.
+        assert!(rows[3].starts_with("2,-1.0000,0.0000,0.0000,,timeout,5,2.5467,"));
+        assert!(rows[3].ends_with(",2.4820,0.0000"), "{}", rows[3]);
+        // The obstacle's surface is 1.3 m from that scenario's goal.
+        assert!(rows[4].starts_with("3,2.0000,0.0000,0.0000,1.3000,collision,1,0.5093,"));
     }
 }

@@ -6,7 +6,7 @@
 use super::film::{Film, film_episode};
 use super::tables::{self, Row};
 use super::trace::{Trace, trace_in};
-use super::{Controller, EpisodeResult, Percept, Summary, run_set};
+use super::{Controller, EPISODE_COLUMNS, EpisodeResult, Percept, Summary, episode_row, run_set};
 use crate::api::EnvError;
 use crate::config::{EnvConfig, EnvName};
 use crate::footstep::{RouteOptions, ScenarioSet, ShieldOptions};
@@ -413,45 +413,27 @@ impl Suite {
         (text, json)
     }
 
-    /// `episodes.csv`: one row per episode of every evaluation, with its goal.
+    /// `episodes.csv`: one row per episode of every evaluation: the approach, environment, set
+    /// and noise, then [`EPISODE_COLUMNS`].
     pub fn episodes_csv(&self, evaluations: &[Evaluation]) -> Vec<u8> {
         let mut writer = csv::Writer::from_writer(Vec::new());
-        let header = [
-            "approach",
-            "env",
-            "scenarios",
-            "obstacles",
-            "noise",
-            "scenario",
-            "goal_x",
-            "goal_y",
-            "goal_theta",
-            "outcome",
-            "steps",
-            "time",
-            "return",
-        ];
-        writer.write_record(header).expect("writing to memory");
+        let header = ["approach", "env", "scenarios", "obstacles", "noise"];
+        writer
+            .write_record(header.iter().chain(&EPISODE_COLUMNS))
+            .expect("writing to memory");
         for e in evaluations {
             let set = &self.sets[e.set];
             for r in &e.results {
-                let goal = set.set.scenarios[r.scenario].goal;
+                let run = [
+                    self.approaches[e.approach].label.clone(),
+                    e.env.as_str().into(),
+                    set.path.display().to_string(),
+                    set.obstacles.to_string(),
+                    e.noise.to_string(),
+                ];
+                let episode = episode_row(r, &set.set.scenarios[r.scenario]);
                 writer
-                    .write_record([
-                        self.approaches[e.approach].label.clone(),
-                        e.env.as_str().into(),
-                        set.path.display().to_string(),
-                        set.obstacles.to_string(),
-                        e.noise.to_string(),
-                        r.scenario.to_string(),
-                        format!("{:.4}", goal.x),
-                        format!("{:.4}", goal.y),
-                        format!("{:.4}", goal.theta),
-                        r.outcome.name().into(),
-                        r.steps.to_string(),
-                        format!("{:.4}", r.time),
-                        format!("{:.4}", r.episode_return),
-                    ])
+                    .write_record(run.iter().chain(&episode))
                     .expect("writing to memory");
             }
         }

@@ -130,6 +130,17 @@ impl Scenario {
         self.obstacles.iter().chain(self.ball.as_ref())
     }
 
+    /// How close the goal lies to a robot obstacle: the distance from the goal position to the
+    /// nearest robot obstacle's surface [m], `None` without obstacles. Generated scenarios keep
+    /// it above the robot radius; a goal within a few centimetres more is hard to reach for a
+    /// robot body wider than the 2D model's torso circle.
+    pub fn goal_obstacle_gap(&self) -> Option<f64> {
+        self.obstacles
+            .iter()
+            .map(|c| c.surface_distance(self.goal.x, self.goal.y))
+            .reduce(f64::min)
+    }
+
     /// Samples a scenario (spec §2, thesis §5.1): goal x, y ~ N(0, 1), θ ~ N(0, 1.5) wrapped;
     /// with obstacles, three robot obstacles around the start and three around the goal, each
     /// resampled while the start or the goal lies within its radius plus the robot radius, and
@@ -347,6 +358,31 @@ mod tests {
                 .iter()
                 .all(|g| g.theta > -std::f64::consts::PI && g.theta <= std::f64::consts::PI)
         );
+    }
+
+    #[test]
+    fn the_goal_obstacle_gap_is_the_nearest_robot_obstacle_surface() {
+        let mut s = Scenario::open(Pose2::new(1.0, 0.0, 0.0));
+        assert_eq!(s.goal_obstacle_gap(), None);
+        s.ball = Some(Scenario::ball_for(&s.goal));
+        assert_eq!(
+            s.goal_obstacle_gap(),
+            None,
+            "the ball is not a robot obstacle"
+        );
+        s.obstacles = vec![
+            Circle {
+                x: 1.0,
+                y: 1.0,
+                radius: 0.2,
+            },
+            Circle {
+                x: 1.5,
+                y: 0.0,
+                radius: 0.3,
+            },
+        ];
+        assert!((s.goal_obstacle_gap().unwrap() - 0.2).abs() < 1e-12);
     }
 
     #[test]
