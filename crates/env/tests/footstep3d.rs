@@ -366,3 +366,29 @@ fn a_state_of_other_options_is_refused_with_the_options_named() {
         .to_string();
     assert!(e.contains("cannot restore the footstep3d state"), "{e}");
 }
+
+/// The standing robot's collision boxes, projected on the ground round its navigation pose,
+/// span the rectangle docs/policies/footstep3d-obstacles/README.md gives: wider than the
+/// thesis' robot radius (0.1 m), which the scenario generator keeps obstacles outside.
+#[test]
+fn the_standing_robot_is_wider_than_the_thesis_robot_radius() {
+    let (mut e, mut obs) = env(Footstep3dConfig::new(true, false));
+    e.reset_to(Scenario::open(Pose2::new(1.0, 0.0, 0.0)), 0, &mut obs)
+        .unwrap();
+    let (mut x, mut y) = (
+        (f64::INFINITY, f64::NEG_INFINITY),
+        (f64::INFINITY, f64::NEG_INFINITY),
+    );
+    for b in e.robot().world().link_boxes() {
+        let h = b.half_extents;
+        for corner in 0..8 {
+            let sign = |bit: u32| if corner & (1 << bit) == 0 { -1.0 } else { 1.0 };
+            let p = b.pose * nalgebra::Point3::new(sign(0) * h.x, sign(1) * h.y, sign(2) * h.z);
+            (x, y) = ((x.0.min(p.x), x.1.max(p.x)), (y.0.min(p.y), y.1.max(p.y)));
+        }
+    }
+    let near = |a: f64, b: f64| (a - b).abs() < 0.005;
+    assert!(near(x.0, -0.161) && near(x.1, 0.129), "x {x:?}");
+    assert!(near(y.0, -0.146) && near(y.1, 0.145), "y {y:?}");
+    assert!(y.1.min(-y.0) > env::footstep::scenario::ROBOT_RADIUS + 0.04);
+}
