@@ -13,9 +13,11 @@ use crate::model::{NUM_JOINTS, RobotModel};
 use crate::sensors::{FootContact, FusedAngles, Sensors};
 use crate::servo::Servos;
 use build::standing_root;
+use contacts::StartOverlaps;
 
 mod build;
 mod config;
+mod contacts;
 mod shapes;
 mod snapshot;
 #[cfg(test)]
@@ -91,6 +93,8 @@ pub struct World {
     foot_colliders: [Vec<ColliderHandle>; 2],
     ground: ColliderHandle,
     ball: Option<RigidBodyHandle>,
+    /// Robot parts (or the ball) passing through the obstacles they started inside.
+    start_overlaps: StartOverlaps,
     servos: Servos,
     time: f64,
     blown_up: Option<BlowUp>,
@@ -113,6 +117,7 @@ impl World {
             foot_colliders: [Vec::new(), Vec::new()],
             ground: ColliderHandle::invalid(),
             ball: None,
+            start_overlaps: StartOverlaps::default(),
             servos,
             time: 0.0,
             blown_up: None,
@@ -174,7 +179,13 @@ impl World {
         // bounds). A state that is already non-finite is broken for good, and the world is
         // rebuilt on reset, so turn that panic into the blow-up outcome.
         let physics = &mut self.physics;
-        let stepped = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| physics.step()));
+        let stepped = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            physics.step_with_events(&self.start_overlaps, &())
+        }));
+        if stepped.is_ok() && !self.start_overlaps.is_empty() {
+            self.start_overlaps
+                .forget_separated(&self.physics.colliders);
+        }
         // A push lasts one step. Only a pushed torso is touched: mutable access marks a body
         // as modified for rapier, which changes the next step's numbers.
         let torso = self.bodies[0];

@@ -11,14 +11,22 @@ use std::time::Instant;
 /// robot's motion keeps it rolling.
 const BALL: [f64; 2] = [0.13, 0.086];
 
-/// A cylinder that the ball rests against.
+/// A cylinder that the ball rests against, and one that the robot's back-left corner starts
+/// 9 cm deep in (its parts inside pass through it until they are out).
 fn scene() -> Scene {
     Scene {
-        obstacles: vec![Obstacle {
-            center: Vector2::new(BALL[0] + 0.07 + 0.1, BALL[1]),
-            radius: 0.1,
-            height: 0.5,
-        }],
+        obstacles: vec![
+            Obstacle {
+                center: Vector2::new(BALL[0] + 0.07 + 0.1, BALL[1]),
+                radius: 0.1,
+                height: 0.5,
+            },
+            Obstacle {
+                center: Vector2::new(-0.25, 0.27),
+                radius: 0.245,
+                height: 1.0,
+            },
+        ],
         ball: Some(Vector2::from(BALL)),
     }
 }

@@ -423,19 +423,43 @@ fn robot_collides_with_obstacles_and_the_ball() {
     });
     let moved = (ball_end.unwrap() - ball_start.unwrap()).xy().norm();
     assert!(moved > 0.02, "ball moved only {moved} m out of the foot");
-    // A post through the front of the torso shoves the robot back.
-    let (shoved, _, _) = run(&Scene {
+    // A post just in front of the robot is felt: shoved forward into it, the torso stops
+    // at it, where the free robot topples on.
+    let shove = |scene: &Scene| {
+        let mut world = World::new(WorldConfig::default()).unwrap();
+        world.reset(Vector2::zeros(), 0.0, scene).unwrap();
+        world.step_for(0.5);
+        world.push(nalgebra::Vector3::new(3.0, 0.0, 0.0)).unwrap();
+        let mut furthest: f64 = 0.0;
+        for _ in 0..((1.5 / world.config().dt).round() as usize) {
+            world.step();
+            furthest = furthest.max(world.sensors().base_pose.translation.x);
+        }
+        furthest
+    };
+    let post = |x: f64| Scene {
         obstacles: vec![Obstacle {
-            center: Vector2::new(0.12, 0.0),
+            center: Vector2::new(x, 0.0),
             radius: 0.06,
             height: 1.0,
         }],
         ball: None,
-    });
-    let dx = shoved.base_pose.translation.x - free.base_pose.translation.x;
+    };
+    // The robot's collision boxes reach 0.129 m ahead of the torso origin; the post's surface
+    // stands 3 cm beyond.
+    let (open, blocked) = (shove(&Scene::default()), shove(&post(0.129 + 0.03 + 0.06)));
+    assert!(open > 0.3, "the free robot went only {open} m");
     assert!(
-        dx < -0.01,
-        "the obstacle pushed the torso only {dx} m along x"
+        blocked < 0.05,
+        "the post let the torso reach x = {blocked} m"
+    );
+    // A post through the front of the torso, where no post could stand, does not shove the
+    // robot: the parts inside it pass through until they are out.
+    let (inside, _, _) = run(&post(0.12));
+    let moved = (inside.base_pose.translation.vector - free.base_pose.translation.vector).norm();
+    assert!(
+        moved < 1e-3,
+        "a post the robot started inside moved it {moved} m"
     );
 }
 

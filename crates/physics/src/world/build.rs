@@ -6,6 +6,7 @@ use rapier3d::math::{Pose, Real, Rotation, Vector};
 use rapier3d::prelude::*;
 
 use super::config::on_the_plane;
+use super::contacts::StartOverlaps;
 use super::{HANG_HEIGHT, JointHandles, JointSolver, MAX_PLACEMENT, Scene, World};
 use crate::PhysicsError;
 use crate::model::{ColliderKind, NUM_JOINTS, RobotModel};
@@ -53,6 +54,7 @@ impl World {
             ground_body,
             &mut physics.bodies,
         );
+        let mut obstacles = Vec::with_capacity(scene.obstacles.len());
         for o in &scene.obstacles {
             let body = physics.bodies.insert(
                 RigidBodyBuilder::fixed()
@@ -64,11 +66,15 @@ impl World {
                     // rapier cylinders are y-up; turn them z-up.
                     .rotation(Vector::X * std::f32::consts::FRAC_PI_2),
             );
-            physics.colliders.insert_with_parent(
-                ColliderBuilder::cylinder((o.height / 2.0) as Real, o.radius as Real)
-                    .collision_groups(groups(OBSTACLE, ROBOT | BALL)),
-                body,
-                &mut physics.bodies,
+            obstacles.push(
+                physics.colliders.insert_with_parent(
+                    ColliderBuilder::cylinder((o.height / 2.0) as Real, o.radius as Real)
+                        .collision_groups(groups(OBSTACLE, ROBOT | BALL))
+                        // A part that starts inside passes through until out (super::contacts).
+                        .active_hooks(ActiveHooks::FILTER_CONTACT_PAIRS),
+                    body,
+                    &mut physics.bodies,
+                ),
             );
         }
         let ball = scene.ball.map(|at| {
@@ -181,6 +187,14 @@ impl World {
             JointSolver::Impulse => JointHandles::Impulse(impulse_handles),
         };
 
+        let others = physics
+            .colliders
+            .iter()
+            .filter(|(_, c)| c.collision_groups().memberships.intersects(ROBOT | BALL))
+            .map(|(h, _)| h)
+            .collect::<Vec<_>>();
+        self.start_overlaps =
+            StartOverlaps::find(&physics.colliders, &obstacles, others.iter().copied());
         self.physics = physics;
         self.bodies = bodies;
         self.joints = joints;

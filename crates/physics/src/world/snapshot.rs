@@ -17,6 +17,7 @@ use std::fmt;
 use rapier3d::prelude::{ColliderHandle, PhysicsWorld, RigidBodyHandle};
 use serde::{Deserialize, Serialize};
 
+use super::contacts::StartOverlaps;
 use super::{BlowUp, JointHandles, World, WorldConfig};
 use crate::PhysicsError;
 use crate::servo::ServoState;
@@ -95,6 +96,7 @@ struct RapierStateRef<'a> {
     foot_colliders: &'a [Vec<ColliderHandle>; 2],
     ground: ColliderHandle,
     ball: Option<RigidBodyHandle>,
+    start_overlaps: &'a StartOverlaps,
 }
 
 /// [`RapierStateRef`] read back.
@@ -106,6 +108,9 @@ struct RapierState {
     foot_colliders: [Vec<ColliderHandle>; 2],
     ground: ColliderHandle,
     ball: Option<RigidBodyHandle>,
+    /// Absent from snapshots written before obstacles let parts that start inside them pass.
+    #[serde(default)]
+    start_overlaps: StartOverlaps,
 }
 
 fn snapshot_error(message: impl fmt::Display) -> PhysicsError {
@@ -153,6 +158,7 @@ impl World {
             foot_colliders: &self.foot_colliders,
             ground: self.ground,
             ball: self.ball,
+            start_overlaps: &self.start_overlaps,
         };
         let mut rapier = Vec::new();
         ciborium::into_writer(&state, &mut rapier)
@@ -187,6 +193,7 @@ impl World {
         self.foot_colliders = state.foot_colliders;
         self.ground = state.ground;
         self.ball = state.ball;
+        self.start_overlaps = state.start_overlaps;
         self.servos.set_state(&snapshot.servos);
         self.time = snapshot.time;
         self.blown_up = snapshot.blown_up.clone();
