@@ -69,9 +69,7 @@ impl World {
             obstacles.push(
                 physics.colliders.insert_with_parent(
                     ColliderBuilder::cylinder((o.height / 2.0) as Real, o.radius as Real)
-                        .collision_groups(groups(OBSTACLE, ROBOT | BALL))
-                        // A part that starts inside passes through until out (super::contacts).
-                        .active_hooks(ActiveHooks::FILTER_CONTACT_PAIRS),
+                        .collision_groups(groups(OBSTACLE, ROBOT | BALL)),
                     body,
                     &mut physics.bodies,
                 ),
@@ -194,7 +192,7 @@ impl World {
             .map(|(h, _)| h)
             .collect::<Vec<_>>();
         self.start_overlaps =
-            StartOverlaps::find(&physics.colliders, &obstacles, others.iter().copied());
+            StartOverlaps::find(&mut physics.colliders, &obstacles, others.iter().copied());
         self.physics = physics;
         self.bodies = bodies;
         self.joints = joints;

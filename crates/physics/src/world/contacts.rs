@@ -11,30 +11,34 @@
 
 use rapier3d::parry::query::intersection_test;
 use rapier3d::prelude::{
-    ColliderHandle, ColliderSet, PairFilterContext, PhysicsHooks, SolverFlags,
+    ActiveHooks, ColliderHandle, ColliderSet, PairFilterContext, PhysicsHooks, SolverFlags,
 };
 use serde::{Deserialize, Serialize};
 
 /// The pairs (an obstacle's collider, a robot part's or the ball's) that intersected when the
 /// world was built and have not come apart since. [`World::step`](super::World::step) runs
-/// it as the physics hooks of the obstacles (built with
-/// [`ActiveHooks::FILTER_CONTACT_PAIRS`](rapier3d::prelude::ActiveHooks)): their contacts are
-/// not computed.
+/// it as the physics hooks; only the obstacles of such pairs ask for them, so a world where
+/// nothing starts inside an obstacle steps exactly as without hooks.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub(super) struct StartOverlaps(Vec<[ColliderHandle; 2]>);
 
 impl StartOverlaps {
-    /// The pairs of `obstacles` and `others` that intersect where the colliders stand.
+    /// The pairs of `obstacles` and `others` that intersect where the colliders stand; the
+    /// obstacles among them get the contact-pair filter
+    /// ([`ActiveHooks::FILTER_CONTACT_PAIRS`]) that lets them pass.
     pub(super) fn find(
-        colliders: &ColliderSet,
+        colliders: &mut ColliderSet,
         obstacles: &[ColliderHandle],
         others: impl Iterator<Item = ColliderHandle> + Clone,
     ) -> Self {
-        let pairs = obstacles
+        let pairs: Vec<_> = obstacles
             .iter()
             .flat_map(|&o| others.clone().map(move |c| [o, c]))
             .filter(|&pair| intersect(colliders, pair))
             .collect();
+        for &[obstacle, _] in &pairs {
+            colliders[obstacle].set_active_hooks(ActiveHooks::FILTER_CONTACT_PAIRS);
+        }
         StartOverlaps(pairs)
     }
 
@@ -85,8 +89,13 @@ mod tests {
         };
         let (obstacle, inside, apart) = (ball(0.0), ball(0.15), ball(0.5));
         let mut overlaps =
-            StartOverlaps::find(&colliders, &[obstacle], [inside, apart].into_iter());
+            StartOverlaps::find(&mut colliders, &[obstacle], [inside, apart].into_iter());
         assert_eq!(overlaps, StartOverlaps(vec![[obstacle, inside]]));
+        assert_eq!(
+            colliders[obstacle].active_hooks(),
+            ActiveHooks::FILTER_CONTACT_PAIRS
+        );
+        assert!(colliders[apart].active_hooks().is_empty());
         let bodies = RigidBodySet::new();
         let solves =
             |overlaps: &StartOverlaps, colliders: &ColliderSet, pair: [ColliderHandle; 2]| {
