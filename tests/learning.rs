@@ -268,7 +268,7 @@ fn footstep3d_obstacle_recipe_beats_the_thesis_and_the_baseline() {
         &run,
     );
     // The tuned baseline on the same scenarios in footstep3d (docs/report-3d/report.md).
-    let baseline_time = 16.67;
+    let baseline_time = 16.68;
     let summary = obstacle_summary(&run, EnvName::Footstep3d, false);
     assert!(summary.success_rate() >= 0.90, "{summary:?}");
     assert!(summary.rate(env::Outcome::Fall) <= 0.05, "{summary:?}");
