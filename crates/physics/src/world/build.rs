@@ -191,8 +191,7 @@ impl World {
             .filter(|(_, c)| c.collision_groups().memberships.intersects(ROBOT | BALL))
             .map(|(h, _)| h)
             .collect::<Vec<_>>();
-        self.start_overlaps =
-            StartOverlaps::find(&mut physics.colliders, &obstacles, others.iter().copied());
+        self.start_overlaps = StartOverlaps::find(&mut physics.colliders, &obstacles, &others);
         self.physics = physics;
         self.bodies = bodies;
         self.joints = joints;

@@ -29,11 +29,11 @@ impl StartOverlaps {
     pub(super) fn find(
         colliders: &mut ColliderSet,
         obstacles: &[ColliderHandle],
-        others: impl Iterator<Item = ColliderHandle> + Clone,
+        others: &[ColliderHandle],
     ) -> Self {
         let pairs: Vec<_> = obstacles
             .iter()
-            .flat_map(|&o| others.clone().map(move |c| [o, c]))
+            .flat_map(|&o| others.iter().map(move |&c| [o, c]))
             .filter(|&pair| intersect(colliders, pair))
             .collect();
         for &[obstacle, _] in &pairs {
@@ -88,8 +88,7 @@ mod tests {
             colliders.insert(ColliderBuilder::ball(0.1).translation(Vector::new(x, 0.0, 0.0)))
         };
         let (obstacle, inside, apart) = (ball(0.0), ball(0.15), ball(0.5));
-        let mut overlaps =
-            StartOverlaps::find(&mut colliders, &[obstacle], [inside, apart].into_iter());
+        let mut overlaps = StartOverlaps::find(&mut colliders, &[obstacle], &[inside, apart]);
         assert_eq!(overlaps, StartOverlaps(vec![[obstacle, inside]]));
         assert_eq!(
             colliders[obstacle].active_hooks(),
