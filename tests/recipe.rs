@@ -1,6 +1,7 @@
 //! A staged recipe end to end: two stages in one run directory, each a run of its own in its
 //! own environment, the second starting from the first's best policy; the recipe's policy at
-//! the run's root; a resume of the finished recipe trains nothing.
+//! the run's root; snapshots in each stage's directory; a resume of the finished recipe trains
+//! nothing.
 
 mod common;
 
@@ -43,7 +44,7 @@ fn a_recipe_trains_its_stages_in_order_each_from_the_previous_one() {
         args.extend(extra);
         run_cli(&args)
     };
-    let out = train(&["--config", p(&recipe)]).unwrap();
+    let out = train(&["--config", p(&recipe), "--save-freq", "128"]).unwrap();
     assert!(
         out.contains("stage 1/2 (first): footstep2d")
             && out.contains("stage 2/2 (noisy): footstep2d with noise")
@@ -54,6 +55,18 @@ fn a_recipe_trains_its_stages_in_order_each_from_the_previous_one() {
     let config = |d: &std::path::Path| std::fs::read_to_string(d.join("config.toml")).unwrap();
     assert!(config(&first).contains("n_envs = 4") && config(&second).contains("n_envs = 2"));
     assert!(config(&second).contains("noise = true") && !config(&first).contains("noise = true"));
+    // --save-freq keeps each stage's policies in the stage's own directory, by its own steps
+    // (iterations of 256 steps in the first stage, of 128 in the second).
+    let snapshots = |d: &std::path::Path| {
+        let mut names: Vec<String> = std::fs::read_dir(d.join("snapshots"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        names.sort();
+        names
+    };
+    assert_eq!(snapshots(&first), ["256-steps"]);
+    assert_eq!(snapshots(&second), ["128-steps"]);
     // The recorded recipe holds both stages, resolved.
     let recorded = config(&run);
     assert!(recorded.matches("[[stage]]").count() == 2 && recorded.contains("start = \"best\""));

@@ -1,7 +1,8 @@
 //! The callbacks a training run is made of, as stable-baselines3 has them:
 //! [`ProgressLog`] (`progress.csv`), [`EvalCallback`] (deterministic evaluation, best-policy
-//! save, `evaluations.csv`), [`CheckpointCallback`] (periodic and final checkpoints) and
-//! [`StopFlag`] (stop on request, e.g. Ctrl-C).
+//! save, `evaluations.csv`), [`CheckpointCallback`] (periodic and final checkpoints),
+//! [`SnapshotCallback`] (a policy kept every so many steps, as stable-baselines3's
+//! `CheckpointCallback` keeps its models) and [`StopFlag`] (stop on request, e.g. Ctrl-C).
 
 use crate::learn::{Callback, Control, LearnError, Stop};
 use crate::run_dir::CsvLog;
@@ -360,6 +361,51 @@ impl<E: Env> Callback<E> for CheckpointCallback {
 
     fn on_end(&mut self, trainer: &Trainer<E>, _: Stop) -> Result<(), LearnError> {
         self.save(trainer)
+    }
+}
+
+/// Keeps the policy every `every` environment steps in a directory of its own (`dir(steps)`),
+/// so that a run's policies can be compared afterwards on more episodes than its evaluations
+/// use. A resumed run keeps on where it stopped: the due step counts are multiples of `every`.
+pub struct SnapshotCallback<'a> {
+    dir: Box<dyn Fn(u64) -> PathBuf + 'a>,
+    env: EnvConfig,
+    schedule: EvalSchedule,
+    next: u64,
+}
+
+impl<'a> SnapshotCallback<'a> {
+    /// Snapshots of a run in `env` every `every` steps (0: none), the one after `t` steps
+    /// saved into `dir(t)`.
+    pub fn new(dir: impl Fn(u64) -> PathBuf + 'a, env: EnvConfig, every: u64) -> Self {
+        SnapshotCallback {
+            dir: Box::new(dir),
+            env,
+            schedule: EvalSchedule::Every(every),
+            next: u64::MAX,
+        }
+    }
+}
+
+impl<E: Env> Callback<E> for SnapshotCallback<'_> {
+    fn on_start(&mut self, trainer: &Trainer<E>) -> Result<(), LearnError> {
+        self.next = self.schedule.next_after(trainer.num_timesteps());
+        Ok(())
+    }
+
+    fn on_iteration(
+        &mut self,
+        trainer: &Trainer<E>,
+        log: &IterationLog,
+        _: u64,
+    ) -> Result<Control, LearnError> {
+        if log.timesteps >= self.next {
+            self.next = self.schedule.next_after(log.timesteps);
+            trainer
+                .save_policy(&(self.dir)(log.timesteps), &self.env)
+                .map_err(|e| LearnError::callback("snapshot", e))?;
+        }
+        Ok(Control::Continue)
     }
 }
 

@@ -4,7 +4,8 @@
 //!   cli ──► ppo ──► env (EnvConfig, VecEnv, evaluation), hpo (search spaces)
 //!
 //!   defaults/setup ──► Trainer ──learn(callbacks)──► rollout (VecEnv) ──► GAE ──► update
-//!                         │            └── ProgressLog, EvalCallback, CheckpointCallback, StopFlag
+//!                         │            └── ProgressLog, EvalCallback, CheckpointCallback,
+//!                         │                SnapshotCallback, StopFlag
 //!                         └──► Policy (networks + distribution + normaliser) ──► save, export, act
 //! ```
 //!
@@ -17,7 +18,7 @@
 //! - [`trainer`]: one iteration — rollout on the plain device, clipped update with autodiff —
 //!   and what it logged ([`iteration_log`]).
 //! - [`learn`]: the training loop over iterations with [`callbacks`] (progress log,
-//!   evaluation and best policy, checkpoints, stopping); [`run_dir`]: a run's files.
+//!   evaluation and best policy, checkpoints, snapshots, stopping); [`run_dir`]: a run's files.
 //! - [`saved`]: policy directories (weights + description) and the deterministic controller.
 //! - [`checkpoint`]: whole-directory checkpoints a killed run resumes from.
 //! - [`export`]: the deterministic actor as safetensors + JSON for robot-side programs, and
@@ -58,7 +59,8 @@ pub mod tensorboard;
 pub mod trainer;
 
 pub use callbacks::{
-    CheckpointCallback, EvalCallback, EvalSchedule, Evaluator, ProgressLog, StopFlag, SuccessTarget,
+    CheckpointCallback, EvalCallback, EvalSchedule, Evaluator, ProgressLog, SnapshotCallback,
+    StopFlag, SuccessTarget,
 };
 pub use config::PpoConfig;
 pub use distribution::DistributionKind;

@@ -2,7 +2,8 @@
 //!
 //! A run directory holds `config.toml` (the resolved hyperparameters and `[env]`),
 //! `progress.csv` (one row per iteration), `evaluations.csv`, `checkpoint/` (to resume),
-//! `best/` (the best evaluated policy) and `final/` (the policy at the end).
+//! `best/` (the best evaluated policy), `final/` (the policy at the end) and, if asked for,
+//! `snapshots/` (the policy every so many steps).
 
 use crate::saved::META_FILE;
 use std::io::Write;
@@ -49,6 +50,12 @@ impl RunDir {
     /// `final/`: the policy at the end of training.
     pub fn final_policy(&self) -> PathBuf {
         self.root.join("final")
+    }
+
+    /// `snapshots/<steps>-steps/`: the policy kept after `steps` steps (`cli train
+    /// --save-freq`).
+    pub fn snapshot(&self, steps: u64) -> PathBuf {
+        self.root.join("snapshots").join(format!("{steps}-steps"))
     }
 
     /// Drops the rows of the CSV logs that describe work after `steps` (the checkpoint a run

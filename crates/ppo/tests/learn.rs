@@ -5,7 +5,7 @@ use env::{EnvConfig, EnvName};
 use ppo::learn::{Callback, Control, Stop};
 use ppo::{
     CheckpointCallback, EvalCallback, EvalSchedule, Evaluator, IterationLog, LearnError, PpoConfig,
-    ProgressLog, RunDir, StopFlag, Trainer,
+    ProgressLog, RunDir, SnapshotCallback, StopFlag, Trainer,
 };
 use std::cell::RefCell;
 use std::time::Duration;
@@ -65,6 +65,40 @@ fn a_run_logs_every_iteration_evaluates_on_schedule_and_checkpoints_at_the_end()
     assert_eq!((saved, saved_env), (trainer.config().clone(), env));
     let resumed = Trainer::resume_run(&run.checkpoint()).unwrap().0;
     assert_eq!(resumed.num_timesteps(), 640);
+}
+
+#[test]
+fn snapshots_are_kept_at_every_multiple_of_their_frequency_and_a_continued_run_goes_on() {
+    let (config, env) = small();
+    let dir = tempfile::tempdir().unwrap();
+    let run = RunDir::new(dir.path());
+    let mut trainer = trainer(&config, &env);
+    let kept = |run: &RunDir| {
+        let mut steps: Vec<u64> = std::fs::read_dir(run.root.join("snapshots"))
+            .unwrap()
+            .map(|e| {
+                let path = e.unwrap().path();
+                ppo::saved::load_meta(&path).unwrap().timesteps
+            })
+            .collect();
+        steps.sort();
+        steps
+    };
+    // Iterations of 128 steps: due at 256 and 512, not at the end of the budget (640).
+    let mut snapshots = SnapshotCallback::new(|t| run.snapshot(t), env, 256);
+    ppo::learn(&mut trainer, 640, &mut [&mut snapshots]).unwrap();
+    assert_eq!(kept(&run), [256, 512]);
+    // Continued from 640 steps: the next multiples, 768 and 1024.
+    let mut snapshots = SnapshotCallback::new(|t| run.snapshot(t), env, 256);
+    ppo::learn(&mut trainer, 1024, &mut [&mut snapshots]).unwrap();
+    assert_eq!(kept(&run), [256, 512, 768, 1024]);
+    assert!(run.snapshot(768).join(ppo::saved::META_FILE).is_file());
+    // Frequency 0 keeps none.
+    let other = tempfile::tempdir().unwrap();
+    let other = RunDir::new(other.path());
+    let mut none = SnapshotCallback::new(|t| other.snapshot(t), env, 0);
+    ppo::learn(&mut trainer, 1280, &mut [&mut none]).unwrap();
+    assert!(!other.root.join("snapshots").exists());
 }
 
 /// Stops the run after `after` iterations.

@@ -18,7 +18,7 @@ use ppo::setup::{self, NewRun};
 use ppo::tensorboard::TensorBoardLog;
 use ppo::{
     CheckpointCallback, EvalCallback, EvalSchedule, Evaluator, IterationLog, ProgressLog, RunDir,
-    Trainer,
+    SnapshotCallback, Trainer,
 };
 use std::io::Write;
 use std::path::Path;
@@ -81,6 +81,11 @@ pub struct Args {
     /// Episodes per evaluation.
     #[arg(long, default_value_t = 100)]
     pub eval_episodes: usize,
+    /// Also keep the policy every this many steps, in <run>/snapshots/<steps>-steps/ (each
+    /// stage's own directory in a recipe), to compare a run's policies afterwards with `cli
+    /// eval` on more episodes than its evaluations use (0: none).
+    #[arg(long, default_value_t = 0)]
+    pub save_freq: u64,
     /// No progress bar; print a line per evaluation instead.
     #[arg(long)]
     pub quiet: bool,
@@ -165,6 +170,7 @@ fn train(
             });
         }
         let mut checkpoint = CheckpointCallback::new(&run.checkpoint(), env, CHECKPOINT_EVERY);
+        let mut snapshots = SnapshotCallback::new(|t| run.snapshot(t), env, args.save_freq);
         let mut stop = flag.clone();
         let mut tensorboard = match args.tensorboard {
             true => Some(TensorBoardLog::create(&run.root.join("tensorboard"))?),
@@ -175,6 +181,7 @@ fn train(
             &mut bar,
             &mut eval,
             &mut checkpoint,
+            &mut snapshots,
             &mut stop,
         ];
         if let Some(tb) = &mut tensorboard {
