@@ -460,6 +460,9 @@ impl ScenarioEnv for FootstepEnv {
     fn last_reward_terms(&self) -> RewardTerms {
         self.inner().last_reward_terms()
     }
+    fn touched_obstacle(&self) -> bool {
+        self.inner().touched_obstacle()
+    }
 }
 
 impl Env for AnyEnv {

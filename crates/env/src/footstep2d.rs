@@ -122,6 +122,11 @@ impl ScenarioEnv for Footstep2d {
     fn last_reward_terms(&self) -> RewardTerms {
         *self.task.last_reward_terms()
     }
+
+    /// Never: in the 2D model touching an obstacle is a collision, which ends the episode.
+    fn touched_obstacle(&self) -> bool {
+        false
+    }
 }
 
 impl Env for Footstep2d {

@@ -80,6 +80,8 @@ pub struct Footstep3d {
     rng: EnvRng,
     ball_start: Option<Vector2<f64>>,
     over: bool,
+    /// A robot part touched an obstacle during the last step.
+    touched_obstacle: bool,
     /// Record a frame every this many physics steps ([`Footstep3d::record_frames`]).
     record_every: Option<u64>,
 }
@@ -109,6 +111,9 @@ struct SavedState {
     rng: EnvRng,
     ball_start: Option<Vector2<f64>>,
     over: bool,
+    /// Absent from states saved before contacts were recorded.
+    #[serde(default)]
+    touched_obstacle: bool,
 }
 
 /// A physics error as an environment error.
@@ -143,6 +148,7 @@ impl Footstep3d {
             world_config,
             rng: EnvRng::seed_from_u64(0),
             ball_start: None,
+            touched_obstacle: false,
             over: true,
             record_every: None,
         })
@@ -188,6 +194,7 @@ impl Footstep3d {
             contacts.fill(1.0);
         }
         self.over = false;
+        self.touched_obstacle = false;
         Ok(())
     }
 
@@ -251,6 +258,10 @@ impl ScenarioEnv for Footstep3d {
     fn last_reward_terms(&self) -> RewardTerms {
         *self.task.last_reward_terms()
     }
+
+    fn touched_obstacle(&self) -> bool {
+        self.touched_obstacle
+    }
 }
 
 impl Env for Footstep3d {
@@ -300,6 +311,7 @@ impl Env for Footstep3d {
         let t = self.task.step(&self.robot.pose(), &a, events, task_obs);
         self.observe_imu(report.max_tilt, imu_obs);
         self.over = t.done();
+        self.touched_obstacle = report.touched_ticks > 0;
         Ok(t)
     }
 
@@ -313,6 +325,7 @@ impl Env for Footstep3d {
             rng: self.rng.clone(),
             ball_start: self.ball_start,
             over: self.over,
+            touched_obstacle: self.touched_obstacle,
         };
         state_to_json(&saved)
     }
@@ -356,6 +369,7 @@ impl Env for Footstep3d {
         self.rng = saved.rng;
         self.ball_start = saved.ball_start;
         self.over = saved.over;
+        self.touched_obstacle = saved.touched_obstacle;
         Ok(())
     }
 }

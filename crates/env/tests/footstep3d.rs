@@ -392,3 +392,51 @@ fn the_standing_robot_is_wider_than_the_thesis_robot_radius() {
     assert!(near(y.0, -0.146) && near(y.1, 0.145), "y {y:?}");
     assert!(y.1.min(-y.0) > env::footstep::scenario::ROBOT_RADIUS + 0.04);
 }
+
+/// Full speed ahead in every episode.
+struct Forward;
+
+impl env::evaluation::Controller for Forward {
+    fn act(&mut self, _: &[env::evaluation::Percept<'_>], actions: &mut [f32]) {
+        for a in actions.chunks_exact_mut(6) {
+            a.copy_from_slice(&[1.0, 0.0, 0.0, 1.0, 0.0, 0.0]);
+        }
+    }
+}
+
+#[test]
+fn an_evaluation_records_the_first_step_that_touched_an_obstacle() {
+    let mut config = Footstep3dConfig::new(true, false);
+    config.task.max_steps = 6;
+    let with = |obstacles: Vec<Circle>, ball: Option<Circle>| Scenario {
+        goal: Pose2::new(3.0, 0.0, 0.0),
+        obstacles,
+        ball,
+    };
+    let post = |x: f64, y: f64| Circle { x, y, radius: 0.1 };
+    let scenarios = [
+        // A post in the way, its surface 0.3 m ahead of the torso.
+        with(vec![post(0.4, 0.0)], None),
+        // Posts well off the path, and a ball kicked on the way: no obstacle touched.
+        with(
+            vec![post(0.5, 1.0), post(0.5, -1.0)],
+            Some(Circle {
+                x: 0.2,
+                y: 0.0,
+                radius: 0.07,
+            }),
+        ),
+    ];
+    let mut envs: Vec<Footstep3d> = (0..2).map(|_| Footstep3d::new(config).unwrap()).collect();
+    let results = env::evaluation::run_scenarios(&mut envs, &scenarios, 0, &mut Forward).unwrap();
+    let touch = results[0].first_touch;
+    assert!(
+        touch.is_some_and(|s| (1..=results[0].steps).contains(&s)),
+        "{:?}",
+        results[0]
+    );
+    assert_eq!(results[1].first_touch, None, "{:?}", results[1]);
+    // The ball was kicked: it left where it lay.
+    let ball = envs[1].robot().world().ball_position().unwrap();
+    assert!((ball.x - 0.2).hypot(ball.y) > 0.01, "ball at {ball:?}");
+}

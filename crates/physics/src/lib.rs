@@ -16,9 +16,10 @@
 //!   encoders, read as one [`Sensors`] value.
 //! - [`world`]: [`World`] = robot + turf ground + cylinder obstacles + ball; [`World::reset`] puts
 //!   the robot in the standing pose anywhere on the plane, [`World::step`] advances a fixed dt and
-//!   reports a numerical blow-up as [`StepOutcome::BlownUp`] instead of panicking; a robot part
-//!   or ball placed inside an obstacle passes through it until it is out, instead of being shot
-//!   out of it; [`World::snapshot`] / [`World::restore`] save and restore its complete state
+//!   reports a numerical blow-up as [`StepOutcome::BlownUp`] instead of panicking; a robot part or
+//!   ball placed inside an obstacle passes through it until it is out, instead of being shot out of
+//!   it; [`World::robot_touches_obstacle`] tells whether the robot pushed on an obstacle in the
+//!   last step; [`World::snapshot`] / [`World::restore`] save and restore its complete state
 //!   ([`WorldSnapshot`], serde), after which it steps on bit-identically.
 //! - [`bench`]: real-time factor of one or many worlds on rayon.
 //!

@@ -425,17 +425,20 @@ fn robot_collides_with_obstacles_and_the_ball() {
     assert!(moved > 0.02, "ball moved only {moved} m out of the foot");
     // A post just in front of the robot is felt: shoved forward into it, the torso stops
     // at it, where the free robot topples on.
+    // Returns how far forward the torso got and in how many steps the robot touched the post.
     let shove = |scene: &Scene| {
         let mut world = World::new(WorldConfig::default()).unwrap();
         world.reset(Vector2::zeros(), 0.0, scene).unwrap();
         world.step_for(0.5);
+        assert!(!world.robot_touches_obstacle(), "touching before the push");
         world.push(nalgebra::Vector3::new(3.0, 0.0, 0.0)).unwrap();
-        let mut furthest: f64 = 0.0;
+        let (mut furthest, mut touching): (f64, usize) = (0.0, 0);
         for _ in 0..((1.5 / world.config().dt).round() as usize) {
             world.step();
             furthest = furthest.max(world.sensors().base_pose.translation.x);
+            touching += usize::from(world.robot_touches_obstacle());
         }
-        furthest
+        (furthest, touching)
     };
     let post = |x: f64| Scene {
         obstacles: vec![Obstacle {
@@ -447,12 +450,20 @@ fn robot_collides_with_obstacles_and_the_ball() {
     };
     // The robot's collision boxes reach 0.129 m ahead of the torso origin; the post's surface
     // stands 3 cm beyond.
-    let (open, blocked) = (shove(&Scene::default()), shove(&post(0.129 + 0.03 + 0.06)));
+    let ((open, _), (blocked, touching)) =
+        (shove(&Scene::default()), shove(&post(0.129 + 0.03 + 0.06)));
     assert!(open > 0.3, "the free robot went only {open} m");
     assert!(
         blocked < 0.05,
         "the post let the torso reach x = {blocked} m"
     );
+    assert!(
+        touching > 0,
+        "the robot never touched the post it stopped at"
+    );
+    // A post 0.3 m behind the robot's back (0.161 m behind the torso origin) is never
+    // touched by the robot shoved forward.
+    assert_eq!(shove(&post(-(0.161 + 0.3 + 0.06))).1, 0);
     // A post through the front of the torso, where no post could stand, does not shove the
     // robot: the parts inside it pass through until they are out.
     let (inside, _, _) = run(&post(0.12));
@@ -461,6 +472,11 @@ fn robot_collides_with_obstacles_and_the_ball() {
         moved < 1e-3,
         "a post the robot started inside moved it {moved} m"
     );
+    // Nor do those parts count as touching it while they pass.
+    let mut world = World::new(WorldConfig::default()).unwrap();
+    world.reset(Vector2::zeros(), 0.0, &post(0.12)).unwrap();
+    world.step();
+    assert!(!world.robot_touches_obstacle());
 }
 
 /// A push is a one-step shove of the torso: right after it the torso moves the pushed way; a

@@ -41,6 +41,10 @@ pub trait ScenarioEnv: Env {
 
     /// The terms of the last step's reward.
     fn last_reward_terms(&self) -> RewardTerms;
+
+    /// Whether a part of the robot touched an obstacle during the last step (footstep3d,
+    /// where obstacles are bodies and touching one does not end the episode).
+    fn touched_obstacle(&self) -> bool;
 }
 
 /// What a controller is told about one episode besides its observation: the state a robot
@@ -89,6 +93,10 @@ pub struct EpisodeResult {
     /// it was recorded read as `None`).
     #[serde(default)]
     pub end: Option<GoalOffset>,
+    /// The first step (counted from 1) during which the robot touched an obstacle, if it did
+    /// ([`ScenarioEnv::touched_obstacle`]; footstep tasks).
+    #[serde(default)]
+    pub first_touch: Option<u32>,
 }
 
 /// How far from its goal an episode of the footstep task ended, by the true pose: what a
@@ -133,6 +141,7 @@ pub fn run_scenarios<E: ScenarioEnv>(
             })
         },
         |env| Some(GoalOffset::of(&env.pose(), &env.task().scenario().goal)),
+        |env| env.touched_obstacle(),
         controller,
     )
 }
@@ -163,18 +172,21 @@ pub fn run_seeded<E: Env>(
         |i, env, obs| env.reset(Some(derive_seed(seed, i as u64)), obs),
         |_| None,
         |_| None,
+        |_| false,
         controller,
     )
 }
 
 /// Resets environment `i` with `reset(i, env, obs)`, then steps all of them with one batched
 /// controller call per step until every episode has ended; `state` tells the controller
-/// what the environment knows beyond the observation, `end` where an episode ended.
+/// what the environment knows beyond the observation, `end` where an episode ended,
+/// `touched` whether the robot touched an obstacle in the last step.
 fn run_batch<E: Env>(
     envs: &mut [E],
     mut reset: impl FnMut(usize, &mut E, &mut [f32]) -> Result<(), EnvError>,
     state: impl for<'e> Fn(&'e E) -> Option<TaskState<'e>>,
     end: impl Fn(&E) -> Option<GoalOffset>,
+    touched: impl Fn(&E) -> bool,
     controller: &mut dyn Controller,
 ) -> Result<Vec<EpisodeResult>, EnvError> {
     let Some(first) = envs.first() else {
@@ -193,6 +205,7 @@ fn run_batch<E: Env>(
     let mut results: Vec<Option<EpisodeResult>> = vec![None; n];
     let mut returns = vec![0.0f64; n];
     let mut steps = vec![0u32; n];
+    let mut first_touch: Vec<Option<u32>> = vec![None; n];
     let mut actions = vec![0.0f32; n * act_dim];
     loop {
         let percepts: Vec<Percept<'_>> = envs
@@ -229,6 +242,9 @@ fn run_batch<E: Env>(
         for (i, t) in transitions {
             returns[i] += f64::from(t.reward);
             steps[i] += 1;
+            if first_touch[i].is_none() && touched(&envs[i]) {
+                first_touch[i] = Some(steps[i]);
+            }
             if let Some(outcome) = t.outcome {
                 results[i] = Some(EpisodeResult {
                     scenario: i,
@@ -237,6 +253,7 @@ fn run_batch<E: Env>(
                     time: f64::from(steps[i]) * DOUBLE_STEP_PERIOD,
                     episode_return: returns[i],
                     end: end(&envs[i]),
+                    first_touch: first_touch[i],
                 });
             }
         }
@@ -347,8 +364,9 @@ pub fn mean_std_cell((mean, std): (f64, f64), digits: usize) -> String {
 
 /// The columns of one episode in the episode files of `cli eval` and `cli report`, as
 /// [`episode_row`] fills them: the scenario's goal and how close it lies to an obstacle, the
-/// outcome, and where the robot ended, from the goal (`end_heading` in degrees).
-pub const EPISODE_COLUMNS: [&str; 11] = [
+/// outcome, where the robot ended, from the goal (`end_heading` in degrees), and the first
+/// step in which it touched an obstacle (`first_touch`, footstep3d; empty if it never did).
+pub const EPISODE_COLUMNS: [&str; 12] = [
     "scenario",
     "goal_x",
     "goal_y",
@@ -360,11 +378,12 @@ pub const EPISODE_COLUMNS: [&str; 11] = [
     "return",
     "end_distance",
     "end_heading",
+    "first_touch",
 ];
 
 /// One episode's cells of [`EPISODE_COLUMNS`], run in `scenario`; a cell is empty where the
 /// scenario has no obstacles or the result no end pose.
-pub fn episode_row(r: &EpisodeResult, scenario: &Scenario) -> [String; 11] {
+pub fn episode_row(r: &EpisodeResult, scenario: &Scenario) -> [String; 12] {
     let cell = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.4}"));
     let goal = scenario.goal;
     [
@@ -379,6 +398,7 @@ pub fn episode_row(r: &EpisodeResult, scenario: &Scenario) -> [String; 11] {
         cell(Some(r.episode_return)),
         cell(r.end.map(|e| e.distance)),
         cell(r.end.map(|e| e.heading.to_degrees())),
+        r.first_touch.map_or(String::new(), |s| s.to_string()),
     ]
 }
 
@@ -470,7 +490,8 @@ mod tests {
         assert!(end(&results[0]).distance < 0.05 && end(&results[1]).distance < 0.05);
         // Walked 0.234 + 4 × 0.312 = 1.482 m away from the goal 1 m behind, never turning.
         assert!(rows[3].starts_with("2,-1.0000,0.0000,0.0000,,timeout,5,2.5467,"));
-        assert!(rows[3].ends_with(",2.4820,0.0000"), "{}", rows[3]);
+        // and never touching an obstacle (the 2D model has no bodies): `first_touch` empty.
+        assert!(rows[3].ends_with(",2.4820,0.0000,"), "{}", rows[3]);
         // The obstacle's surface is 1.3 m from that scenario's goal.
         assert!(rows[4].starts_with("3,2.0000,0.0000,0.0000,1.3000,collision,1,0.5093,"));
     }

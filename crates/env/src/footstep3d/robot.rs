@@ -50,6 +50,9 @@ pub struct DoubleStepReport {
     pub ticks: u32,
     /// Physics steps during which a push acted.
     pub pushed_ticks: u32,
+    /// Physics steps after which a robot part touched an obstacle
+    /// ([`physics::World::robot_touches_obstacle`]).
+    pub touched_ticks: u32,
 }
 
 /// How one control tick went.
@@ -294,6 +297,7 @@ impl SimRobot {
             let tick = self.walker.tick(dt)?;
             let t = self.apply(&tick)?;
             report.ticks += 1;
+            report.touched_ticks += u32::from(self.world.robot_touches_obstacle());
             report.max_tilt[0] = report.max_tilt[0].max(t.fused.roll.abs());
             report.max_tilt[1] = report.max_tilt[1].max(t.fused.pitch.abs());
             if t.fell || t.blew_up {

@@ -12,9 +12,9 @@ use crate::PhysicsError;
 use crate::model::{ColliderKind, NUM_JOINTS, RobotModel};
 
 /// Collision groups: robot parts never collide with each other.
-const ROBOT: Group = Group::GROUP_1;
+pub(super) const ROBOT: Group = Group::GROUP_1;
 const GROUND: Group = Group::GROUP_2;
-const OBSTACLE: Group = Group::GROUP_3;
+pub(super) const OBSTACLE: Group = Group::GROUP_3;
 const BALL: Group = Group::GROUP_4;
 
 fn groups(member: Group, filter: Group) -> InteractionGroups {

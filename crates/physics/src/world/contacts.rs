@@ -1,4 +1,4 @@
-//! How an obstacle meets a body that starts inside it.
+//! How an obstacle meets a body that starts inside it, and whether the robot touches one.
 //!
 //! The thesis' scenario generator (§5.1) keeps obstacles 0.1 m from the start and the goal,
 //! the 2D model's robot radius, but the simulated robot's arms reach 0.15 m to the side: a
@@ -9,11 +9,33 @@
 //! obstacle passes through it until the two have come apart; from then on they collide as
 //! any other pair does. Everything else collides from the first step.
 
+use super::World;
+use super::build::{OBSTACLE, ROBOT};
 use rapier3d::parry::query::intersection_test;
 use rapier3d::prelude::{
     ActiveHooks, ColliderHandle, ColliderSet, PairFilterContext, PhysicsHooks, SolverFlags,
 };
 use serde::{Deserialize, Serialize};
+
+impl World {
+    /// Whether a part of the robot pushed on an obstacle in the last step: a contact on
+    /// which the solver applied an impulse (contacts it only watched, a few millimetres apart,
+    /// do not count). The ball's contacts do not count, nor a part passing out of an obstacle
+    /// it started inside.
+    pub fn robot_touches_obstacle(&self) -> bool {
+        let colliders = &self.physics.colliders;
+        let member = |h: ColliderHandle, group| {
+            colliders
+                .get(h)
+                .is_some_and(|c| c.collision_groups().memberships.intersects(group))
+        };
+        self.physics.contact_pairs().any(|pair| {
+            let (a, b) = (pair.collider1, pair.collider2);
+            ((member(a, ROBOT) && member(b, OBSTACLE)) || (member(a, OBSTACLE) && member(b, ROBOT)))
+                && pair.total_impulse_magnitude() > 0.0
+        })
+    }
+}
 
 /// The pairs (an obstacle's collider, a robot part's or the ball's) that intersected when the
 /// world was built and have not come apart since. [`World::step`](super::World::step) runs
