@@ -24,6 +24,7 @@
 //! replan_distance = 0.2
 //! [env.footstep3d]
 //! terminate_on_ball_contact = false
+//! contact_penalty = 0.0      # training only: reward lost per double step spent pushing on obstacles
 //! [env.footstep3d.physics]
 //! dt = 0.012
 //! ground_friction = 0.5
@@ -262,11 +263,14 @@ impl EnvConfig {
         task
     }
 
-    /// The same environment as evaluations judge it: by the thesis' collision rule, without
-    /// the training margin. Periodic evaluations during training use it, so that `best/` is
-    /// chosen by the rule the evaluation suite applies.
+    /// The same environment as evaluations judge it: by the thesis' collision rule and reward,
+    /// without the training margin and contact penalty. Periodic evaluations during training
+    /// use it, so that `best/` is chosen by the rules the evaluation suite applies.
     pub fn judged(mut self) -> Self {
         self.collision_margin = 0.0;
+        if let Some(options) = &mut self.footstep3d {
+            options.contact_penalty = 0.0;
+        }
         self
     }
 
@@ -387,7 +391,11 @@ impl EnvConfig {
         } else {
             String::new()
         };
-        format!("{}{options}{route}{shield}{margin}", self.name)
+        let penalty = match self.footstep3d.map_or(0.0, |o| o.contact_penalty) {
+            0.0 => String::new(),
+            p => format!(", trained with a contact penalty of {p}"),
+        };
+        format!("{}{options}{route}{shield}{margin}{penalty}", self.name)
     }
 }
 

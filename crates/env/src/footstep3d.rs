@@ -306,6 +306,8 @@ impl Env for Footstep3d {
             fell: report.fell,
             blew_up: report.blew_up,
             collision: self.config.options.terminate_on_ball_contact && self.ball_touched(),
+            penalty: self.config.options.contact_penalty * f64::from(report.touched_ticks)
+                / f64::from(report.ticks.max(1)),
         };
         let (task_obs, imu_obs) = obs.split_at_mut(self.config.task.observation_dim());
         let t = self.task.step(&self.robot.pose(), &a, events, task_obs);

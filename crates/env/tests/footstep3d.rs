@@ -440,3 +440,50 @@ fn an_evaluation_records_the_first_step_that_touched_an_obstacle() {
     let ball = envs[1].robot().world().ball_position().unwrap();
     assert!((ball.x - 0.2).hypot(ball.y) > 0.01, "ball at {ball:?}");
 }
+
+#[test]
+fn the_contact_penalty_costs_reward_only_in_steps_that_push_on_an_obstacle() {
+    // A post in the way, its surface 0.3 m ahead of the torso: walking on pushes on it.
+    let scenario = Scenario {
+        goal: Pose2::new(3.0, 0.0, 0.0),
+        obstacles: vec![Circle {
+            x: 0.4,
+            y: 0.0,
+            radius: 0.1,
+        }],
+        ball: None,
+    };
+    let walk = |penalty: f64| {
+        let mut config = Footstep3dConfig::new(true, false);
+        config.options.contact_penalty = penalty;
+        let (mut env, mut obs) = env(config);
+        env.reset_to(scenario.clone(), 0, &mut obs).unwrap();
+        let mut steps = Vec::new();
+        for _ in 0..6 {
+            let t = env.step(&[1.0, 0.0, 0.0, 1.0, 0.0, 0.0], &mut obs).unwrap();
+            let terms = *env.last_reward_terms();
+            steps.push((t.reward, terms.penalty, env.touched_obstacle(), obs.clone()));
+            if t.done() {
+                break;
+            }
+        }
+        steps
+    };
+    let (plain, penalised) = (walk(0.0), walk(2.0));
+    assert_eq!(plain.len(), penalised.len());
+    let mut touching = 0;
+    for (k, (a, b)) in plain.iter().zip(&penalised).enumerate() {
+        // The penalty changes the reward only: the walk and what the policy sees are the same.
+        assert_eq!(a.3, b.3, "step {k}");
+        assert_eq!((a.1, a.2), (0.0, b.2), "step {k}");
+        // It is the weight times the fraction of the step spent pushing: (0, 2] when touching.
+        assert_eq!(b.1 > 0.0, b.2, "step {k}: {b:?}");
+        assert!(b.1 <= 2.0, "step {k}: {b:?}");
+        assert!(
+            (a.0 - b.0 - b.1 as f32).abs() < 1e-5,
+            "step {k}: {a:?} {b:?}"
+        );
+        touching += usize::from(b.2);
+    }
+    assert!(touching > 0, "the walk never pushed on the post");
+}

@@ -44,6 +44,14 @@ fn unknown_and_misplaced_keys_and_bad_ranges_are_named() {
             "name = \"pendulum\"\ncollision_margin = 0.02",
             "env.collision_margin = 0.02",
         ),
+        (
+            "name = \"footstep3d\"\n[footstep3d]\ncontact_penalty = -1",
+            "env.footstep3d.contact_penalty = -1",
+        ),
+        (
+            "name = \"footstep3d\"\n[footstep3d]\ncontact_penalty = 11",
+            "env.footstep3d.contact_penalty = 11",
+        ),
     ];
     for (text, named) in cases {
         let config: EnvConfig = toml::from_str(text).unwrap();
@@ -117,4 +125,21 @@ fn the_collision_margin_reaches_training_and_not_the_judged_environment() {
             .unwrap()
             .contains("collision_margin")
     );
+}
+
+#[test]
+fn the_contact_penalty_reaches_training_and_not_the_judged_environment() {
+    let text = "name = \"footstep3d\"\nobstacles = true\n[footstep3d]\ncontact_penalty = 0.5";
+    let config: EnvConfig = toml::from_str(text).unwrap();
+    config.validate().unwrap();
+    assert_eq!(config.footstep3d_config().options.contact_penalty, 0.5);
+    assert_eq!(
+        config.judged().footstep3d_config().options.contact_penalty,
+        0.0
+    );
+    assert!(config.describe().contains("contact penalty of 0.5"));
+    assert!(!config.judged().describe().contains("contact penalty"));
+    // Without one, a recorded configuration does not mention it.
+    let plain = EnvConfig::new(EnvName::Footstep3d, true, false);
+    assert!(!toml::to_string(&plain).unwrap().contains("contact_penalty"));
 }

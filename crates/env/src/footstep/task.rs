@@ -90,7 +90,11 @@ pub struct RewardTerms {
     pub continuity: f64,
     /// The success bonus: steps left of the 100-step horizon, 0 unless the goal was reached.
     pub bonus: f64,
-    /// The weighted sum plus the bonus: the step's reward.
+    /// The penalty the robot model charged for the step ([`StepEvents::penalty`]; 0 unless
+    /// a training option asks for one), subtracted.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub penalty: f64,
+    /// The weighted sum plus the bonus, less the penalty: the step's reward.
     pub total: f64,
 }
 
@@ -207,6 +211,13 @@ pub struct StepEvents {
     /// The robot model detected a collision that ends the episode (3D: touching the ball
     /// with `terminate_on_ball_contact`), whatever the geometric collision rule says.
     pub collision: bool,
+    /// A penalty the robot model charges for the step, subtracted from its reward (3D: for
+    /// pushing on obstacles, with `contact_penalty`); 0 otherwise.
+    pub penalty: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 /// Distance d, relative heading α and bearing β of the goal seen from `pose` (spec §3).
@@ -342,7 +353,10 @@ impl FootstepTask {
             None
         };
         let success = outcome == Some(Outcome::Success);
-        self.last_terms = self.reward(d, alpha, beta, d_obs, action, success);
+        let mut terms = self.reward(d, alpha, beta, d_obs, action, success);
+        terms.penalty = events.penalty;
+        terms.total -= events.penalty;
+        self.last_terms = terms;
         self.action_before = self.previous_action;
         self.previous_action = *action;
         self.observe(pose, obs);
@@ -434,6 +448,7 @@ impl FootstepTask {
             obstacle,
             continuity,
             bonus,
+            penalty: 0.0,
             total,
         }
     }

@@ -24,11 +24,32 @@ pub struct Footstep3dOptions {
     /// The torso IMU and foot contacts in the observation (thesis §9); off by default.
     #[serde(default)]
     pub imu: ImuOptions,
+    /// Training only: subtracted from a double step's reward, times the fraction of its
+    /// physics steps in which a robot part pushed on an obstacle
+    /// ([`physics::World::robot_touches_obstacle`]), so that the policy learns to keep clear
+    /// of the obstacles it could otherwise shove and topple over. 0 by default; evaluations
+    /// score by the thesis' reward ([`crate::EnvConfig::judged`]).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub contact_penalty: f64,
+}
+
+/// The largest [`Footstep3dOptions::contact_penalty`] a configuration may ask for: ten steps'
+/// worth of the thesis' reward, whose weighted terms sum to at most 1.
+pub const MAX_CONTACT_PENALTY: f64 = 10.0;
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 impl Footstep3dOptions {
     /// Checks every option's range; the error names the key.
     pub fn validate(&self) -> Result<(), EnvError> {
+        if !(0.0..=MAX_CONTACT_PENALTY).contains(&self.contact_penalty) {
+            return Err(EnvError::Config(format!(
+                "env.footstep3d.contact_penalty = {}: must be in [0, {MAX_CONTACT_PENALTY}]",
+                self.contact_penalty
+            )));
+        }
         self.physics.validate()?;
         self.randomisation.validate()?;
         self.imu.validate()
