@@ -26,6 +26,7 @@ fn the_median_regret_is_the_median_best_less_the_minimum_and_tpe_beats_random() 
     let regret = tpe["median_regret"].as_f64().unwrap();
     assert!((regret - (sorted[2] - 0.397_887_357_729_738)).abs() < 1e-12);
     assert_eq!(tpe["sampler"], "tpe");
+    assert_eq!(tpe["ei_candidates"], 24);
     assert!(tpe["ms_per_trial"].as_f64().unwrap() > 0.0);
     let random = bench(&[
         "--function",
@@ -60,6 +61,32 @@ fn the_table_names_the_sampler_and_bad_functions_are_refused() {
     let (ok, out, err) = cli(dir.path(), &args);
     assert!(ok, "{err}");
     assert!(out.contains("| sphere | tpe | 12 | 2 |"), "{out}");
+    // Other candidates than Optuna's 24 are named, and change what TPE finds.
+    let longer = [
+        "bench",
+        "tpe",
+        "--function",
+        "sphere",
+        "--trials",
+        "30",
+        "--seeds",
+        "2",
+    ];
+    let (ok, default, err) = cli(dir.path(), &longer);
+    assert!(ok, "{err}");
+    let (ok, other, err) = cli(
+        dir.path(),
+        &[&longer[..], &["--ei-candidates", "128"]].concat(),
+    );
+    assert!(ok, "{err}");
+    assert!(
+        other.contains("| sphere | tpe, 128 candidates | 30 | 2 |"),
+        "{other}"
+    );
+    let best = |table: &str| table.lines().last().unwrap().to_string();
+    assert_ne!(best(&default), best(&other));
+    let (ok, _, err) = cli(dir.path(), &["bench", "tpe", "--ei-candidates", "0"]);
+    assert!(!ok && err.contains("--ei-candidates"), "{err}");
     let (ok, _, err) = cli(dir.path(), &["bench", "tpe", "--function", "ackley"]);
     assert!(!ok);
     assert!(err.contains("ackley") && err.contains("hartmann6"), "{err}");

@@ -38,6 +38,8 @@ pub struct SamplerBench {
     pub function: &'static str,
     /// The sampler.
     pub sampler: SamplerKind,
+    /// TPE's candidates per suggestion ([`TpeOptions::n_ei_candidates`]); none for random.
+    pub ei_candidates: Option<usize>,
     /// Trials per seed.
     pub trials: usize,
     /// The best value found with each seed 0, 1, …
@@ -56,12 +58,18 @@ impl SamplerBench {
     /// each seed.
     pub fn markdown(&self) -> String {
         let best: Vec<String> = self.best.iter().map(|b| format!("{b:.4}")).collect();
+        let sampler = match self.ei_candidates {
+            Some(n) if n != TpeOptions::default().n_ei_candidates => {
+                format!("{}, {n} candidates", self.sampler.name())
+            }
+            _ => self.sampler.name().to_string(),
+        };
         format!(
             "| function | sampler | trials | seeds | median best | median regret | ms per trial |\n\
              |---|---|---|---|---|---|---|\n\
              | {} | {} | {} | {} | {:.5} | {:.5} | {:.3} |\n\nbest per seed: {}\n",
             self.function,
-            self.sampler.name(),
+            sampler,
             self.trials,
             self.best.len(),
             self.median_best,
@@ -83,12 +91,14 @@ fn median(mut values: Vec<f64>) -> f64 {
     }
 }
 
-/// Runs `sampler` on `function` for `trials` trials with each of the seeds `0..seeds`.
+/// Runs `sampler` on `function` for `trials` trials with each of the seeds `0..seeds`; TPE
+/// draws `ei_candidates` candidates per suggestion (Optuna's default: 24).
 pub fn run(
     function: TestFunction,
     sampler: SamplerKind,
     trials: usize,
     seeds: u64,
+    ei_candidates: usize,
 ) -> crate::Result<SamplerBench> {
     let start = Instant::now();
     let mut best = Vec::new();
@@ -100,6 +110,7 @@ pub fn run(
                 builder.sampler(TpeSampler::new(TpeOptions {
                     seed: Some(seed),
                     multivariate: sampler == SamplerKind::Tpe,
+                    n_ei_candidates: ei_candidates,
                     ..TpeOptions::default()
                 }))
             }
@@ -112,6 +123,7 @@ pub fn run(
     Ok(SamplerBench {
         function: function.name,
         sampler,
+        ei_candidates: (sampler != SamplerKind::Random).then_some(ei_candidates),
         trials,
         median_best: median(best.clone()),
         median_regret: median(best.iter().map(|b| b - function.minimum).collect()),
@@ -129,8 +141,8 @@ mod tests {
     fn medians_and_regrets_are_of_the_seeds_and_tpe_finds_more_than_random() {
         assert_eq!(median(vec![3.0, 1.0, 2.0]), 2.0);
         assert_eq!(median(vec![4.0, 1.0, 2.0, 3.0]), 2.5);
-        let tpe = run(BRANIN, SamplerKind::Tpe, 60, 5).unwrap();
-        let random = run(BRANIN, SamplerKind::Random, 60, 5).unwrap();
+        let tpe = run(BRANIN, SamplerKind::Tpe, 60, 5, 24).unwrap();
+        let random = run(BRANIN, SamplerKind::Random, 60, 5, 24).unwrap();
         assert_eq!(tpe.best.len(), 5);
         assert!(tpe.best.iter().all(|&b| b >= BRANIN.minimum - 1e-9));
         assert!((tpe.median_regret - (tpe.median_best - BRANIN.minimum)).abs() < 1e-12);
@@ -140,8 +152,8 @@ mod tests {
         );
         // The same seeds give the same values.
         assert_eq!(
-            run(SPHERE, SamplerKind::Tpe, 20, 2).unwrap().best,
-            run(SPHERE, SamplerKind::Tpe, 20, 2).unwrap().best
+            run(SPHERE, SamplerKind::Tpe, 20, 2, 24).unwrap().best,
+            run(SPHERE, SamplerKind::Tpe, 20, 2, 24).unwrap().best
         );
     }
 }

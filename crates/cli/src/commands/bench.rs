@@ -40,6 +40,11 @@ pub struct TpeArgs {
     /// The sampler: tpe (multivariate, Optuna 5's default), tpe-independent or random.
     #[arg(long, value_enum, default_value = "tpe")]
     pub sampler: hpo::bench::SamplerKind,
+    /// TPE's candidates per suggestion, drawn from the good trials' density and ranked by
+    /// the ratio of the densities: more exploits harder (Optuna's default, 24, is the
+    /// library's; docs/hyperparameter-search.md measures 64 and 128).
+    #[arg(long, default_value_t = hpo::TpeOptions::default().n_ei_candidates)]
+    pub ei_candidates: usize,
     /// Print the result as one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -48,10 +53,16 @@ pub struct TpeArgs {
 fn bench_tpe(args: &TpeArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     let function = hpo::test_functions::named(&args.function)
         .map_err(|e| anyhow::anyhow!("--function {e}"))?;
-    if args.trials == 0 || args.seeds == 0 {
-        anyhow::bail!("--trials and --seeds must be at least 1");
+    if args.trials == 0 || args.seeds == 0 || args.ei_candidates == 0 {
+        anyhow::bail!("--trials, --seeds and --ei-candidates must be at least 1");
     }
-    let r = hpo::bench::run(function, args.sampler, args.trials, args.seeds)?;
+    let r = hpo::bench::run(
+        function,
+        args.sampler,
+        args.trials,
+        args.seeds,
+        args.ei_candidates,
+    )?;
     if args.json {
         writeln!(out, "{}", serde_json::to_string(&r)?)?;
         return Ok(());
