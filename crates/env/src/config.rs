@@ -155,7 +155,9 @@ pub const MAX_EPISODE_STEPS: u32 = 100_000;
 /// radius again.
 pub const MAX_COLLISION_MARGIN: f64 = 0.1;
 
-fn is_zero(x: &f64) -> bool {
+/// For `skip_serializing_if`: an option at zero (its default, off) is left out of recorded
+/// configurations, so that they read as before the option existed.
+pub(crate) fn is_zero(x: &f64) -> bool {
     *x == 0.0
 }
 

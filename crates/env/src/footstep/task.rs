@@ -92,7 +92,7 @@ pub struct RewardTerms {
     pub bonus: f64,
     /// The penalty the robot model charged for the step ([`StepEvents::penalty`]; 0 unless
     /// a training option asks for one), subtracted.
-    #[serde(default, skip_serializing_if = "is_zero")]
+    #[serde(default, skip_serializing_if = "crate::config::is_zero")]
     pub penalty: f64,
     /// The weighted sum plus the bonus, less the penalty: the step's reward.
     pub total: f64,
@@ -214,10 +214,6 @@ pub struct StepEvents {
     /// A penalty the robot model charges for the step, subtracted from its reward (3D: for
     /// pushing on obstacles, with `contact_penalty`); 0 otherwise.
     pub penalty: f64,
-}
-
-fn is_zero(x: &f64) -> bool {
-    *x == 0.0
 }
 
 /// Distance d, relative heading α and bearing β of the goal seen from `pose` (spec §3).

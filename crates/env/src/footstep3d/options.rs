@@ -29,17 +29,13 @@ pub struct Footstep3dOptions {
     /// ([`physics::World::robot_touches_obstacle`]), so that the policy learns to keep clear
     /// of the obstacles it could otherwise shove and topple over. 0 by default; evaluations
     /// score by the thesis' reward ([`crate::EnvConfig::judged`]).
-    #[serde(default, skip_serializing_if = "is_zero")]
+    #[serde(default, skip_serializing_if = "crate::config::is_zero")]
     pub contact_penalty: f64,
 }
 
 /// The largest [`Footstep3dOptions::contact_penalty`] a configuration may ask for: ten steps'
 /// worth of the thesis' reward, whose weighted terms sum to at most 1.
 pub const MAX_CONTACT_PENALTY: f64 = 10.0;
-
-fn is_zero(x: &f64) -> bool {
-    *x == 0.0
-}
 
 impl Footstep3dOptions {
     /// Checks every option's range; the error names the key.
