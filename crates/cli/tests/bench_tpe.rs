@@ -87,6 +87,18 @@ fn the_table_names_the_sampler_and_bad_functions_are_refused() {
     assert_ne!(best(&default), best(&other));
     let (ok, _, err) = cli(dir.path(), &["bench", "tpe", "--ei-candidates", "0"]);
     assert!(!ok && err.contains("--ei-candidates"), "{err}");
+    let (ok, _, err) = cli(
+        dir.path(),
+        &[
+            "bench",
+            "tpe",
+            "--sampler",
+            "random",
+            "--ei-candidates",
+            "64",
+        ],
+    );
+    assert!(!ok && err.contains("not to --sampler random"), "{err}");
     let (ok, _, err) = cli(dir.path(), &["bench", "tpe", "--function", "ackley"]);
     assert!(!ok);
     assert!(err.contains("ackley") && err.contains("hartmann6"), "{err}");

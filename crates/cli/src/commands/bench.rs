@@ -42,9 +42,9 @@ pub struct TpeArgs {
     pub sampler: hpo::bench::SamplerKind,
     /// TPE's candidates per suggestion, drawn from the good trials' density and ranked by
     /// the ratio of the densities: more exploits harder (Optuna's default, 24, is the
-    /// library's; docs/hyperparameter-search.md measures 64 and 128).
-    #[arg(long, default_value_t = hpo::TpeOptions::default().n_ei_candidates)]
-    pub ei_candidates: usize,
+    /// library's; docs/hyperparameter-search.md measures 64 and 128). TPE samplers only.
+    #[arg(long, value_name = "N")]
+    pub ei_candidates: Option<usize>,
     /// Print the result as one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -53,15 +53,21 @@ pub struct TpeArgs {
 fn bench_tpe(args: &TpeArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     let function = hpo::test_functions::named(&args.function)
         .map_err(|e| anyhow::anyhow!("--function {e}"))?;
-    if args.trials == 0 || args.seeds == 0 || args.ei_candidates == 0 {
+    if args.trials == 0 || args.seeds == 0 || args.ei_candidates == Some(0) {
         anyhow::bail!("--trials, --seeds and --ei-candidates must be at least 1");
     }
+    if args.sampler == hpo::bench::SamplerKind::Random && args.ei_candidates.is_some() {
+        anyhow::bail!("--ei-candidates applies to the TPE samplers, not to --sampler random");
+    }
+    let ei_candidates = args
+        .ei_candidates
+        .unwrap_or(hpo::TpeOptions::default().n_ei_candidates);
     let r = hpo::bench::run(
         function,
         args.sampler,
         args.trials,
         args.seeds,
-        args.ei_candidates,
+        ei_candidates,
     )?;
     if args.json {
         writeln!(out, "{}", serde_json::to_string(&r)?)?;
