@@ -3,7 +3,7 @@
 //! median regret (best − known minimum) and the time per trial.
 
 use crate::test_functions::TestFunction;
-use crate::{NopPruner, RandomSampler, Study, TpeOptions, TpeSampler};
+use crate::{NopPruner, RandomSampler, RandomStream, Study, TpeOptions, TpeSampler};
 use serde::Serialize;
 use std::time::Instant;
 
@@ -40,6 +40,8 @@ pub struct SamplerBench {
     pub sampler: SamplerKind,
     /// TPE's candidates per suggestion ([`TpeOptions::n_ei_candidates`]); none for random.
     pub ei_candidates: Option<usize>,
+    /// Where the samplers' random numbers came from.
+    pub rng: RandomStream,
     /// Trials per seed.
     pub trials: usize,
     /// The best value found with each seed 0, 1, …
@@ -63,6 +65,10 @@ impl SamplerBench {
                 format!("{}, {n} candidates", self.sampler.name())
             }
             _ => self.sampler.name().to_string(),
+        };
+        let sampler = match self.rng {
+            RandomStream::PerTrial => sampler,
+            stream => format!("{sampler}, {} stream", stream.name()),
         };
         format!(
             "| function | sampler | trials | seeds | median best | median regret | ms per trial |\n\
@@ -92,25 +98,28 @@ fn median(mut values: Vec<f64>) -> f64 {
 }
 
 /// Runs `sampler` on `function` for `trials` trials with each of the seeds `0..seeds`; TPE
-/// draws `ei_candidates` candidates per suggestion (Optuna's default: 24).
+/// draws `ei_candidates` candidates per suggestion (Optuna's default: 24). With
+/// [`RandomStream::Numpy`] each seed's study is the one Optuna's sampler makes with that seed.
 pub fn run(
     function: TestFunction,
     sampler: SamplerKind,
     trials: usize,
     seeds: u64,
     ei_candidates: usize,
+    rng: RandomStream,
 ) -> crate::Result<SamplerBench> {
     let start = Instant::now();
     let mut best = Vec::new();
     for seed in 0..seeds {
         let builder = Study::builder().pruner(NopPruner);
         let study = match sampler {
-            SamplerKind::Random => builder.sampler(RandomSampler::new(seed)),
+            SamplerKind::Random => builder.sampler(RandomSampler::with_stream(seed, rng)),
             SamplerKind::Tpe | SamplerKind::TpeIndependent => {
                 builder.sampler(TpeSampler::new(TpeOptions {
                     seed: Some(seed),
                     multivariate: sampler == SamplerKind::Tpe,
                     n_ei_candidates: ei_candidates,
+                    stream: rng,
                     ..TpeOptions::default()
                 }))
             }
@@ -124,6 +133,7 @@ pub fn run(
         function: function.name,
         sampler,
         ei_candidates: (sampler != SamplerKind::Random).then_some(ei_candidates),
+        rng,
         trials,
         median_best: median(best.clone()),
         median_regret: median(best.iter().map(|b| b - function.minimum).collect()),
@@ -141,8 +151,16 @@ mod tests {
     fn medians_and_regrets_are_of_the_seeds_and_tpe_finds_more_than_random() {
         assert_eq!(median(vec![3.0, 1.0, 2.0]), 2.0);
         assert_eq!(median(vec![4.0, 1.0, 2.0, 3.0]), 2.5);
-        let tpe = run(BRANIN, SamplerKind::Tpe, 60, 5, 24).unwrap();
-        let random = run(BRANIN, SamplerKind::Random, 60, 5, 24).unwrap();
+        let tpe = run(BRANIN, SamplerKind::Tpe, 60, 5, 24, RandomStream::PerTrial).unwrap();
+        let random = run(
+            BRANIN,
+            SamplerKind::Random,
+            60,
+            5,
+            24,
+            RandomStream::PerTrial,
+        )
+        .unwrap();
         assert_eq!(tpe.best.len(), 5);
         assert!(tpe.best.iter().all(|&b| b >= BRANIN.minimum - 1e-9));
         assert!((tpe.median_regret - (tpe.median_best - BRANIN.minimum)).abs() < 1e-12);
@@ -152,8 +170,12 @@ mod tests {
         );
         // The same seeds give the same values.
         assert_eq!(
-            run(SPHERE, SamplerKind::Tpe, 20, 2, 24).unwrap().best,
-            run(SPHERE, SamplerKind::Tpe, 20, 2, 24).unwrap().best
+            run(SPHERE, SamplerKind::Tpe, 20, 2, 24, RandomStream::PerTrial)
+                .unwrap()
+                .best,
+            run(SPHERE, SamplerKind::Tpe, 20, 2, 24, RandomStream::PerTrial)
+                .unwrap()
+                .best
         );
     }
 }

@@ -226,11 +226,11 @@ impl NumericSpace {
     }
 
     /// Maps a point of the sampling interval to an internal value: undoes the log, rounds onto
-    /// the grid and clips to the bounds.
+    /// the grid (half to even, as NumPy does for Optuna's TPE) and clips to the bounds.
     pub fn round(&self, x: f64) -> f64 {
         let v = if self.log { x.exp() } else { x };
         let v = match self.step {
-            Some(s) => self.low + ((v - self.low) / s).round() * s,
+            Some(s) => self.low + ((v - self.low) / s).round_ties_even() * s,
             None => v,
         };
         v.clamp(self.low, self.high)

@@ -66,6 +66,12 @@
 //! included: TPE multivariate with the constant liar); a study written here loads in Optuna and
 //! the other way round. What differs:
 //! - one objective per study (no multi-objective samplers or Pareto fronts);
+//! - a seeded sampler draws by default from a generator per trial and decision
+//!   ([`RandomStream::PerTrial`]), so that parallel trials cannot change each other's draws;
+//!   [`RandomStream::Numpy`] draws from NumPy's `RandomState(seed)` in Optuna's order instead,
+//!   and a sequential study then chooses Optuna's trials for the same seed (where observations
+//!   of a discrete parameter are equal, those of NumPy's stable sort: its default sort orders
+//!   them differently on different CPUs);
 //! - a running trial records its worker (`hpo:worker`, host and pid) as a system attribute, so a
 //!   worker on the same machine fails the trials of a dead process at once, heartbeats or not;
 //! - in a journal, heartbeats are the trial's system attribute `hpo:heartbeat` (Unix seconds by
@@ -96,7 +102,7 @@ pub use distributions::{Choice, Distribution, ParamValue};
 pub use error::{Error, Result};
 pub use frozen::{Direction, FrozenTrial, TrialState};
 pub use pruner::{MedianPruner, NopPruner, Pruner};
-pub use sampler::{RandomSampler, Sampler, TpeOptions, TpeSampler};
+pub use sampler::{RandomSampler, RandomStream, Sampler, TpeOptions, TpeSampler};
 pub use space::{Param, Range, Value};
 pub use storage::{InMemoryStorage, JournalStorage, SqlStorage, Storage};
 pub use study::{Heartbeat, Study, StudyBuilder};

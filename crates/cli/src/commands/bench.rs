@@ -45,6 +45,12 @@ pub struct TpeArgs {
     /// library's; docs/hyperparameter-search.md measures 64 and 128). TPE samplers only.
     #[arg(long, value_name = "N")]
     pub ei_candidates: Option<usize>,
+    /// Where the sampler's random numbers come from: per-trial (the library's default, a
+    /// generator per trial and decision) or numpy (one NumPy RandomState(seed), drawn from in
+    /// Optuna's order: each seed's study is the one Optuna 5.1's sampler makes with that seed,
+    /// trial by trial).
+    #[arg(long, value_enum, default_value = "per-trial")]
+    pub rng: hpo::RandomStream,
     /// Print the result as one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -68,6 +74,7 @@ fn bench_tpe(args: &TpeArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         args.trials,
         args.seeds,
         ei_candidates,
+        args.rng,
     )?;
     if args.json {
         writeln!(out, "{}", serde_json::to_string(&r)?)?;

@@ -5,6 +5,7 @@
 //! [`crate::distributions`]).
 
 mod random;
+mod stream;
 pub mod tpe;
 
 use std::collections::BTreeMap;
@@ -14,6 +15,7 @@ use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 pub use random::RandomSampler;
+pub use stream::RandomStream;
 pub use tpe::{TpeOptions, TpeSampler};
 
 use crate::distributions::Distribution;

@@ -30,7 +30,8 @@ use serde_json::{Map, Value};
 pub use history::split_trials;
 pub use parzen::{Kernels, ParzenEstimator, ParzenOptions};
 
-use super::{Context, RandomSampler, Sampler, SearchSpace, entropy_seed, rng_for};
+use super::stream::NumpyRandomState;
+use super::{Context, RandomSampler, RandomStream, Sampler, SearchSpace, entropy_seed, rng_for};
 use crate::distributions::Distribution;
 use crate::error::Result;
 use crate::frozen::{FrozenTrial, TrialState};
@@ -88,6 +89,9 @@ pub struct TpeOptions {
     pub multivariate: bool,
     /// Treat running trials as "above" (bad), for parallel workers (Optuna's `constant_liar`).
     pub constant_liar: bool,
+    /// Where the random numbers come from; [`RandomStream::Numpy`] chooses the trials of
+    /// Optuna's `TPESampler(seed=seed)` in a sequential study.
+    pub stream: RandomStream,
 }
 
 impl Default for TpeOptions {
@@ -101,6 +105,7 @@ impl Default for TpeOptions {
             seed: None,
             multivariate: true,
             constant_liar: true,
+            stream: RandomStream::PerTrial,
         }
     }
 }
@@ -110,6 +115,9 @@ impl Default for TpeOptions {
 pub struct TpeSampler {
     opts: TpeOptions,
     seed: u64,
+    /// The NumPy generator of [`RandomStream::Numpy`] (Optuna's `TPESampler._rng`, seeded
+    /// apart from the start-up sampler's with the same seed); `None` for per-trial generators.
+    numpy: Option<Mutex<NumpyRandomState>>,
     random: RandomSampler,
     history: Mutex<HistoryCache>,
     split: Mutex<Option<KeptSplit>>,
@@ -144,9 +152,10 @@ impl TpeSampler {
     pub fn new(opts: TpeOptions) -> Self {
         let seed = opts.seed.unwrap_or_else(entropy_seed);
         Self {
+            numpy: (opts.stream == RandomStream::Numpy).then(|| NumpyRandomState::shared(seed)),
+            random: RandomSampler::with_stream(seed, opts.stream),
             opts,
             seed,
-            random: RandomSampler::new(seed),
             history: Mutex::new(HistoryCache::default()),
             split: Mutex::new(None),
         }
@@ -252,8 +261,11 @@ impl TpeSampler {
             ParzenEstimator::new(obs, &dists, &w, &self.opts.parzen)
         };
         let (l, g) = (build(&below), build(&above));
-        let mut rng = rng_for(self.seed, trial.number, label);
-        let candidates = l.sample(&mut rng, self.opts.n_ei_candidates.max(1));
+        let n = self.opts.n_ei_candidates.max(1);
+        let candidates = match &self.numpy {
+            Some(numpy) => l.sample(&mut *numpy.lock().unwrap_or_else(|e| e.into_inner()), n),
+            None => l.sample(&mut rng_for(self.seed, trial.number, label), n),
+        };
         let (ll, lg) = (l.log_pdf(&candidates), g.log_pdf(&candidates));
         let mut best = 0;
         for i in 1..candidates.len() {

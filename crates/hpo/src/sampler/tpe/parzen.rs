@@ -2,12 +2,10 @@
 //! each kernel a product over parameters of a truncated normal (numbers, in the sampling space of
 //! [`NumericSpace`]) or a smoothed one-hot distribution (categoricals), as Optuna builds it.
 
-use rand::RngExt;
-use rand_xoshiro::Xoshiro256PlusPlus;
-
 use super::density::Density;
 use super::truncnorm;
 use crate::distributions::{Distribution, NumericSpace};
+use crate::sampler::stream::Uniform;
 
 /// How kernels are shaped (Optuna's `_ParzenEstimatorParameters`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -112,9 +110,14 @@ impl ParzenEstimator {
         }
     }
 
-    /// Draws `n` points (internal values, one row per point).
-    pub fn sample(&self, rng: &mut Xoshiro256PlusPlus, n: usize) -> Vec<Vec<f64>> {
-        let cumulative: Vec<f64> = self
+    /// Draws `n` points (internal values, one row per point) as Optuna's
+    /// `_MixtureOfProductDistribution.sample` does, in its order of draws: the `n` kernels
+    /// first (NumPy's `choice`: the cumulative weights over their total, the first above the
+    /// draw), then `n` draws for each categorical parameter, then `n` quantiles for each
+    /// numerical one, parameters in the search space's order. Grid values are rounded half to
+    /// even, as NumPy rounds.
+    pub(crate) fn sample(&self, rng: &mut impl Uniform, n: usize) -> Vec<Vec<f64>> {
+        let mut cumulative: Vec<f64> = self
             .weights
             .iter()
             .scan(0.0, |acc, w| {
@@ -122,45 +125,55 @@ impl ParzenEstimator {
                 Some(*acc)
             })
             .collect();
-        (0..n)
+        let total = cumulative[cumulative.len() - 1];
+        for c in &mut cumulative {
+            *c /= total;
+        }
+        let last = cumulative.len() - 1;
+        let active: Vec<usize> = (0..n)
             .map(|_| {
-                let u: f64 = rng.random();
-                let k = cumulative
-                    .iter()
-                    .position(|&c| u < c)
-                    .unwrap_or(self.weights.len() - 1);
-                self.kernels
-                    .iter()
-                    .map(|kern| match kern {
-                        Kernels::Numeric {
-                            space, mu, sigma, ..
-                        } => {
-                            let (lo, hi) = (space.adapted_low(), space.adapted_high());
-                            let (m, s) = (mu[k], sigma[k]);
-                            let u: f64 = rng.random();
-                            let z = truncnorm::ppf(
-                                u.max(f64::MIN_POSITIVE),
-                                (lo - m) / s,
-                                (hi - m) / s,
-                            );
-                            space.round(m + s * z)
-                        }
-                        Kernels::Categorical { weights } => {
-                            let u: f64 = rng.random();
-                            let row = &weights[k];
-                            let mut acc = 0.0;
-                            let last = row.len() - 1;
-                            row.iter()
-                                .position(|p| {
-                                    acc += p;
-                                    u < acc
-                                })
-                                .unwrap_or(last) as f64
-                        }
-                    })
-                    .collect()
+                let u = rng.next_f64();
+                cumulative.partition_point(|&c| c <= u).min(last)
             })
-            .collect()
+            .collect();
+        let mut points = vec![vec![0.0; self.kernels.len()]; n];
+        for (p, kern) in self.kernels.iter().enumerate() {
+            let Kernels::Categorical { weights } = kern else {
+                continue;
+            };
+            for (point, &k) in points.iter_mut().zip(&active) {
+                let u = rng.next_f64();
+                // The number of cumulative probabilities below the draw, the last one taken
+                // as 1.
+                let row = &weights[k];
+                let mut acc = 0.0;
+                let mut choice = row.len() - 1;
+                for (c, w) in row.iter().enumerate().take(row.len() - 1) {
+                    acc += w;
+                    if acc >= u {
+                        choice = c;
+                        break;
+                    }
+                }
+                point[p] = choice as f64;
+            }
+        }
+        for (p, kern) in self.kernels.iter().enumerate() {
+            let Kernels::Numeric {
+                space, mu, sigma, ..
+            } = kern
+            else {
+                continue;
+            };
+            let (lo, hi) = (space.adapted_low(), space.adapted_high());
+            for (point, &k) in points.iter_mut().zip(&active) {
+                let u = rng.next_f64();
+                let (m, s) = (mu[k], sigma[k]);
+                let z = truncnorm::ppf(u.max(f64::MIN_POSITIVE), (lo - m) / s, (hi - m) / s);
+                point[p] = space.round(z * s + m);
+            }
+        }
+        points
     }
 
     /// ln of the mixture density at each point (rows of internal values). As in Optuna, a
@@ -310,6 +323,7 @@ fn categorical_kernels(
 #[cfg(test)]
 mod tests {
     use rand::{RngExt, SeedableRng};
+    use rand_xoshiro::Xoshiro256PlusPlus;
 
     use super::*;
     use crate::distributions::{
