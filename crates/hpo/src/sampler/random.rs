@@ -31,7 +31,7 @@ impl RandomSampler {
     pub fn with_stream(seed: u64, stream: RandomStream) -> Self {
         Self {
             seed,
-            numpy: (stream == RandomStream::Numpy).then(|| NumpyRandomState::shared(seed)),
+            numpy: NumpyRandomState::for_stream(stream, seed),
         }
     }
 

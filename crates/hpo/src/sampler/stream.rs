@@ -60,9 +60,10 @@ impl NumpyRandomState {
         Self(rand_mt::Mt::new(seed as u32))
     }
 
-    /// The generator behind a lock, for a sampler shared by threads.
-    pub(crate) fn shared(seed: u64) -> Mutex<Self> {
-        Mutex::new(Self::new(seed))
+    /// The generator a sampler drawing from `stream` keeps, behind a lock for a sampler shared
+    /// by threads: `RandomState(seed)` for [`RandomStream::Numpy`], none for per-trial draws.
+    pub(crate) fn for_stream(stream: RandomStream, seed: u64) -> Option<Mutex<Self>> {
+        (stream == RandomStream::Numpy).then(|| Mutex::new(Self::new(seed)))
     }
 }
 

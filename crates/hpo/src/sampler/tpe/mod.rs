@@ -152,7 +152,7 @@ impl TpeSampler {
     pub fn new(opts: TpeOptions) -> Self {
         let seed = opts.seed.unwrap_or_else(entropy_seed);
         Self {
-            numpy: (opts.stream == RandomStream::Numpy).then(|| NumpyRandomState::shared(seed)),
+            numpy: NumpyRandomState::for_stream(opts.stream, seed),
             random: RandomSampler::with_stream(seed, opts.stream),
             opts,
             seed,
