@@ -25,6 +25,7 @@
 //! [env.footstep3d]
 //! terminate_on_ball_contact = false
 //! contact_penalty = 0.0      # training only: reward lost per double step spent pushing on obstacles
+//! fall_penalty = 0.0         # training only: reward lost in the double step that falls
 //! [env.footstep3d.physics]
 //! dt = 0.012
 //! ground_friction = 0.5
@@ -266,12 +267,13 @@ impl EnvConfig {
     }
 
     /// The same environment as evaluations judge it: by the thesis' collision rule and reward,
-    /// without the training margin and contact penalty. Periodic evaluations during training
+    /// without the training margin and the contact and fall penalties. Periodic evaluations during training
     /// use it, so that `best/` is chosen by the rules the evaluation suite applies.
     pub fn judged(mut self) -> Self {
         self.collision_margin = 0.0;
         if let Some(options) = &mut self.footstep3d {
             options.contact_penalty = 0.0;
+            options.fall_penalty = 0.0;
         }
         self
     }
@@ -397,7 +399,14 @@ impl EnvConfig {
             0.0 => String::new(),
             p => format!(", trained with a contact penalty of {p}"),
         };
-        format!("{}{options}{route}{shield}{margin}{penalty}", self.name)
+        let fall = match self.footstep3d.map_or(0.0, |o| o.fall_penalty) {
+            0.0 => String::new(),
+            p => format!(", trained with a fall penalty of {p}"),
+        };
+        format!(
+            "{}{options}{route}{shield}{margin}{penalty}{fall}",
+            self.name
+        )
     }
 }
 

@@ -307,7 +307,12 @@ impl Env for Footstep3d {
             blew_up: report.blew_up,
             collision: self.config.options.terminate_on_ball_contact && self.ball_touched(),
             penalty: self.config.options.contact_penalty * f64::from(report.touched_ticks)
-                / f64::from(report.ticks.max(1)),
+                / f64::from(report.ticks.max(1))
+                + if report.fell {
+                    self.config.options.fall_penalty
+                } else {
+                    0.0
+                },
         };
         let (task_obs, imu_obs) = obs.split_at_mut(self.config.task.observation_dim());
         let t = self.task.step(&self.robot.pose(), &a, events, task_obs);

@@ -100,25 +100,43 @@ fn same_seed_gives_bitwise_equal_episodes() {
 
 #[test]
 fn a_robot_too_weak_to_stand_falls_and_the_episode_ends() {
-    let mut config = Footstep3dConfig::new(false, false);
-    config.options.randomisation = DomainRandomisation {
-        servo_gain_scale: Some([0.05, 0.05]),
-        ..Default::default()
-    };
-    let (mut env, mut obs) = env(config);
-    env.reset_to(Scenario::open(Pose2::new(1.0, 0.0, 0.0)), 1, &mut obs)
-        .unwrap();
-    let mut t = env.step(&[0.0; 6], &mut obs).unwrap();
-    for _ in 0..5 {
-        if t.done() {
-            break;
+    // Each step's reward and penalty, until the episode ends, with a fall penalty of `penalty`.
+    let fall = |penalty: f64| {
+        let mut config = Footstep3dConfig::new(false, false);
+        config.options.randomisation = DomainRandomisation {
+            servo_gain_scale: Some([0.05, 0.05]),
+            ..Default::default()
+        };
+        config.options.fall_penalty = penalty;
+        let (mut env, mut obs) = env(config);
+        env.reset_to(Scenario::open(Pose2::new(1.0, 0.0, 0.0)), 1, &mut obs)
+            .unwrap();
+        let mut steps = Vec::new();
+        for _ in 0..6 {
+            let t = env.step(&[0.0; 6], &mut obs).unwrap();
+            steps.push((t.reward, env.last_reward_terms().penalty));
+            if t.done() {
+                assert_eq!(t.outcome, Some(Outcome::Fall));
+                assert!(t.terminated && !t.truncated);
+                assert!(env.robot().fallen());
+                assert!(env.step(&[0.0; 6], &mut obs).is_err());
+                return steps;
+            }
         }
-        t = env.step(&[0.0; 6], &mut obs).unwrap();
+        panic!("the weak robot did not fall: {steps:?}");
+    };
+    // The fall penalty costs reward in the falling step and nowhere else.
+    let (plain, penalised) = (fall(0.0), fall(30.0));
+    assert_eq!(plain.len(), penalised.len());
+    let last = plain.len() - 1;
+    for (k, (a, b)) in plain.iter().zip(&penalised).enumerate() {
+        let expected = if k == last { 30.0 } else { 0.0 };
+        assert_eq!((a.1, b.1), (0.0, expected), "step {k}");
+        assert!(
+            (a.0 - b.0 - expected as f32).abs() < 1e-4,
+            "step {k}: {a:?} {b:?}"
+        );
     }
-    assert_eq!(t.outcome, Some(Outcome::Fall));
-    assert!(t.terminated && !t.truncated);
-    assert!(env.robot().fallen());
-    assert!(env.step(&[0.0; 6], &mut obs).is_err());
     // A normal robot standing in place does not fall.
     let (mut env, mut obs) = self::env(Footstep3dConfig::new(false, false));
     env.reset_to(Scenario::open(Pose2::new(1.0, 0.0, 0.0)), 1, &mut obs)

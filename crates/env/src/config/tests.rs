@@ -52,6 +52,10 @@ fn unknown_and_misplaced_keys_and_bad_ranges_are_named() {
             "name = \"footstep3d\"\n[footstep3d]\ncontact_penalty = 11",
             "env.footstep3d.contact_penalty = 11",
         ),
+        (
+            "name = \"footstep3d\"\n[footstep3d]\nfall_penalty = 101",
+            "env.footstep3d.fall_penalty = 101",
+        ),
     ];
     for (text, named) in cases {
         let config: EnvConfig = toml::from_str(text).unwrap();
@@ -142,4 +146,20 @@ fn the_contact_penalty_reaches_training_and_not_the_judged_environment() {
     // Without one, a recorded configuration does not mention it.
     let plain = EnvConfig::new(EnvName::Footstep3d, true, false);
     assert!(!toml::to_string(&plain).unwrap().contains("contact_penalty"));
+}
+
+#[test]
+fn the_fall_penalty_reaches_training_and_not_the_judged_environment() {
+    let text = "name = \"footstep3d\"\nobstacles = true\n[footstep3d]\nfall_penalty = 30";
+    let config: EnvConfig = toml::from_str(text).unwrap();
+    config.validate().unwrap();
+    assert_eq!(config.footstep3d_config().options.fall_penalty, 30.0);
+    assert_eq!(
+        config.judged().footstep3d_config().options.fall_penalty,
+        0.0
+    );
+    assert!(config.describe().contains("fall penalty of 30"));
+    assert!(!config.judged().describe().contains("fall penalty"));
+    let plain = EnvConfig::new(EnvName::Footstep3d, true, false);
+    assert!(!toml::to_string(&plain).unwrap().contains("fall_penalty"));
 }

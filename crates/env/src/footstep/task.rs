@@ -212,7 +212,8 @@ pub struct StepEvents {
     /// with `terminate_on_ball_contact`), whatever the geometric collision rule says.
     pub collision: bool,
     /// A penalty the robot model charges for the step, subtracted from its reward (3D: for
-    /// pushing on obstacles, with `contact_penalty`); 0 otherwise.
+    /// pushing on obstacles, with `contact_penalty`, and for falling, with `fall_penalty`);
+    /// 0 otherwise.
     pub penalty: f64,
 }
 

@@ -31,11 +31,22 @@ pub struct Footstep3dOptions {
     /// score by the thesis' reward ([`crate::EnvConfig::judged`]).
     #[serde(default, skip_serializing_if = "crate::config::is_zero")]
     pub contact_penalty: f64,
+    /// Training only: subtracted from the reward of the double step in which the robot falls,
+    /// so that a fall costs more than the discounted reward it forgoes (which is small at the
+    /// recipe's γ = 0.95) without lengthening the horizon, which makes hovering next to a goal
+    /// as good as reaching it. 0 by default; evaluations score by the thesis' reward
+    /// ([`crate::EnvConfig::judged`]).
+    #[serde(default, skip_serializing_if = "crate::config::is_zero")]
+    pub fall_penalty: f64,
 }
 
 /// The largest [`Footstep3dOptions::contact_penalty`] a configuration may ask for: ten steps'
 /// worth of the thesis' reward, whose weighted terms sum to at most 1.
 pub const MAX_CONTACT_PENALTY: f64 = 10.0;
+
+/// The largest [`Footstep3dOptions::fall_penalty`] a configuration may ask for: the largest
+/// success bonus (spec §4: the steps left of a 100-step episode).
+pub const MAX_FALL_PENALTY: f64 = 100.0;
 
 impl Footstep3dOptions {
     /// Checks every option's range; the error names the key.
@@ -44,6 +55,12 @@ impl Footstep3dOptions {
             return Err(EnvError::Config(format!(
                 "env.footstep3d.contact_penalty = {}: must be in [0, {MAX_CONTACT_PENALTY}]",
                 self.contact_penalty
+            )));
+        }
+        if !(0.0..=MAX_FALL_PENALTY).contains(&self.fall_penalty) {
+            return Err(EnvError::Config(format!(
+                "env.footstep3d.fall_penalty = {}: must be in [0, {MAX_FALL_PENALTY}]",
+                self.fall_penalty
             )));
         }
         self.physics.validate()?;
