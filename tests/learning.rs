@@ -218,10 +218,10 @@ fn footstep3d_recipe_beats_the_thesis_3d_policy() {
     }
 }
 
-/// The outcome table of the best policy of `run` on the default 500 scenarios with obstacles,
+/// The outcome table of `policy` (a policy directory) on the default 500 scenarios with obstacles,
 /// in `name`, observing what it was trained to observe (the route), with or without noise.
-fn obstacle_summary(run: &Path, name: EnvName, noise: bool) -> Summary {
-    let (mut policy, meta) = Policy::load_footstep(&run.join("best")).unwrap();
+fn obstacle_summary(policy: &Path, name: EnvName, noise: bool) -> Summary {
+    let (mut policy, meta) = Policy::load_footstep(policy).unwrap();
     let set = ScenarioSet::generate(500, cli::commands::scenarios::DEFAULT_SEED, true);
     let mut env = EnvConfig::new(name, true, noise).with_max_steps(EVALUATION_MAX_STEPS);
     (env.route, env.shield) = (meta.env.route, meta.env.shield);
@@ -246,7 +246,7 @@ fn footstep2d_obstacle_recipe_passes_the_thesis_obstacle_policy() {
             args.push("--noise");
         }
         train(&args, &run);
-        let summary = obstacle_summary(&run, EnvName::Footstep2d, noise);
+        let summary = obstacle_summary(&run.join("best"), EnvName::Footstep2d, noise);
         assert!(
             summary.success_rate() >= bound,
             "noise {noise}: {summary:?}"
@@ -263,16 +263,15 @@ fn footstep2d_obstacle_recipe_passes_the_thesis_obstacle_policy() {
 fn footstep3d_obstacle_recipe_beats_the_thesis_and_the_baseline() {
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run");
-    train(
-        &["--env", "footstep3d", "--obstacles", "--eval-freq", "50000"],
-        &run,
-    );
+    train(&["--env", "footstep3d", "--obstacles"], &run);
     // The tuned baseline on the same scenarios in footstep3d (docs/report-3d/report.md).
     let baseline_time = 16.68;
-    let summary = obstacle_summary(&run, EnvName::Footstep3d, false);
+    // The recipe's policy: the mean of stage 2's late policies (its `average`).
+    let policy = run.join("final");
+    let summary = obstacle_summary(&policy, EnvName::Footstep3d, false);
     assert!(summary.success_rate() >= 0.90, "{summary:?}");
     assert!(summary.rate(env::Outcome::Fall) <= 0.05, "{summary:?}");
     assert!(summary.success_time.0 < baseline_time, "{summary:?}");
-    let summary = obstacle_summary(&run, EnvName::Footstep3d, true);
+    let summary = obstacle_summary(&policy, EnvName::Footstep3d, true);
     assert!(summary.success_rate() >= 0.88, "with noise: {summary:?}");
 }

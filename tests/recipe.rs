@@ -118,3 +118,86 @@ fn a_recipe_trains_its_stages_in_order_each_from_the_previous_one() {
             .contains("stages set their own n_timesteps")
     );
 }
+
+/// A stage with `average` keeps its policies from `from` on, every `every` steps and at its
+/// end, and its `final/` (the recipe's policy) is their mean.
+#[test]
+fn a_stage_that_averages_ends_with_the_mean_of_its_late_policies() {
+    let dir = tempfile::tempdir().unwrap();
+    let (recipe, run) = (dir.path().join("recipe.toml"), dir.path().join("run"));
+    std::fs::write(
+        &recipe,
+        r#"
+[[stage]]
+name = "averaged"
+n_timesteps = 512
+n_envs = 2
+n_steps = 64
+batch_size = 64
+n_epochs = 2
+average = { from = 256, every = 128 }
+[stage.env]
+name = "footstep2d"
+"#,
+    )
+    .unwrap();
+    let out = run_cli(&[
+        "train",
+        "--config",
+        p(&recipe),
+        "--out",
+        p(&run),
+        "--eval-freq",
+        "0",
+        "--eval-episodes",
+        "2",
+        "--quiet",
+    ])
+    .unwrap();
+    let stage = run.join("stage-1-averaged");
+    assert!(
+        out.contains("final policy: the mean of the 3 policies"),
+        "{out}"
+    );
+    let mut names: Vec<String> = std::fs::read_dir(stage.join("average-members"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["256-steps", "384-steps", "512-steps"]);
+    let device = ppo::config::Backend::Flex.device();
+    let load = |d: std::path::PathBuf| ppo::saved::Policy::load(&d, &device).unwrap();
+    let members: Vec<_> = names
+        .iter()
+        .map(|n| load(stage.join("average-members").join(n)).0)
+        .collect();
+    let mean = ppo::saved::Policy::averaged(&members).unwrap();
+    let (last, meta) = load(run.join("final"));
+    assert_eq!(meta.timesteps, 512);
+    let obs: Vec<f32> = (0..4 * 17)
+        .map(|i| ((i * 5) % 13) as f32 / 13.0 - 0.5)
+        .collect();
+    assert_eq!(last.actions(&obs), mean.actions(&obs));
+    assert_ne!(
+        last.actions(&obs),
+        members[2].actions(&obs),
+        "training moved the policy"
+    );
+
+    // `cli average` makes the same mean from the members; it needs two or more policies.
+    let member = |n: &str| stage.join("average-members").join(n);
+    let listed: Vec<String> = names.iter().map(|n| p(&member(n)).to_string()).collect();
+    let averaged = dir.path().join("averaged");
+    run_cli(&[
+        "average",
+        "--policies",
+        &listed.join(","),
+        "--out",
+        p(&averaged),
+    ])
+    .unwrap();
+    assert_eq!(load(averaged).0.actions(&obs), mean.actions(&obs));
+    let one = p(&member("256-steps")).to_string();
+    let e = run_cli(&["average", "--policies", &one, "--out", p(&run)]);
+    assert!(e.unwrap_err().to_string().contains("two or more"));
+}

@@ -40,6 +40,9 @@ pub enum Command {
     /// Export a policy for robot-side programs: an ONNX graph, and safetensors weights plus a
     /// JSON description.
     Export(commands::export::Args),
+    /// Average several policies of one run parameter by parameter (stochastic weight
+    /// averaging), e.g. its late snapshots, into one policy.
+    Average(commands::average::Args),
     /// Draw one episode of a scenario set from above: footsteps, poses, obstacles, rays, goal.
     Render(commands::render::Args),
     /// The thesis' evaluation in one command: every policy and the baseline on every scenario
@@ -68,6 +71,7 @@ pub fn run(cli: Cli, out: &mut dyn Write) -> anyhow::Result<()> {
         Command::Bench(target) => commands::bench::run(&target, out),
         Command::Hpo(args) => commands::hpo::run(&args, out),
         Command::Export(args) => commands::export::run(&args, out),
+        Command::Average(args) => commands::average::run(&args, out),
         Command::Render(args) => commands::render::run(&args, out),
         Command::Report(args) => commands::report::run(&args, out),
         Command::TuneBaseline(args) => commands::tune_baseline::run(&args, out),

@@ -371,6 +371,7 @@ pub struct SnapshotCallback<'a> {
     dir: Box<dyn Fn(u64) -> PathBuf + 'a>,
     env: EnvConfig,
     schedule: EvalSchedule,
+    from: u64,
     next: u64,
 }
 
@@ -382,8 +383,15 @@ impl<'a> SnapshotCallback<'a> {
             dir: Box::new(dir),
             env,
             schedule: EvalSchedule::Every(every),
+            from: 0,
             next: u64::MAX,
         }
+    }
+
+    /// Keeps only the snapshots after `from` steps or more (a stage's averaging members).
+    pub fn from_step(mut self, from: u64) -> Self {
+        self.from = from;
+        self
     }
 }
 
@@ -401,6 +409,9 @@ impl<E: Env> Callback<E> for SnapshotCallback<'_> {
     ) -> Result<Control, LearnError> {
         if log.timesteps >= self.next {
             self.next = self.schedule.next_after(log.timesteps);
+            if log.timesteps < self.from {
+                return Ok(Control::Continue);
+            }
             trainer
                 .save_policy(&(self.dir)(log.timesteps), &self.env)
                 .map_err(|e| LearnError::callback("snapshot", e))?;

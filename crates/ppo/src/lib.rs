@@ -31,6 +31,7 @@
 //! - [`bench`]: a timed training run and its evaluation (`cli bench train`).
 
 pub mod adam;
+pub mod averaging;
 pub mod bench;
 pub mod buffer;
 pub mod callbacks;

@@ -126,6 +126,29 @@ impl Mlp {
         self
     }
 
+    /// The layer-by-layer mean of `nets`' weights and biases (all of one shape).
+    fn averaged(nets: &[&Mlp]) -> Mlp {
+        let layers = (0..nets[0].layers.len())
+            .map(|i| {
+                let bias = nets[0].layers[i].bias.as_ref().map(|_| {
+                    let biases = nets.iter().map(|n| match &n.layers[i].bias {
+                        Some(bias) => bias.val(),
+                        None => unreachable!("one shape: every layer has a bias or none"),
+                    });
+                    Param::from_tensor(mean(biases))
+                });
+                Linear {
+                    weight: Param::from_tensor(mean(nets.iter().map(|n| n.layers[i].weight.val()))),
+                    bias,
+                }
+            })
+            .collect();
+        Mlp {
+            layers,
+            activation: nets[0].activation,
+        }
+    }
+
     /// The layers' weights and biases for [`host_ops::mlp`], if `x` is on its backend and every
     /// layer has a bias.
     fn fusable(&self, x: &Tensor<2>) -> Option<Vec<(Tensor<2>, Tensor<1>)>> {
@@ -173,6 +196,13 @@ impl Mlp {
         }
         x
     }
+}
+
+/// The element-wise mean of one or more tensors of one shape.
+fn mean<const D: usize>(tensors: impl Iterator<Item = Tensor<D>>) -> Tensor<D> {
+    let mut count = 0;
+    let sum = tensors.inspect(|_| count += 1).reduce(|a, b| a + b);
+    sum.expect("at least one tensor").div_scalar(count as f32)
 }
 
 /// Actor and critic, plus the Gaussian head's state-independent log σ.
@@ -223,6 +253,30 @@ impl ActorCritic {
             log_std: self.log_std,
             spec,
         }
+    }
+
+    /// The parameter-wise mean of `models` (stochastic weight averaging, Izmailov et al. 2018):
+    /// the centre of the policies a run wanders through late in training, rather than any one
+    /// of them. `None` unless there is at least one model and all have one spec.
+    pub fn averaged(models: &[&ActorCritic]) -> Option<ActorCritic> {
+        let first = models.first()?;
+        if models.iter().any(|m| m.spec != first.spec) {
+            return None;
+        }
+        let nets =
+            |pick: fn(&ActorCritic) -> &Mlp| models.iter().map(|m| pick(m)).collect::<Vec<_>>();
+        let log_std = first.log_std.as_ref().map(|_| {
+            let all = models
+                .iter()
+                .map(|m| m.log_std.as_ref().expect("one spec").val());
+            Param::from_tensor(mean(all))
+        });
+        Some(ActorCritic {
+            actor: Mlp::averaged(&nets(|m| &m.actor)),
+            critic: Mlp::averaged(&nets(|m| &m.critic)),
+            log_std,
+            spec: first.spec.clone(),
+        })
     }
 
     /// The policy's shape and meaning.

@@ -4,15 +4,17 @@
 //! 3D stage under domain randomisation.
 //!
 //! Each stage is a training file of its own (rl-zoo keys over its environment's tuned
-//! defaults, and an `[env]` table) with three keys more: `name` (required), `start` (`"final"`,
-//! the default, or `"best"`: which policy of the previous stage it starts from) and
-//! `init_from` (a policy directory to start from instead). The run directory holds the
-//! resolved recipe as `config.toml` and one ordinary run directory per stage
+//! defaults, and an `[env]` table) with four keys more: `name` (required), `start` (`"final"`,
+//! the default, or `"best"`: which policy of the previous stage it starts from), `init_from`
+//! (a policy directory to start from instead) and `average = { from, every }` (optional: the
+//! stage's `final/` is then the mean of its policies every `every` steps from `from` on,
+//! [`crate::averaging`]). The run directory holds the resolved recipe as `config.toml` and one ordinary run directory per stage
 //! (`stage-<k>-<name>/`); when the last stage ends, its `final/` and `best/` are copied to the
 //! run's own, so commands given the run directory find the recipe's policy. A stopped recipe
 //! resumes where it stopped: finished stages are kept, the current one continues from its
 //! checkpoint ([`StagedRun::next`]).
 
+use crate::averaging::Averaging;
 use crate::config::PpoConfig;
 use crate::defaults::{self, EnvChoice};
 use crate::run_dir::RunDir;
@@ -51,6 +53,8 @@ pub struct Stage {
     pub config: PpoConfig,
     /// Its environment.
     pub env: EnvConfig,
+    /// If set, the stage's `final/` is the mean of its late policies ([`Averaging`]).
+    pub average: Option<Averaging>,
 }
 
 /// A staged training recipe.
@@ -139,16 +143,30 @@ impl Recipe {
                 Some(toml::Value::String(p)) => Some(PathBuf::from(p)),
                 Some(_) => return Err(format!("{at}: `init_from` must be a path (a string)")),
             };
+            let average: Option<Averaging> = match t.remove("average") {
+                None => None,
+                Some(v) => Some(v.try_into().map_err(|e| {
+                    format!(
+                        "{at}: `average` must be a table {{ from = <steps>, every = <steps> }}: {e}"
+                    )
+                })?),
+            };
             let (config, env) = defaults::resolve_table(choice, t, &at)?;
             config
                 .validate()
                 .map_err(|e| format!("{at}: invalid hyperparameter {e}"))?;
+            if let Some(average) = &average {
+                average
+                    .validate(config.n_timesteps)
+                    .map_err(|e| format!("{at}: {e}"))?;
+            }
             stages.push(Stage {
                 name,
                 start,
                 init_from,
                 config,
                 env,
+                average,
             });
         }
         Ok(Recipe { stages })
@@ -169,6 +187,10 @@ impl Recipe {
                 table.insert("start".into(), start);
                 if let Some(p) = &s.init_from {
                     table.insert("init_from".into(), p.display().to_string().into());
+                }
+                if let Some(average) = &s.average {
+                    let value = toml::Value::try_from(average).expect("a schedule serialises");
+                    table.insert("average".into(), value);
                 }
                 toml::Value::Table(table)
             })
@@ -253,6 +275,8 @@ pub struct StageRun {
     pub env: EnvConfig,
     /// Its run directory.
     pub dir: RunDir,
+    /// Whether its `final/` is the mean of its late policies.
+    pub average: Option<Averaging>,
     /// [`Started::note`](crate::setup::Started::note) of a
     /// stage just started.
     pub note: Option<String>,
@@ -396,6 +420,7 @@ impl StagedRun {
                         trainer: started.trainer,
                         env: started.env,
                         dir: started.dir,
+                        average: stage.average,
                     }
                 }
                 Next::Resume { index, dir } => {
@@ -405,6 +430,7 @@ impl StagedRun {
                         trainer,
                         env,
                         dir,
+                        average: self.recipe.stages[index].average,
                         note: None,
                     }
                 }
@@ -499,6 +525,21 @@ noise = true
         assert_eq!(r.total_timesteps(), 6144);
         let back = recipe(&r.to_toml()).unwrap();
         assert_eq!(back, r);
+        // A stage's averaging schedule is recorded with it.
+        let averaging = TWO.replace(
+            "gamma = 0.9\n",
+            "gamma = 0.9\naverage = { from = 1024, every = 512 }\n",
+        );
+        let r = recipe(&averaging).unwrap();
+        let schedule = Averaging {
+            from: 1024,
+            every: 512,
+        };
+        assert_eq!(
+            (r.stages[0].average, r.stages[1].average),
+            (None, Some(schedule))
+        );
+        assert_eq!(recipe(&r.to_toml()).unwrap(), r);
         let embedded = Recipe::embedded(EnvChoice {
             name: Some(EnvName::Footstep3d),
             ..EnvChoice::default()
@@ -554,6 +595,18 @@ noise = true
             (
                 "[[stage]]\nname = \"a\"\nbatch_size = 0",
                 "stage 1 (a): invalid hyperparameter",
+            ),
+            (
+                "[[stage]]\nname = \"a\"\nn_timesteps = 100\naverage = { from = 100, every = 10 }",
+                "stage 1 (a): `average.from` = 100 must be below the stage's n_timesteps (100)",
+            ),
+            (
+                "[[stage]]\nname = \"a\"\naverage = { from = 0, every = 0 }",
+                "stage 1 (a): `average.every` must be",
+            ),
+            (
+                "[[stage]]\nname = \"a\"\naverage = { form = 0, every = 1 }",
+                "stage 1 (a): `average` must be a table { from = <steps>, every = <steps> }",
             ),
         ];
         for (text, expected) in cases {

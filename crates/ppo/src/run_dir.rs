@@ -3,7 +3,8 @@
 //! A run directory holds `config.toml` (the resolved hyperparameters and `[env]`),
 //! `progress.csv` (one row per iteration), `evaluations.csv`, `checkpoint/` (to resume),
 //! `best/` (the best evaluated policy), `final/` (the policy at the end) and, if asked for,
-//! `snapshots/` (the policy every so many steps).
+//! `snapshots/` (the policy every so many steps); a recipe stage that averages its late
+//! policies keeps them in `average-members/` and writes their mean as `final/`.
 
 use crate::saved::META_FILE;
 use std::io::Write;
@@ -56,6 +57,12 @@ impl RunDir {
     /// --save-freq`).
     pub fn snapshot(&self, steps: u64) -> PathBuf {
         self.root.join("snapshots").join(format!("{steps}-steps"))
+    }
+
+    /// `average-members/`: the policies a stage that averages keeps for its mean
+    /// ([`crate::averaging`]), one `<steps>-steps/` directory each.
+    pub fn average_members(&self) -> PathBuf {
+        self.root.join("average-members")
     }
 
     /// Drops the rows of the CSV logs that describe work after `steps` (the checkpoint a run

@@ -244,6 +244,23 @@ impl Policy {
         Ok((policy, meta))
     }
 
+    /// The parameter-wise mean of `policies` ([`ActorCritic::averaged`]), on the first one's
+    /// device. They must have one shape and one observation normaliser (or none), as the
+    /// policies of one run's later training with a fixed normaliser have; `None` otherwise.
+    pub fn averaged(policies: &[Policy]) -> Option<Policy> {
+        let first = policies.first()?;
+        if policies.iter().any(|p| p.normalizer != first.normalizer) {
+            return None;
+        }
+        let models: Vec<&ActorCritic> = policies.iter().map(|p| &p.model).collect();
+        let model = ActorCritic::averaged(&models)?;
+        Some(Policy::new(
+            model,
+            first.normalizer.clone(),
+            first.device.clone(),
+        ))
+    }
+
     /// Writes the policy into `dir` (created if needed) with its description `meta`, whose
     /// shape and normaliser must be this policy's; each file is written atomically.
     pub fn save(&self, dir: &Path, meta: &PolicyMeta) -> Result<(), PolicyIoError> {

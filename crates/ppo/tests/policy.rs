@@ -162,3 +162,51 @@ fn a_policy_takes_an_observation_extended_at_its_end_and_acts_as_before() {
         .expect("refused");
     assert!(err.to_string().contains("normalises"), "{err}");
 }
+
+/// The average of policies is their parameter-wise mean, layer by layer; policies of other
+/// shapes or normalisers are not averaged.
+#[test]
+fn averaged_policies_hold_the_mean_of_their_parameters() {
+    let config = |net_arch: Vec<usize>| PpoConfig {
+        n_envs: 1,
+        n_steps: 64,
+        batch_size: 64,
+        n_epochs: 1,
+        net_arch,
+        ..Default::default()
+    };
+    let policy = |seed, net_arch| {
+        let envs = vec![Footstep2d::new(Footstep2dConfig::new(false, false))];
+        Trainer::new(config(net_arch), envs, seed).unwrap().policy()
+    };
+    let members: Vec<Policy> = (1..=3).map(|seed| policy(seed, vec![8, 8])).collect();
+    let mean = Policy::averaged(&members).unwrap();
+    let layers: Vec<_> = members
+        .iter()
+        .map(|p| p.model().actor().dense_layers())
+        .collect();
+    let averaged = mean.model().actor().dense_layers();
+    assert_eq!(averaged.len(), 3);
+    for (k, layer) in averaged.iter().enumerate() {
+        for (i, value) in layer.weight.iter().chain(&layer.bias).enumerate() {
+            let of = |m: usize| {
+                let l = &layers[m][k];
+                *l.weight.iter().chain(&l.bias).nth(i).unwrap()
+            };
+            let expected = (of(0) + of(1) + of(2)) / 3.0;
+            assert!((value - expected).abs() < 1e-6, "layer {k}, value {i}");
+        }
+    }
+    // Fresh policies of different seeds differ, so the mean is none of them.
+    let obs: Vec<f32> = (0..17).map(|i| (i % 5) as f32 * 0.4 - 1.0).collect();
+    assert!(
+        members
+            .iter()
+            .all(|m| m.actions(&obs) != mean.actions(&obs))
+    );
+    // One policy is its own mean.
+    let alone = Policy::averaged(&members[..1]).unwrap();
+    assert_eq!(alone.actions(&obs), members[0].actions(&obs));
+    assert!(Policy::averaged(&[members[0].clone(), policy(4, vec![16, 16])]).is_none());
+    assert!(Policy::averaged(&[]).is_none());
+}

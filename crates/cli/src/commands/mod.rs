@@ -1,5 +1,6 @@
 //! One module per subcommand, each with its clap `Args` and a `run` function.
 
+pub mod average;
 pub mod bench;
 pub mod eval;
 pub mod export;

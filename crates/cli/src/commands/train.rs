@@ -10,6 +10,7 @@ use super::EnvName;
 use anyhow::{Context, anyhow, bail};
 use env::{AnyEnv, EnvConfig};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use ppo::averaging::Averaging;
 use ppo::checkpoint::saved_run;
 use ppo::defaults::EnvChoice;
 use ppo::learn::{Callback, Control, LearnError, Stop};
@@ -111,7 +112,7 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
     } else {
         start(args)?
     };
-    train(trainer, env, &run, &run.root, args, out).map(|_| ())
+    train(trainer, env, &run, &run.root, None, args, out).map(|_| ())
 }
 
 /// The staged run the arguments ask for: --resume of a recipe's run directory, or a new run
@@ -129,7 +130,16 @@ fn run_stages(staged: &StagedRun, args: &Args, out: &mut dyn Write) -> anyhow::R
     let policy = staged.run(args.seed, |stage| {
         stage.note.iter().for_each(|note| eprintln!("{note}"));
         writeln!(out, "{}", staged.banner(&stage))?;
-        train(stage.trainer, stage.env, &stage.dir, root, args, out)
+        let average = stage.average;
+        train(
+            stage.trainer,
+            stage.env,
+            &stage.dir,
+            root,
+            average,
+            args,
+            out,
+        )
     })?;
     if let Some(policy) = policy {
         let steps = staged.recipe.total_timesteps();
@@ -144,12 +154,14 @@ fn run_stages(staged: &StagedRun, args: &Args, out: &mut dyn Write) -> anyhow::R
 }
 
 /// Trains one run to its end or until stopped; says how to continue (`--resume` of
-/// `resume_root`) if stopped. Returns whether the run finished.
+/// `resume_root`) if stopped. With `average`, keeps the members of its mean and writes the
+/// mean as `final/`. Returns whether the run finished.
 fn train(
     mut trainer: Trainer<AnyEnv>,
     env: EnvConfig,
     run: &RunDir,
     resume_root: &Path,
+    average: Option<Averaging>,
     args: &Args,
     out: &mut dyn Write,
 ) -> anyhow::Result<bool> {
@@ -171,6 +183,9 @@ fn train(
         }
         let mut checkpoint = CheckpointCallback::new(&run.checkpoint(), env, CHECKPOINT_EVERY);
         let mut snapshots = SnapshotCallback::new(|t| run.snapshot(t), env, args.save_freq);
+        let members = |t| run.average_members().join(format!("{t}-steps"));
+        let mut members =
+            average.map(|a| SnapshotCallback::new(members, env, a.every).from_step(a.from));
         let mut stop = flag.clone();
         let mut tensorboard = match args.tensorboard {
             true => Some(TensorBoardLog::create(&run.root.join("tensorboard"))?),
@@ -186,6 +201,9 @@ fn train(
         ];
         if let Some(tb) = &mut tensorboard {
             callbacks.push(tb);
+        }
+        if let Some(members) = &mut members {
+            callbacks.push(members);
         }
         ppo::learn(&mut trainer, total, &mut callbacks)
     };
@@ -207,7 +225,19 @@ fn train(
         )?;
         return Ok(false);
     }
-    trainer.save_policy(&run.final_policy(), &env)?;
+    // The members were kept as the run went, the last one at its last iteration; final/ is
+    // written once, whole, so a stage with final/ is finished.
+    match average {
+        Some(_) => {
+            let count = Averaging::write_final(run)?;
+            writeln!(
+                out,
+                "final policy: the mean of the {count} policies in {}",
+                run.average_members().display()
+            )?;
+        }
+        None => trainer.save_policy(&run.final_policy(), &env)?,
+    }
     writeln!(
         out,
         "trained {} steps in {:.1} s ({:.0} steps/s); {}; policy in {}",

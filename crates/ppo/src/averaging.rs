@@ -1,0 +1,87 @@
+//! Weight averaging of a stage's late policies (stochastic weight averaging, Izmailov et al.
+//! 2018; for policy gradients, Nikishin et al. 2018): the policy a stage ends with is the
+//! parameter-wise mean of the policies it passed through every `every` steps from `from` on,
+//! instead of whichever one the last update left.
+//!
+//! In footstep3d with obstacles a run's policies wander from one 250 k-step snapshot to the
+//! next by about ±0.02 in success and fall rate, each failing in scenarios of its own; their
+//! mean falls in fewer than any of them (docs/policies/footstep3d-obstacles/README.md). The
+//! members are kept on disk (`average-members/<steps>-steps/` in the stage's run directory)
+//! so that a stopped stage resumes with them.
+
+use crate::run_dir::RunDir;
+use crate::saved::{META_FILE, Policy, PolicyIoError};
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+/// When a stage keeps the policies it averages: every `every` steps from `from` on (the
+/// first iteration at or past each multiple of `every`), and at its end.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Averaging {
+    /// The first step count whose policy joins the mean.
+    pub from: u64,
+    /// Steps between the members.
+    pub every: u64,
+}
+
+impl Averaging {
+    /// Checks the schedule against a stage of `n_timesteps` steps; the error names the key.
+    pub fn validate(&self, n_timesteps: u64) -> Result<(), String> {
+        if self.every == 0 {
+            return Err("`average.every` must be at least 1 step".into());
+        }
+        if self.from >= n_timesteps {
+            return Err(format!(
+                "`average.from` = {} must be below the stage's n_timesteps ({n_timesteps})",
+                self.from
+            ));
+        }
+        Ok(())
+    }
+
+    /// The members kept in `run` so far, in order of their steps.
+    pub fn members(run: &RunDir) -> std::io::Result<Vec<PathBuf>> {
+        let dir = run.average_members();
+        let mut members: Vec<(u64, PathBuf)> = std::fs::read_dir(&dir)?
+            .filter_map(|entry| {
+                let path = entry.ok()?.path();
+                let steps = path
+                    .file_name()?
+                    .to_str()?
+                    .strip_suffix("-steps")?
+                    .parse()
+                    .ok()?;
+                path.join(META_FILE).is_file().then_some((steps, path))
+            })
+            .collect();
+        members.sort();
+        Ok(members.into_iter().map(|(_, path)| path).collect())
+    }
+
+    /// Writes the mean of `run`'s members into its `final/`, described as the last member
+    /// (the policy at the stage's end); returns how many were averaged.
+    pub fn write_final(run: &RunDir) -> Result<usize, PolicyIoError> {
+        let io = |source| PolicyIoError::Io {
+            path: run.average_members(),
+            source,
+        };
+        let members = Self::members(run).map_err(io)?;
+        let device = crate::config::Backend::Flex.device();
+        let mut policies = Vec::with_capacity(members.len());
+        let mut meta = None;
+        for dir in &members {
+            let (policy, its_meta) = Policy::load(dir, &device)?;
+            policies.push(policy);
+            meta = Some(its_meta);
+        }
+        let (Some(meta), Some(mean)) = (meta, Policy::averaged(&policies)) else {
+            return Err(PolicyIoError::Format {
+                path: run.average_members(),
+                message: "no policies of one shape and normaliser to average".into(),
+            });
+        };
+        mean.save(&run.final_policy(), &meta)?;
+        Ok(policies.len())
+    }
+}
