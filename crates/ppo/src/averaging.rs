@@ -4,8 +4,9 @@
 //! instead of whichever one the last update left.
 //!
 //! In footstep3d with obstacles a run's policies wander from one 250 k-step snapshot to the
-//! next by about ±0.02 in success and fall rate, each failing in scenarios of its own; their
-//! mean falls in fewer than any of them (docs/policies/footstep3d-obstacles/README.md). The
+//! next by about ±0.02 in success and fall rate, each failing in scenarios of its own; the
+//! mean of four succeeded and fell better than three of them, so the stage no longer ends on
+//! whatever the last update left (docs/policies/footstep3d-obstacles/README.md). The
 //! members are kept on disk (`average-members/<steps>-steps/` in the stage's run directory)
 //! so that a stopped stage resumes with them.
 
