@@ -132,34 +132,30 @@ fn the_collision_margin_reaches_training_and_not_the_judged_environment() {
 }
 
 #[test]
-fn the_contact_penalty_reaches_training_and_not_the_judged_environment() {
-    let text = "name = \"footstep3d\"\nobstacles = true\n[footstep3d]\ncontact_penalty = 0.5";
-    let config: EnvConfig = toml::from_str(text).unwrap();
-    config.validate().unwrap();
-    assert_eq!(config.footstep3d_config().options.contact_penalty, 0.5);
-    assert_eq!(
-        config.judged().footstep3d_config().options.contact_penalty,
-        0.0
-    );
-    assert!(config.describe().contains("contact penalty of 0.5"));
-    assert!(!config.judged().describe().contains("contact penalty"));
-    // Without one, a recorded configuration does not mention it.
-    let plain = EnvConfig::new(EnvName::Footstep3d, true, false);
-    assert!(!toml::to_string(&plain).unwrap().contains("contact_penalty"));
-}
-
-#[test]
-fn the_fall_penalty_reaches_training_and_not_the_judged_environment() {
-    let text = "name = \"footstep3d\"\nobstacles = true\n[footstep3d]\nfall_penalty = 30";
-    let config: EnvConfig = toml::from_str(text).unwrap();
-    config.validate().unwrap();
-    assert_eq!(config.footstep3d_config().options.fall_penalty, 30.0);
-    assert_eq!(
-        config.judged().footstep3d_config().options.fall_penalty,
-        0.0
-    );
-    assert!(config.describe().contains("fall penalty of 30"));
-    assert!(!config.judged().describe().contains("fall penalty"));
-    let plain = EnvConfig::new(EnvName::Footstep3d, true, false);
-    assert!(!toml::to_string(&plain).unwrap().contains("fall_penalty"));
+fn the_training_penalties_reach_training_and_not_the_judged_environment() {
+    let penalties = |c: &EnvConfig| {
+        let options = c.footstep3d_config().options;
+        (options.contact_penalty, options.fall_penalty)
+    };
+    for (key, value, words, expected) in [
+        (
+            "contact_penalty",
+            "0.5",
+            "contact penalty of 0.5",
+            (0.5, 0.0),
+        ),
+        ("fall_penalty", "30", "fall penalty of 30", (0.0, 30.0)),
+    ] {
+        let text =
+            format!("name = \"footstep3d\"\nobstacles = true\n[footstep3d]\n{key} = {value}");
+        let config: EnvConfig = toml::from_str(&text).unwrap();
+        config.validate().unwrap();
+        assert_eq!(penalties(&config), expected, "{key}");
+        assert_eq!(penalties(&config.judged()), (0.0, 0.0), "{key}");
+        assert!(config.describe().contains(words), "{key}");
+        assert!(!config.judged().describe().contains("penalty"), "{key}");
+        // Without one, a recorded configuration does not mention it.
+        let plain = EnvConfig::new(EnvName::Footstep3d, true, false);
+        assert!(!toml::to_string(&plain).unwrap().contains(key), "{key}");
+    }
 }
