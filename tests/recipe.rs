@@ -173,7 +173,13 @@ name = "footstep2d"
         .collect();
     let mean = ppo::saved::Policy::averaged(&members).unwrap();
     let (last, meta) = load(run.join("final"));
-    assert_eq!(meta.timesteps, 512);
+    assert_eq!(
+        (meta.timesteps, &meta.averaged_over[..]),
+        (512, &[256, 384, 512][..])
+    );
+    let described = meta.describe();
+    let expected = "trained 512 steps, the mean of its policies after 256, 384, 512 steps in";
+    assert!(described.contains(expected), "{described}");
     let obs: Vec<f32> = (0..4 * 17)
         .map(|i| ((i * 5) % 13) as f32 / 13.0 - 0.5)
         .collect();
@@ -196,7 +202,9 @@ name = "footstep2d"
         p(&averaged),
     ])
     .unwrap();
-    assert_eq!(load(averaged).0.actions(&obs), mean.actions(&obs));
+    let (by_hand, by_hand_meta) = load(averaged);
+    assert_eq!(by_hand.actions(&obs), mean.actions(&obs));
+    assert_eq!(by_hand_meta, meta);
     let one = p(&member("256-steps")).to_string();
     let e = run_cli(&["average", "--policies", &one, "--out", p(&run)]);
     assert!(e.unwrap_err().to_string().contains("two or more"));

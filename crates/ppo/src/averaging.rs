@@ -61,7 +61,8 @@ impl Averaging {
     }
 
     /// Writes the mean of `run`'s members into its `final/`, described as the last member
-    /// (the policy at the stage's end); returns how many were averaged.
+    /// (the policy at the stage's end) with every member's steps; returns how many were
+    /// averaged.
     pub fn write_final(run: &RunDir) -> Result<usize, PolicyIoError> {
         let io = |source| PolicyIoError::Io {
             path: run.average_members(),
@@ -69,14 +70,14 @@ impl Averaging {
         };
         let members = Self::members(run).map_err(io)?;
         let device = crate::config::Backend::Flex.device();
-        let mut policies = Vec::with_capacity(members.len());
-        let mut meta = None;
+        let (mut policies, mut metas) = (Vec::new(), Vec::new());
         for dir in &members {
-            let (policy, its_meta) = Policy::load(dir, &device)?;
+            let (policy, meta) = Policy::load(dir, &device)?;
             policies.push(policy);
-            meta = Some(its_meta);
+            metas.push(meta);
         }
-        let (Some(meta), Some(mean)) = (meta, Policy::averaged(&policies)) else {
+        let (Some(meta), Some(mean)) = (Policy::averaged_meta(&metas), Policy::averaged(&policies))
+        else {
             return Err(PolicyIoError::Format {
                 path: run.average_members(),
                 message: "no policies of one shape and normaliser to average".into(),

@@ -76,6 +76,7 @@ impl<E: Env> Trainer<E> {
             env: *env,
             timesteps: self.num_timesteps,
             initial_timesteps: self.initial_timesteps,
+            averaged_over: Vec::new(),
         }
     }
 

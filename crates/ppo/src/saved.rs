@@ -40,6 +40,10 @@ pub struct PolicyMeta {
     /// a run from scratch.
     #[serde(default)]
     pub initial_timesteps: u64,
+    /// For a mean of policies ([`Policy::averaged`]): the training steps of each member, in
+    /// the order given; empty for a policy of one training.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub averaged_over: Vec<u64>,
 }
 
 impl PolicyMeta {
@@ -58,6 +62,17 @@ impl PolicyMeta {
                 self.total_timesteps()
             ),
         };
+        let averaged = match self.averaged_over.as_slice() {
+            [] => String::new(),
+            steps => format!(
+                ", the mean of its policies after {} steps",
+                steps
+                    .iter()
+                    .map(u64::to_string)
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        };
         let env = &self.env;
         let route = env
             .route
@@ -66,7 +81,7 @@ impl PolicyMeta {
             .shield
             .map_or(String::new(), |s| format!(", {}", s.describe()));
         format!(
-            "{:?} policy, {:?} {:?}, trained {} steps{before} in {}{}{}{route}{shield}",
+            "{:?} policy, {:?} {:?}, trained {} steps{before}{averaged} in {}{}{}{route}{shield}",
             self.spec.distribution,
             self.spec.activation,
             self.spec.net_arch,
@@ -242,6 +257,14 @@ impl Policy {
             )));
         }
         Ok((policy, meta))
+    }
+
+    /// The description of the mean of policies described by `metas` (in that order): the last
+    /// one's, with every member's training steps.
+    pub fn averaged_meta(metas: &[PolicyMeta]) -> Option<PolicyMeta> {
+        let mut meta = metas.last()?.clone();
+        meta.averaged_over = metas.iter().map(|m| m.timesteps).collect();
+        Some(meta)
     }
 
     /// The parameter-wise mean of `policies` ([`ActorCritic::averaged`]), on the first one's

@@ -15,7 +15,8 @@ pub struct Args {
     #[arg(long, value_delimiter = ',', required = true)]
     pub policies: Vec<PathBuf>,
     /// The policy directory to write (created if needed; its files are replaced atomically).
-    /// It takes the description (environment, steps) of the last policy given.
+    /// It takes the description (environment, steps) of the last policy given, with the
+    /// steps of every one.
     #[arg(long)]
     pub out: PathBuf,
 }
@@ -26,8 +27,7 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
         bail!("--policies: give two or more policies to average, comma-separated");
     }
     let device = ppo::config::Backend::Flex.device();
-    let mut policies: Vec<Policy> = Vec::new();
-    let mut meta = None;
+    let (mut policies, mut metas): (Vec<Policy>, _) = (Vec::new(), Vec::new());
     for path in &args.policies {
         let dir = policy_dir(path)?;
         let (policy, its_meta) =
@@ -43,9 +43,9 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
             );
         }
         policies.push(policy);
-        meta = Some(its_meta);
+        metas.push(its_meta);
     }
-    let meta = meta.expect("checked: two or more policies");
+    let meta = Policy::averaged_meta(&metas).expect("checked: two or more policies");
     let mean = Policy::averaged(&policies).expect("checked: one shape and one normaliser");
     mean.save(&args.out, &meta)?;
     writeln!(
