@@ -80,7 +80,12 @@ impl Averaging {
         else {
             return Err(PolicyIoError::Format {
                 path: run.average_members(),
-                message: "no policies of one shape and normaliser to average".into(),
+                message: format!(
+                    "{} policies kept, none or of different shapes, so there is no mean to \
+                     write; remove the stage's directory and resume the run to train the stage \
+                     again",
+                    policies.len()
+                ),
             });
         };
         mean.save(&run.final_policy(), &meta)?;
