@@ -26,8 +26,8 @@ use crate::api::{
     state_from_json, state_to_json,
 };
 use crate::evaluation::ScenarioEnv;
-use crate::footstep::Scenario;
 use crate::footstep::task::{ACTION_DIM, FootstepTask, RewardTerms, StepEvents, TaskConfig};
+use crate::footstep::{Footprint, Scenario};
 use crate::seeding::EnvRng;
 use nalgebra::Vector2;
 pub use options::{Footstep3dOptions, PhysicsOptions};
@@ -43,6 +43,17 @@ pub const OBSTACLE_HEIGHT: f64 = 1.0;
 /// The ball counts as touched once it has moved this far from where it lay [m]; only the
 /// robot moves it.
 pub const BALL_CONTACT_DISPLACEMENT: f64 = 0.01;
+
+/// The ground rectangle the simulated Wolfgang-OP's collision boxes cover at its standing
+/// pose, round its navigation pose (measured by the test
+/// `the_standing_robot_is_wider_than_the_thesis_robot_radius`; the arms reach out sideways, the
+/// back of the trunk and the heels behind). Wider than the scenarios' robot radius of 0.1 m.
+pub const STANDING_FOOTPRINT: Footprint = Footprint {
+    back: 0.161,
+    front: 0.129,
+    right: 0.146,
+    left: 0.145,
+};
 
 /// Options of [`Footstep3d`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

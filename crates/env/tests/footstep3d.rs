@@ -386,8 +386,8 @@ fn a_state_of_other_options_is_refused_with_the_options_named() {
 }
 
 /// The standing robot's collision boxes, projected on the ground round its navigation pose,
-/// span the rectangle docs/policies/footstep3d-obstacles/README.md gives: wider than the
-/// thesis' robot radius (0.1 m), which the scenario generator keeps obstacles outside.
+/// span `STANDING_FOOTPRINT`: wider than the thesis' robot radius (0.1 m), which the scenario
+/// generator keeps obstacles outside.
 #[test]
 fn the_standing_robot_is_wider_than_the_thesis_robot_radius() {
     let (mut e, mut obs) = env(Footstep3dConfig::new(true, false));
@@ -406,8 +406,9 @@ fn the_standing_robot_is_wider_than_the_thesis_robot_radius() {
         }
     }
     let near = |a: f64, b: f64| (a - b).abs() < 0.005;
-    assert!(near(x.0, -0.161) && near(x.1, 0.129), "x {x:?}");
-    assert!(near(y.0, -0.146) && near(y.1, 0.145), "y {y:?}");
+    let f = env::footstep3d::STANDING_FOOTPRINT;
+    assert!(near(x.0, -f.back) && near(x.1, f.front), "x {x:?}");
+    assert!(near(y.0, -f.right) && near(y.1, f.left), "y {y:?}");
     assert!(y.1.min(-y.0) > env::footstep::scenario::ROBOT_RADIUS + 0.04);
 }
 

@@ -18,6 +18,7 @@ use crate::api::{Env, EnvError, Outcome};
 use crate::config::{EnvConfig, FootstepEnv};
 use crate::footstep::task::{DOUBLE_STEP_PERIOD, RewardTerms, goal_geometry};
 use crate::footstep::{FootstepTask, Scenario};
+use crate::footstep3d::STANDING_FOOTPRINT;
 use crate::seeding::derive_seed;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -363,15 +364,19 @@ pub fn mean_std_cell((mean, std): (f64, f64), digits: usize) -> String {
 }
 
 /// The columns of one episode in the episode files of `cli eval` and `cli report`, as
-/// [`episode_row`] fills them: the scenario's goal and how close it lies to an obstacle, the
-/// outcome, where the robot ended, from the goal (`end_heading` in degrees), and the first
-/// step in which it touched an obstacle (`first_touch`, footstep3d; empty if it never did).
-pub const EPISODE_COLUMNS: [&str; 12] = [
+/// [`episode_row`] fills them: the scenario's goal and how close it lies to an obstacle (from
+/// the goal position, and from the simulated robot's standing body at the goal and at the
+/// start, [`STANDING_FOOTPRINT`], negative where it overlaps one), the outcome, where the robot
+/// ended, from the goal (`end_heading` in degrees), and the first step in which it touched an
+/// obstacle (`first_touch`, footstep3d; empty if it never did).
+pub const EPISODE_COLUMNS: [&str; 14] = [
     "scenario",
     "goal_x",
     "goal_y",
     "goal_theta",
     "goal_obstacle_gap",
+    "goal_body_clearance",
+    "start_body_clearance",
     "outcome",
     "steps",
     "time",
@@ -383,7 +388,7 @@ pub const EPISODE_COLUMNS: [&str; 12] = [
 
 /// One episode's cells of [`EPISODE_COLUMNS`], run in `scenario`; a cell is empty where the
 /// scenario has no obstacles or the result no end pose.
-pub fn episode_row(r: &EpisodeResult, scenario: &Scenario) -> [String; 12] {
+pub fn episode_row(r: &EpisodeResult, scenario: &Scenario) -> [String; 14] {
     let cell = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.4}"));
     let goal = scenario.goal;
     [
@@ -392,6 +397,8 @@ pub fn episode_row(r: &EpisodeResult, scenario: &Scenario) -> [String; 12] {
         cell(Some(goal.y)),
         cell(Some(goal.theta)),
         cell(scenario.goal_obstacle_gap()),
+        cell(scenario.body_clearance(&goal, &STANDING_FOOTPRINT)),
+        cell(scenario.body_clearance(&Scenario::START, &STANDING_FOOTPRINT)),
         r.outcome.name().into(),
         r.steps.to_string(),
         cell(Some(r.time)),
@@ -489,10 +496,12 @@ mod tests {
         let end = |r: &EpisodeResult| r.end.expect("a footstep episode records its end");
         assert!(end(&results[0]).distance < 0.05 && end(&results[1]).distance < 0.05);
         // Walked 0.234 + 4 × 0.312 = 1.482 m away from the goal 1 m behind, never turning.
-        assert!(rows[3].starts_with("2,-1.0000,0.0000,0.0000,,timeout,5,2.5467,"));
+        assert!(rows[3].starts_with("2,-1.0000,0.0000,0.0000,,,,timeout,5,2.5467,"));
         // and never touching an obstacle (the 2D model has no bodies): `first_touch` empty.
         assert!(rows[3].ends_with(",2.4820,0.0000,"), "{}", rows[3]);
-        // The obstacle's surface is 1.3 m from that scenario's goal.
-        assert!(rows[4].starts_with("3,2.0000,0.0000,0.0000,1.3000,collision,1,0.5093,"));
+        // The obstacle's surface is 1.3 m from that scenario's goal; the standing body, which
+        // reaches 0.161 m back and 0.129 m ahead, would be 1.139 m from it there and 0.171 m
+        // at the start.
+        assert!(rows[4].starts_with("3,2.0000,0.0000,0.0000,1.3000,1.1390,0.1710,collision,1,"));
     }
 }

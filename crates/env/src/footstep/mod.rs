@@ -10,7 +10,7 @@ pub mod shield;
 pub mod task;
 
 pub use route::RouteOptions;
-pub use scenario::{Circle, ObstacleLayout, Scenario, ScenarioProblem};
+pub use scenario::{Circle, Footprint, ObstacleLayout, Scenario, ScenarioProblem};
 pub use scenario_set::{ScenarioSet, ScenarioSetError};
 pub use shield::ShieldOptions;
 pub use task::{FootstepTask, RewardTerms, RewardWeights, StepEvents, TaskConfig};

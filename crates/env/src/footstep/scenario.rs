@@ -78,6 +78,37 @@ impl ObstacleLayout {
     }
 }
 
+/// The rectangle a robot's body covers on the ground, as distances from its navigation pose
+/// [m]: how far it reaches back, ahead, to the right and to the left. The 2D model's body is a
+/// circle of [`ROBOT_RADIUS`]; the simulated robot's footprint is
+/// [`crate::footstep3d::STANDING_FOOTPRINT`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Footprint {
+    /// Reach behind the pose (−x) [m].
+    pub back: f64,
+    /// Reach ahead of the pose (+x) [m].
+    pub front: f64,
+    /// Reach to the right of the pose (−y) [m].
+    pub right: f64,
+    /// Reach to the left of the pose (+y) [m].
+    pub left: f64,
+}
+
+impl Footprint {
+    /// The distance between this footprint, placed at `pose`, and the surface of `circle` [m];
+    /// negative where they overlap (then how far the circle's surface reaches into it, about).
+    pub fn clearance(&self, pose: &Pose2, circle: &Circle) -> f64 {
+        let c = pose.to_local(&Pose2::new(circle.x, circle.y, 0.0));
+        // Signed distance from the circle's centre to the rectangle: per axis, how far outside
+        // the nearer edge it lies (negative inside).
+        let dx = (-self.back - c.x).max(c.x - self.front);
+        let dy = (-self.right - c.y).max(c.y - self.left);
+        let outside = dx.max(0.0).hypot(dy.max(0.0));
+        let inside = dx.max(dy).min(0.0);
+        outside + inside - circle.radius
+    }
+}
+
 /// One episode's layout. The robot always starts standing at the origin with heading 0.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -138,6 +169,17 @@ impl Scenario {
         self.obstacles
             .iter()
             .map(|c| c.surface_distance(self.goal.x, self.goal.y))
+            .reduce(f64::min)
+    }
+
+    /// How far a body of `footprint` standing at `pose` is from the nearest robot obstacle
+    /// ([`Footprint::clearance`], negative: it overlaps one), `None` without obstacles. The
+    /// scenario generator keeps only the robot radius free round the start and the goal, so
+    /// the simulated robot's body may overlap an obstacle at either.
+    pub fn body_clearance(&self, pose: &Pose2, footprint: &Footprint) -> Option<f64> {
+        self.obstacles
+            .iter()
+            .map(|c| footprint.clearance(pose, c))
             .reduce(f64::min)
     }
 
@@ -383,6 +425,66 @@ mod tests {
             },
         ];
         assert!((s.goal_obstacle_gap().unwrap() - 0.2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_footprint_clears_a_circle_by_the_gap_between_them() {
+        let body = Footprint {
+            back: 0.2,
+            front: 0.1,
+            right: 0.15,
+            left: 0.05,
+        };
+        let circle = |x, y| Circle { x, y, radius: 0.1 };
+        let near = |a: f64, b: f64| (a - b).abs() < 1e-12;
+        let at_origin = Pose2::IDENTITY;
+        // Straight ahead, behind, right and left: the gap to the edge on that side.
+        assert!(near(body.clearance(&at_origin, &circle(0.5, 0.0)), 0.3));
+        assert!(near(body.clearance(&at_origin, &circle(-0.5, 0.0)), 0.2));
+        assert!(near(body.clearance(&at_origin, &circle(0.0, -0.5)), 0.25));
+        assert!(near(body.clearance(&at_origin, &circle(0.0, 0.5)), 0.35));
+        // Off a corner: the distance to the corner.
+        let corner = body.clearance(&at_origin, &circle(0.4, 0.45));
+        assert!(near(corner, 0.5 - 0.1), "{corner}");
+        // Overlapping: negative, by how far the surface reaches in.
+        assert!(near(body.clearance(&at_origin, &circle(0.15, 0.0)), -0.05));
+        assert!(near(body.clearance(&at_origin, &circle(0.0, 0.0)), -0.15));
+        // Placed elsewhere and turned: the circle 0.5 behind the turned pose.
+        let turned = Pose2::new(1.0, 1.0, std::f64::consts::FRAC_PI_2);
+        assert!(near(body.clearance(&turned, &circle(1.0, 0.5)), 0.2));
+    }
+
+    #[test]
+    fn the_body_clearance_is_the_nearest_robot_obstacle_only() {
+        let body = Footprint {
+            back: 0.16,
+            front: 0.13,
+            right: 0.15,
+            left: 0.15,
+        };
+        let mut s = Scenario::open(Pose2::new(1.0, 0.0, 0.0));
+        s.ball = Some(Scenario::ball_for(&s.goal));
+        assert_eq!(
+            s.body_clearance(&s.goal, &body),
+            None,
+            "the ball is excluded"
+        );
+        s.obstacles = vec![
+            Circle {
+                x: 0.6,
+                y: 0.0,
+                radius: 0.2,
+            },
+            Circle {
+                x: 1.0,
+                y: 1.0,
+                radius: 0.2,
+            },
+        ];
+        let goal = s.body_clearance(&s.goal, &body).unwrap();
+        assert!((goal - 0.04).abs() < 1e-12, "{goal}");
+        let start = s.body_clearance(&Scenario::START, &body).unwrap();
+        assert!((start - 0.27).abs() < 1e-12, "{start}");
     }
 
     #[test]
