@@ -18,6 +18,9 @@
 //! [env.layout]               # footstep task: obstacles of sampled training scenarios
 //! per_site = 3
 //! offset_sigma = 0.5
+//! [env.footstep2d]
+//! foot_collision = false     # keep the feet 0.12 m apart laterally (spec §1)
+//! body_collision = false     # training only: pushing the 3D robot's body into an obstacle collides
 //! [env.route]                # footstep task: points ahead on a global plan (footstep::route)
 //! waypoints = 4
 //! spacing = 0.25
@@ -267,10 +270,14 @@ impl EnvConfig {
     }
 
     /// The same environment as evaluations judge it: by the thesis' collision rule and reward,
-    /// without the training margin and the contact and fall penalties. Periodic evaluations during training
-    /// use it, so that `best/` is chosen by the rules the evaluation suite applies.
+    /// without the training margin, the body collisions and the contact and fall penalties.
+    /// Periodic evaluations during training use it, so that `best/` is chosen by the rules the
+    /// evaluation suite applies.
     pub fn judged(mut self) -> Self {
         self.collision_margin = 0.0;
+        if let Some(options) = &mut self.footstep2d {
+            options.body_collision = false;
+        }
         if let Some(options) = &mut self.footstep3d {
             options.contact_penalty = 0.0;
             options.fall_penalty = 0.0;
@@ -403,8 +410,13 @@ impl EnvConfig {
             0.0 => String::new(),
             p => format!(", trained with a fall penalty of {p}"),
         };
+        let body = if self.footstep2d.is_some_and(|o| o.body_collision) {
+            ", trained with the 3D robot's body colliding"
+        } else {
+            ""
+        };
         format!(
-            "{}{options}{route}{shield}{margin}{penalty}{fall}",
+            "{}{options}{route}{shield}{margin}{body}{penalty}{fall}",
             self.name
         )
     }

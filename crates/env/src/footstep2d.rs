@@ -12,6 +12,7 @@ use crate::api::{
 use crate::evaluation::ScenarioEnv;
 use crate::footstep::Scenario;
 use crate::footstep::task::{ACTION_DIM, FootstepTask, RewardTerms, StepEvents, TaskConfig};
+use crate::footstep3d::STANDING_FOOTPRINT;
 use serde::{Deserialize, Serialize};
 use walk::{Feet, FootstepGeometry, Pose2};
 
@@ -23,6 +24,13 @@ pub struct Footstep2dOptions {
     /// off by default, as in the thesis.
     #[serde(default)]
     pub foot_collision: bool,
+    /// A training aid: a double step that pushes the simulated robot's standing body
+    /// ([`STANDING_FOOTPRINT`]) into a robot obstacle — overlapping it, deeper than before the
+    /// step — is a collision, so that the 2D model teaches the turns and approaches a body of
+    /// that shape needs next to obstacles (stepping out of an overlap the start already has
+    /// is allowed). Off (the thesis' torso circle only) by default and in every evaluation.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub body_collision: bool,
 }
 
 /// Options of [`Footstep2d`].
@@ -50,6 +58,7 @@ pub struct Footstep2d {
     task: FootstepTask,
     geometry: FootstepGeometry,
     feet: Feet,
+    body_collision: bool,
     over: bool,
 }
 
@@ -73,6 +82,7 @@ impl Footstep2d {
             task: FootstepTask::new(config.task),
             geometry,
             feet: Feet::standing(geometry.foot_distance),
+            body_collision: config.options.body_collision,
             over: true,
         }
     }
@@ -96,6 +106,20 @@ impl Footstep2d {
     /// The terms of the last step's reward.
     pub fn last_reward_terms(&self) -> &RewardTerms {
         self.task.last_reward_terms()
+    }
+
+    /// With `body_collision`, whether the step from `before` to the current pose pushed the
+    /// standing body into a robot obstacle: it overlaps one now, deeper than it did before.
+    fn pushed_into_an_obstacle(&self, before: &Pose2) -> bool {
+        if !self.body_collision {
+            return false;
+        }
+        let scenario = self.task.scenario();
+        let clearance = |pose: &Pose2| scenario.body_clearance(pose, &STANDING_FOOTPRINT);
+        match (clearance(&self.pose()), clearance(before)) {
+            (Some(now), Some(then)) => now < 0.0 && now < then,
+            _ => false,
+        }
     }
 }
 
@@ -157,10 +181,15 @@ impl Env for Footstep2d {
         let a = self
             .task
             .shield(&self.pose(), &self.feet, &self.geometry, &proposed);
+        let before = self.pose();
         self.feet = self.geometry.double_step(&self.feet, &a);
+        let events = StepEvents {
+            collision: self.pushed_into_an_obstacle(&before),
+            ..StepEvents::default()
+        };
         let t = self
             .task
-            .step(&self.feet.navigation_pose(), &a, StepEvents::default(), obs);
+            .step(&self.feet.navigation_pose(), &a, events, obs);
         self.over = t.done();
         Ok(t)
     }

@@ -249,3 +249,60 @@ fn vec_env_keeps_final_observations_and_reports_finished_episodes() {
         })
     ));
 }
+
+/// A goal 1.5 m ahead and an obstacle of radius 0.1 m at (x, 0.215): beside the way, 0.115 m
+/// from the torso circle's centre on the line ahead.
+fn obstacle_beside(x: f64) -> Scenario {
+    Scenario {
+        obstacles: vec![Circle {
+            x,
+            y: 0.215,
+            radius: 0.1,
+        }],
+        ..Scenario::open(Pose2::new(1.5, 0.0, 0.0))
+    }
+}
+
+#[test]
+fn with_body_collisions_a_step_that_pushes_the_body_into_an_obstacle_collides() {
+    let with_body = |scenario: Scenario| {
+        let mut config = Footstep2dConfig::new(true, false);
+        config.options.body_collision = true;
+        let mut env = Footstep2d::new(config);
+        let mut obs = vec![0.0; env.spec().observation.dim()];
+        env.reset_to(scenario, 0, &mut obs).unwrap();
+        (env, obs)
+    };
+    let forward = [1.0, 0.0, 0.0, 1.0, 0.0, 0.0];
+    // After the step the torso circle passes 0.015 m clear of the obstacle (the thesis' rule),
+    // but the standing body reaches 0.145 m to the left and would overlap it by 0.03 m.
+    let (mut plain, mut obs) = env_at(obstacle_beside(0.234), true);
+    assert_eq!(plain.step(&forward, &mut obs).unwrap().outcome, None);
+    let (mut body, mut obs) = with_body(obstacle_beside(0.234));
+    let t = body.step(&forward, &mut obs).unwrap();
+    assert_eq!(t.outcome, Some(Outcome::Collision));
+    assert!(t.terminated);
+    // A start whose body already overlaps the obstacle by 0.03 m may step out of it, or only
+    // part of the way out (1.5 m × 0.1 × 0.103 m to the right: 0.015 m deep), but not further
+    // in (0.007 m to the left: 0.037 m deep, the torso circle still clear).
+    let right = [0.0, -0.1, 0.0, 0.0, -0.1, 0.0];
+    let left = [0.0, 0.045, 0.0, 0.0, 0.045, 0.0];
+    for (step, with, without) in [
+        (forward, None, None),
+        (right, None, None),
+        (left, Some(Outcome::Collision), None),
+    ] {
+        let (mut body, mut obs) = with_body(obstacle_beside(0.0));
+        assert_eq!(
+            body.step(&step, &mut obs).unwrap().outcome,
+            with,
+            "{step:?}"
+        );
+        let (mut plain, mut obs) = env_at(obstacle_beside(0.0), true);
+        assert_eq!(
+            plain.step(&step, &mut obs).unwrap().outcome,
+            without,
+            "{step:?}"
+        );
+    }
+}

@@ -159,3 +159,18 @@ fn the_training_penalties_reach_training_and_not_the_judged_environment() {
         assert!(!toml::to_string(&plain).unwrap().contains(key), "{key}");
     }
 }
+
+#[test]
+fn body_collisions_reach_2d_training_and_not_the_judged_environment() {
+    let text = "obstacles = true\n[footstep2d]\nbody_collision = true";
+    let config: EnvConfig = toml::from_str(text).unwrap();
+    config.validate().unwrap();
+    assert!(config.footstep2d_config().options.body_collision);
+    assert!(config.describe().contains("body colliding"));
+    let judged = config.judged();
+    assert!(!judged.footstep2d_config().options.body_collision);
+    assert!(!judged.describe().contains("body"));
+    // Without it, a recorded configuration does not mention it.
+    let plain = EnvConfig::new(EnvName::Footstep2d, true, false).resolved();
+    assert!(!toml::to_string(&plain).unwrap().contains("body_collision"));
+}
