@@ -45,9 +45,9 @@ pub const OBSTACLE_HEIGHT: f64 = 1.0;
 pub const BALL_CONTACT_DISPLACEMENT: f64 = 0.01;
 
 /// The ground rectangle the simulated Wolfgang-OP's collision boxes cover at its standing
-/// pose, round its navigation pose (measured by the test
-/// `the_standing_robot_is_wider_than_the_thesis_robot_radius`; the arms reach out sideways, the
-/// back of the trunk and the heels behind). Wider than the scenarios' robot radius of 0.1 m.
+/// pose, round its navigation pose (checked against the simulation by the test
+/// `the_standing_robot_is_wider_than_the_thesis_robot_radius`): wider than the scenarios'
+/// robot radius of 0.1 m, which is all the scenario generator keeps free.
 pub const STANDING_FOOTPRINT: Footprint = Footprint {
     back: 0.161,
     front: 0.129,
