@@ -11,9 +11,9 @@
 //! so that a stopped stage resumes with them.
 
 use crate::run_dir::RunDir;
-use crate::saved::{META_FILE, Policy, PolicyIoError};
+use crate::saved::{META_FILE, Policy, PolicyIoError, PolicyMeta};
 use serde::{Deserialize, Serialize};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// When a stage keeps the policies it averages: every `every` steps from `from` on (the
 /// first iteration at or past each multiple of `every`), and at its end.
@@ -60,35 +60,56 @@ impl Averaging {
         Ok(members.into_iter().map(|(_, path)| path).collect())
     }
 
-    /// Writes the mean of `run`'s members into its `final/`, described as the last member
-    /// (the policy at the stage's end) with every member's steps; returns how many were
-    /// averaged.
+    /// Writes the mean of `run`'s members into its `final/` ([`write_mean`]); returns how
+    /// many were averaged.
     pub fn write_final(run: &RunDir) -> Result<usize, PolicyIoError> {
-        let io = |source| PolicyIoError::Io {
+        let members = Self::members(run).map_err(|source| PolicyIoError::Io {
             path: run.average_members(),
             source,
-        };
-        let members = Self::members(run).map_err(io)?;
-        let device = crate::config::Backend::Flex.device();
-        let (mut policies, mut metas) = (Vec::new(), Vec::new());
-        for dir in &members {
-            let (policy, meta) = Policy::load(dir, &device)?;
-            policies.push(policy);
-            metas.push(meta);
-        }
-        let (Some(meta), Some(mean)) = (Policy::averaged_meta(&metas), Policy::averaged(&policies))
-        else {
+        })?;
+        if members.is_empty() {
             return Err(PolicyIoError::Format {
                 path: run.average_members(),
+                message: "no policies kept, so there is no mean to write; remove the stage's \
+                          directory and resume the run to train the stage again"
+                    .into(),
+            });
+        }
+        write_mean(&members, &run.final_policy())?;
+        Ok(members.len())
+    }
+}
+
+/// Loads the policies in `dirs` (one or more, of one shape and one observation normaliser)
+/// and saves their parameter-wise mean ([`Policy::averaged`]) to `out`, described as the last
+/// one with every member's steps ([`Policy::averaged_meta`]); returns that description.
+pub fn write_mean(dirs: &[PathBuf], out: &Path) -> Result<PolicyMeta, PolicyIoError> {
+    let device = crate::config::Backend::Flex.device();
+    let (mut policies, mut metas): (Vec<Policy>, _) = (Vec::new(), Vec::new());
+    for dir in dirs {
+        let (policy, meta) = Policy::load(dir, &device)?;
+        if let Some(first) = policies.first()
+            && (first.spec() != policy.spec() || first.normalizer() != policy.normalizer())
+        {
+            return Err(PolicyIoError::Format {
+                path: dir.clone(),
                 message: format!(
-                    "{} policies kept, none or of different shapes, so there is no mean to \
-                     write; remove the stage's directory and resume the run to train the stage \
-                     again",
-                    policies.len()
+                    "its network or observation normaliser differs from {}'s; only policies \
+                     of one shape and one normaliser can be averaged",
+                    dirs[0].display()
                 ),
             });
-        };
-        mean.save(&run.final_policy(), &meta)?;
-        Ok(policies.len())
+        }
+        policies.push(policy);
+        metas.push(meta);
     }
+    let (Some(meta), Some(mean)) = (Policy::averaged_meta(&metas), Policy::averaged(&policies))
+    else {
+        return Err(PolicyIoError::Format {
+            path: out.to_path_buf(),
+            message: "no policies to average".into(),
+        });
+    };
+    mean.save(out, &meta)?;
+    Ok(meta)
 }

@@ -1,9 +1,8 @@
 //! `cli average`: the parameter-wise mean of several policies of one run (stochastic weight
 //! averaging), such as its `--save-freq` snapshots late in training, as one policy directory.
 
-use anyhow::{Context, bail};
+use anyhow::bail;
 use ppo::policy_dir;
-use ppo::saved::Policy;
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -26,32 +25,16 @@ pub fn run(args: &Args, out: &mut dyn Write) -> anyhow::Result<()> {
     if args.policies.len() < 2 {
         bail!("--policies: give two or more policies to average, comma-separated");
     }
-    let device = ppo::config::Backend::Flex.device();
-    let (mut policies, mut metas): (Vec<Policy>, _) = (Vec::new(), Vec::new());
-    for path in &args.policies {
-        let dir = policy_dir(path)?;
-        let (policy, its_meta) =
-            Policy::load(&dir, &device).with_context(|| format!("loading {}", dir.display()))?;
-        if let Some(first) = policies.first()
-            && (first.spec() != policy.spec() || first.normalizer() != policy.normalizer())
-        {
-            bail!(
-                "{}: its network or observation normaliser differs from {}'s; only policies \
-                 of one shape and one normaliser can be averaged",
-                dir.display(),
-                args.policies[0].display()
-            );
-        }
-        policies.push(policy);
-        metas.push(its_meta);
-    }
-    let meta = Policy::averaged_meta(&metas).expect("checked: two or more policies");
-    let mean = Policy::averaged(&policies).expect("checked: one shape and one normaliser");
-    mean.save(&args.out, &meta)?;
+    let dirs = args
+        .policies
+        .iter()
+        .map(|path| policy_dir(path))
+        .collect::<Result<Vec<_>, _>>()?;
+    let meta = ppo::averaging::write_mean(&dirs, &args.out)?;
     writeln!(
         out,
         "averaged {} policies into {} ({})",
-        policies.len(),
+        dirs.len(),
         args.out.display(),
         meta.describe()
     )?;
