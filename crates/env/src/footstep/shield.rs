@@ -13,7 +13,14 @@
 //! - its translations at 100 to 0 % with its turns and a sidestep of ±0.5 or ±1 (in action
 //!   units) added to both feet, so that a robot pressed against an obstacle slides along it.
 //!
-//! If none keeps clear, it sends the one that comes least close. This is a safety layer in the
+//! A step keeps clear only if the robot can still stop after it: the torso's path on to where
+//! the resting step that follows would take it (a walking robot cannot halt at once; its
+//! trailing foot still catches up) must keep clear as well. Without that look-ahead a fast
+//! step towards an obstacle passes, and the next step, whatever it is, collides.
+//! Standing still comes last among the steps that keep clear: a deterministic policy whose
+//! step was stopped that way proposes the same step again from the same state, and the robot
+//! would stand until the time runs out. If none keeps clear, it sends the one that comes
+//! least close. This is a safety layer in the
 //! sense of safe reinforcement learning: the learned policy stays the controller, and the layer
 //! changes its step only where its sensing says the step is unsafe, as a robot's reflex on its
 //! range sensor would. It predicts the step's motion with the footstep geometry of the 2D
@@ -27,7 +34,7 @@ use super::scenario::ROBOT_RADIUS;
 use super::task::ACTION_DIM;
 use crate::api::EnvError;
 use serde::{Deserialize, Serialize};
-use walk::Pose2;
+use walk::{Feet, FootstepGeometry, Pose2};
 
 /// The widest margin a configuration may ask for [m]: the robot's own radius again.
 pub const MAX_SHIELD_MARGIN: f64 = 0.1;
@@ -62,6 +69,11 @@ impl ShieldOptions {
 
 /// Where along the straight path to a predicted pose the shield checks the clearance.
 const PATH_FRACTIONS: [f64; 4] = [0.25, 0.5, 0.75, 1.0];
+/// A step that moves the torso less than this [m] and turns it less than [`STILL_TURN`]
+/// [rad] leaves the robot standing where it is.
+const STILL_DISTANCE: f64 = 0.005;
+/// See [`STILL_DISTANCE`].
+const STILL_TURN: f64 = 0.02;
 /// The fractions of the proposed step the shield tries shortened.
 const SHORTENED: [f64; 4] = [0.8, 0.6, 0.4, 0.2];
 /// The fractions of the proposed translations the shield tries reversed.
@@ -102,16 +114,45 @@ fn alternatives(proposed: &[f64; ACTION_DIM]) -> impl Iterator<Item = [f64; ACTI
         .chain(sidestepped)
 }
 
+/// Where the navigation pose of a robot standing on `feet` would be, in its own frame, after
+/// `step` and after the resting step (all zeros) that follows it, as `geometry` predicts.
+pub fn motion(geometry: &FootstepGeometry, feet: &Feet, step: &[f64; ACTION_DIM]) -> [Pose2; 2] {
+    let stepped = geometry.double_step(feet, step);
+    let stopped = geometry.double_step(&stepped, &[0.0; ACTION_DIM]);
+    let standing = feet.navigation_pose();
+    [stepped, stopped].map(|f| standing.to_local(&f.navigation_pose()))
+}
+
+/// The points the shield checks along a step's `motion`: the torso's straight paths from
+/// where it stands to the stepped pose and on to the stopped one, at [`PATH_FRACTIONS`].
+fn path([stepped, stopped]: [Pose2; 2]) -> impl Iterator<Item = (f64, f64)> {
+    [(Pose2::IDENTITY, stepped), (stepped, stopped)]
+        .into_iter()
+        .flat_map(|(from, to)| {
+            PATH_FRACTIONS
+                .iter()
+                .map(move |f| (from.x + f * (to.x - from.x), from.y + f * (to.y - from.y)))
+        })
+}
+
+/// Whether a step's `motion` leaves the torso where it stood (the resting step from resting
+/// feet does).
+fn stands_still([stepped, _]: &[Pose2; 2]) -> bool {
+    stepped.x.hypot(stepped.y) < STILL_DISTANCE && stepped.theta.abs() < STILL_TURN
+}
+
 /// The step to send for the `proposed` one: of the alternatives whose predicted torso keeps
 /// clear of every point the `rays` hit, the nearest to the proposal (Euclidean, in action
-/// space; the earlier on a tie), else the one that comes least close. `rays` are the ray
+/// space; the earlier on a tie; one that leaves the robot standing where it is only if no
+/// other keeps clear), else the one that comes least close. `rays` are the ray
 /// distances from the robot's pose (as [`super::rays::cast_rays`] measures them) and
-/// `motion(step)` the navigation pose's displacement by a step in the robot's frame.
+/// `feet` where the robot stands, whose steps `geometry` predicts ([`motion`]).
 pub fn filter(
     options: &ShieldOptions,
     rays: &[f32; NUM_RAYS],
     proposed: &[f64; ACTION_DIM],
-    motion: impl Fn(&[f64; ACTION_DIM]) -> Pose2,
+    geometry: &FootstepGeometry,
+    feet: &Feet,
 ) -> [f64; ACTION_DIM] {
     let keep_out = ROBOT_RADIUS + options.margin;
     let (mut hits, mut n) = ([(0.0, 0.0); NUM_RAYS], 0);
@@ -119,17 +160,12 @@ pub fn filter(
         (hits[n], n) = (point, n + 1);
     }
     let hits = &hits[..n];
-    // The least distance to a hit point beyond the keep-out radius, along the straight path
-    // to the predicted pose (the rays see only the near side of an obstacle, so an end pose
-    // behind it would seem clear).
+    // The least distance to a hit point beyond the keep-out radius, along the straight paths
+    // to the predicted pose and on to where stopping would take the torso (the rays see only
+    // the near side of an obstacle, so an end pose behind it would seem clear).
     let clearance = |step: &[f64; ACTION_DIM]| {
-        let p = motion(step);
-        PATH_FRACTIONS
-            .iter()
-            .flat_map(|f| {
-                hits.iter()
-                    .map(move |(x, y)| (x - f * p.x).hypot(y - f * p.y))
-            })
+        path(motion(geometry, feet, step))
+            .flat_map(|(px, py)| hits.iter().map(move |(x, y)| (x - px).hypot(y - py)))
             .fold(f64::INFINITY, f64::min)
             - keep_out
     };
@@ -143,12 +179,15 @@ pub fn filter(
             .map(|(a, b)| (a - b).powi(2))
             .sum()
     };
+    // Standing still keeps clear, but a policy whose step was stopped proposes it again from
+    // the same state: the robot would stand until the time runs out. So a step that leaves
+    // the torso where it is comes after every other step that keeps clear.
     let (mut nearest_clear, mut least_close) = (None, (own, *proposed));
     // The proposal, the first alternative, was just found too close.
     for step in alternatives(proposed).skip(1) {
         let c = clearance(&step);
         if c >= 0.0 {
-            let d = change(&step);
+            let d = (stands_still(&motion(geometry, feet, &step)), change(&step));
             if nearest_clear.is_none_or(|(best, _)| d < best) {
                 nearest_clear = Some((d, step));
             }
@@ -164,18 +203,19 @@ mod tests {
     use super::super::rays::cast_rays;
     use super::super::scenario::Circle;
     use super::*;
-    use walk::{Feet, FootstepGeometry};
 
     fn circle(x: f64, y: f64, radius: f64) -> Circle {
         Circle { x, y, radius }
     }
 
-    /// The 2D model's displacement of the navigation pose from standing feet.
-    fn motion_from_standing(step: &[f64; ACTION_DIM]) -> Pose2 {
-        let geometry = FootstepGeometry::default();
-        let feet = Feet::standing(geometry.foot_distance);
-        feet.navigation_pose()
-            .to_local(&geometry.double_step(&feet, step).navigation_pose())
+    /// The 2D model's motion of the navigation pose from standing feet ([`motion`]).
+    fn motion_from_standing(step: &[f64; ACTION_DIM]) -> [Pose2; 2] {
+        motion(&FootstepGeometry::default(), &standing(), step)
+    }
+
+    /// Feet standing at the origin, heading along x.
+    fn standing() -> Feet {
+        Feet::standing(FootstepGeometry::default().foot_distance)
     }
 
     /// The rays from the origin, heading along x.
@@ -185,18 +225,17 @@ mod tests {
         rays
     }
 
-    /// The least distance of the torso after `step` (from standing at the origin) to a
-    /// surface, and to a point the rays hit along its path there.
+    /// The least distance of the torso after `step` (from standing at the origin) and after
+    /// stopping to a surface, and of the torso along its path there to a point the rays hit.
     fn nearest(circles: &[Circle], step: &[f64; ACTION_DIM]) -> (f64, f64) {
-        let p = motion_from_standing(step);
-        let surface = circles
+        let poses = motion_from_standing(step);
+        let surface = poses
             .iter()
-            .map(|c| c.surface_distance(p.x, p.y))
+            .flat_map(|p| circles.iter().map(|c| c.surface_distance(p.x, p.y)))
             .fold(f64::INFINITY, f64::min);
         let rays = rays(circles);
-        let sensed = PATH_FRACTIONS
-            .iter()
-            .flat_map(|f| hit_points(&rays).map(move |(x, y)| (x - f * p.x).hypot(y - f * p.y)))
+        let sensed = path(poses)
+            .flat_map(|(px, py)| hit_points(&rays).map(move |(x, y)| (x - px).hypot(y - py)))
             .fold(f64::INFINITY, f64::min);
         (surface, sensed)
     }
@@ -206,7 +245,8 @@ mod tests {
             &ShieldOptions::default(),
             &rays(circles),
             &proposed,
-            motion_from_standing,
+            &FootstepGeometry::default(),
+            &standing(),
         )
     }
 
@@ -225,8 +265,9 @@ mod tests {
             sensed >= ROBOT_RADIUS && surface > ROBOT_RADIUS - 0.005,
             "{sent:?}"
         );
+        let still = |step: &[f64; ACTION_DIM]| stands_still(&motion_from_standing(step));
         for step in alternatives(proposed) {
-            if nearest(circles, &step).1 >= ROBOT_RADIUS {
+            if nearest(circles, &step).1 >= ROBOT_RADIUS && still(&step) <= still(sent) {
                 assert!(
                     change(&step) >= change(sent),
                     "{step:?} is clear and nearer"
@@ -250,9 +291,47 @@ mod tests {
         let ahead = [circle(0.45, 0.0, 0.2)];
         assert!(nearest(&ahead, &FULL_AHEAD).0 < ROBOT_RADIUS);
         let sent = filtered(&ahead, FULL_AHEAD);
-        // Here that is the proposal shortened: 60 % of it keeps 0.11 m.
-        assert_eq!(sent, FULL_AHEAD.map(|a| a * 0.6));
+        // Here that is the proposal shortened: 40 % of it keeps 0.1 m, stopping included.
+        assert_eq!(sent, FULL_AHEAD.map(|a| a * 0.4));
         assert_nearest_clear(&ahead, &FULL_AHEAD, &sent);
+    }
+
+    #[test]
+    fn a_step_after_which_the_robot_could_not_stop_clear_is_refused() {
+        // A full step ahead, then the trailing foot catches up: the torso moves on.
+        let [stepped, stopped] = motion_from_standing(&FULL_AHEAD);
+        assert!(stopped.x > stepped.x + 0.02, "{stepped:?} {stopped:?}");
+        // An obstacle whose surface the stepped torso clears by 2 cm more than the radius,
+        // but the stopped one does not reach.
+        let radius = 0.2;
+        let ahead = [circle(
+            stepped.x + ROBOT_RADIUS + 0.02 + radius,
+            0.0,
+            radius,
+        )];
+        assert!(ahead[0].surface_distance(stopped.x, stopped.y) < ROBOT_RADIUS);
+        let sent = filtered(&ahead, FULL_AHEAD);
+        assert_ne!(sent, FULL_AHEAD);
+        assert_nearest_clear(&ahead, &FULL_AHEAD, &sent);
+    }
+
+    #[test]
+    fn a_stopped_step_moves_the_robot_rather_than_leaving_it_standing() {
+        // Facing an obstacle 0.105 m ahead: standing keeps clear, the steps ahead do not.
+        let ahead = [circle(ROBOT_RADIUS + 0.005 + 0.2, 0.0, 0.2)];
+        let rest = [0.0; ACTION_DIM];
+        assert!(nearest(&ahead, &rest).1 >= ROBOT_RADIUS);
+        let sent = filtered(&ahead, FULL_AHEAD);
+        assert!(!stands_still(&motion_from_standing(&sent)), "{sent:?}");
+        assert_nearest_clear(&ahead, &FULL_AHEAD, &sent);
+        // Standing still was nearer to the proposal, and would have been sent before.
+        let change = |step: &[f64; ACTION_DIM]| -> f64 {
+            step.iter()
+                .zip(&FULL_AHEAD)
+                .map(|(a, b)| (a - b).powi(2))
+                .sum()
+        };
+        assert!(change(&rest) < change(&sent));
     }
 
     #[test]
@@ -289,7 +368,8 @@ mod tests {
             &ShieldOptions { margin: 0.05 },
             &rays(&ahead),
             &FULL_AHEAD,
-            motion_from_standing,
+            &FootstepGeometry::default(),
+            &standing(),
         );
         let (_, sensed) = nearest(&ahead, &wide);
         assert!(sensed >= ROBOT_RADIUS + 0.05, "{wide:?}");

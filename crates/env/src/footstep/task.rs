@@ -392,10 +392,7 @@ impl FootstepTask {
         };
         let mut rays = [0.0; NUM_RAYS];
         cast_rays(pose, self.scenario.circles(), &mut rays);
-        let standing = feet.navigation_pose();
-        shield::filter(options, &rays, proposed, |step| {
-            standing.to_local(&geometry.double_step(feet, step).navigation_pose())
-        })
+        shield::filter(options, &rays, proposed, geometry, feet)
     }
 
     /// The reward of spec §4 (thesis §5.5).
