@@ -25,6 +25,7 @@
 //! waypoints = 4
 //! spacing = 0.25
 //! replan_distance = 0.2
+//! # no_path_radius = 0.1     # unset: where the costmap has no path, plan for this robot radius
 //! [env.footstep3d]
 //! terminate_on_ball_contact = false
 //! contact_penalty = 0.0      # training only: reward lost per double step spent pushing on obstacles

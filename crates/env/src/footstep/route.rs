@@ -32,6 +32,11 @@ pub struct RouteOptions {
     pub spacing: f64,
     /// The robot replans when it is farther than this from the route [m].
     pub replan_distance: f64,
+    /// Where the costmap has no path (its 0.134 m robot radius closes gaps a 0.1 m robot
+    /// passes), plan again with this robot radius [m] before taking the straight line to
+    /// the goal; none by default.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub no_path_radius: Option<f64>,
 }
 
 impl Default for RouteOptions {
@@ -42,6 +47,7 @@ impl Default for RouteOptions {
             waypoints: 4,
             spacing: 0.25,
             replan_distance: 0.2,
+            no_path_radius: None,
         }
     }
 }
@@ -71,13 +77,26 @@ impl RouteOptions {
                 "in (0, 5] m",
             );
         }
+        if let Some(radius) = self.no_path_radius
+            && !(radius > 0.0 && radius <= COSTMAP.robot_radius)
+        {
+            return bad(
+                "no_path_radius",
+                radius.to_string(),
+                &format!("in (0, {}] m", COSTMAP.robot_radius),
+            );
+        }
         Ok(())
     }
 
-    /// The options in words: `observing 4 route points 0.25 m apart`.
+    /// The options in words: `observing 4 route points 0.25 m apart` (`, planned for a 0.1 m
+    /// robot where there is no path` with `no_path_radius`).
     pub fn describe(&self) -> String {
+        let narrow = self.no_path_radius.map_or(String::new(), |r| {
+            format!(", planned for a {r} m robot where there is no path")
+        });
         format!(
-            "observing {} route points {} m apart",
+            "observing {} route points {} m apart{narrow}",
             self.waypoints, self.spacing
         )
     }
@@ -112,13 +131,24 @@ thread_local! {
 }
 
 /// The route from `from` to the goal of `scenario`: the Theta* path on a map centred between
-/// them, or the straight line if there is none.
-pub fn plan(scenario: &Scenario, from: &Pose2) -> Route {
+/// them; if there is none, the path on a map for a robot of `no_path_radius`; else the
+/// straight line.
+pub fn plan(scenario: &Scenario, from: &Pose2, no_path_radius: Option<f64>) -> Route {
     let (start, goal) = ((from.x, from.y), (scenario.goal.x, scenario.goal.y));
     let centre = (0.5 * (start.0 + goal.0), 0.5 * (start.1 + goal.1));
-    let map = Costmap::build(&COSTMAP, centre, scenario.circles());
-    let path = PLANNER_BUFFERS
-        .with(|planner| planner.borrow_mut().plan(&map, &PLANNER, start, goal))
+    let on = |costmap: &CostmapParams| {
+        let map = Costmap::build(costmap, centre, scenario.circles());
+        PLANNER_BUFFERS.with(|planner| planner.borrow_mut().plan(&map, &PLANNER, start, goal))
+    };
+    let path = on(&COSTMAP)
+        .or_else(|| {
+            no_path_radius.and_then(|robot_radius| {
+                on(&CostmapParams {
+                    robot_radius,
+                    ..COSTMAP
+                })
+            })
+        })
         .unwrap_or_else(|| vec![start, goal]);
     Route::new(path)
 }
@@ -135,7 +165,7 @@ pub fn observe(
     let here = (pose.x, pose.y);
     let mut progress = route.as_ref().map(|r| r.project(here));
     if progress.is_none_or(|(_, off)| off > options.replan_distance) {
-        let fresh = plan(scenario, pose);
+        let fresh = plan(scenario, pose, options.no_path_radius);
         progress = Some(fresh.project(here));
         *route = Some(fresh);
     }
@@ -168,7 +198,7 @@ mod tests {
     #[test]
     fn the_route_goes_round_an_obstacle_and_ends_at_the_goal() {
         let scenario = blocked();
-        let route = plan(&scenario, &Scenario::START);
+        let route = plan(&scenario, &Scenario::START, None);
         assert_eq!(route.points()[0], (0.0, 0.0));
         assert_eq!(*route.points().last().unwrap(), (2.0, 0.0));
         assert!(route.length() > 2.1, "{}", route.length());
@@ -232,8 +262,45 @@ mod tests {
             obstacles: ring,
             ..Scenario::open(goal)
         };
-        let route = plan(&scenario, &Scenario::START);
+        let route = plan(&scenario, &Scenario::START, None);
         assert_eq!(route.points(), &[(0.0, 0.0), (2.0, 0.0)]);
+    }
+
+    #[test]
+    fn where_the_costmap_closes_a_gap_the_no_path_radius_plans_through_it() {
+        // A wall across the map, of obstacles 0.26 m apart: closed for the costmap's 0.134 m
+        // robot, open for a 0.1 m one.
+        let wall = (-6..=6)
+            .map(|k| Circle {
+                x: 1.0,
+                y: f64::from(k) * 0.86,
+                radius: 0.3,
+            })
+            .collect();
+        let scenario = Scenario {
+            obstacles: wall,
+            ..Scenario::open(Pose2::new(2.0, 0.0, 0.0))
+        };
+        let straight = plan(&scenario, &Scenario::START, None);
+        assert_eq!(straight.points(), &[(0.0, 0.0), (2.0, 0.0)]);
+        let route = plan(&scenario, &Scenario::START, Some(0.1));
+        assert_eq!(*route.points().last().unwrap(), (2.0, 0.0));
+        let clearance = (0..=200)
+            .map(|i| route.point_at(route.length() * f64::from(i) / 200.0))
+            .map(|p| {
+                scenario
+                    .obstacles
+                    .iter()
+                    .map(|c| c.surface_distance(p.0, p.1))
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .fold(f64::INFINITY, f64::min);
+        assert!(clearance >= 0.1 - 0.05, "{clearance}");
+        assert!(
+            route.length() > 2.0 && route.length() < 3.0,
+            "{}",
+            route.length()
+        );
     }
 
     #[test]
@@ -249,6 +316,14 @@ mod tests {
             ..RouteOptions::default()
         };
         assert!(bad.validate().unwrap_err().to_string().contains("spacing"));
+        for radius in [0.0, 0.2, f64::NAN] {
+            let bad = RouteOptions {
+                no_path_radius: Some(radius),
+                ..RouteOptions::default()
+            };
+            let message = bad.validate().unwrap_err().to_string();
+            assert!(message.contains("env.route.no_path_radius"), "{message}");
+        }
         assert!(RouteOptions::default().validate().is_ok());
     }
 }
