@@ -20,13 +20,14 @@
 //! Standing still comes last among the steps that keep clear: a deterministic policy whose
 //! step was stopped that way proposes the same step again from the same state, and the robot
 //! would stand until the time runs out. If none keeps clear, it sends the one that comes
-//! least close. This is a safety layer in the
-//! sense of safe reinforcement learning: the learned policy stays the controller, and the layer
-//! changes its step only where its sensing says the step is unsafe, as a robot's reflex on its
-//! range sensor would. It predicts the step's motion with the footstep geometry of the 2D
-//! model, which the simulated robot of footstep3d follows only roughly. The rays sample the
-//! obstacles' surfaces 10° apart, so between two rays a surface can lie a few millimetres
-//! closer than the nearest point. Rewards, the observed action history and the outcome see the
+//! least close.
+//!
+//! This is a safety layer in the sense of safe reinforcement learning: the learned policy
+//! stays the controller, and the layer changes its step only where its sensing says the step
+//! is unsafe, as a robot's reflex on its range sensor would. It predicts the step's motion
+//! with the footstep geometry of the 2D model, which the simulated robot of footstep3d
+//! follows only roughly. The rays sample the obstacles' surfaces 10° apart, so between two
+//! rays a surface can lie a few millimetres closer than the nearest point. Rewards, the observed action history and the outcome see the
 //! step that was sent, and the collision rule of every evaluation stays the thesis' own.
 
 use super::rays::{NUM_RAYS, hit_points};
@@ -163,13 +164,13 @@ pub fn filter(
     // The least distance to a hit point beyond the keep-out radius, along the straight paths
     // to the predicted pose and on to where stopping would take the torso (the rays see only
     // the near side of an obstacle, so an end pose behind it would seem clear).
-    let clearance = |step: &[f64; ACTION_DIM]| {
-        path(motion(geometry, feet, step))
+    let clearance = |predicted: [Pose2; 2]| {
+        path(predicted)
             .flat_map(|(px, py)| hits.iter().map(move |(x, y)| (x - px).hypot(y - py)))
             .fold(f64::INFINITY, f64::min)
             - keep_out
     };
-    let own = clearance(proposed);
+    let own = clearance(motion(geometry, feet, proposed));
     if own >= 0.0 {
         return *proposed;
     }
@@ -179,15 +180,14 @@ pub fn filter(
             .map(|(a, b)| (a - b).powi(2))
             .sum()
     };
-    // Standing still keeps clear, but a policy whose step was stopped proposes it again from
-    // the same state: the robot would stand until the time runs out. So a step that leaves
-    // the torso where it is comes after every other step that keeps clear.
     let (mut nearest_clear, mut least_close) = (None, (own, *proposed));
     // The proposal, the first alternative, was just found too close.
     for step in alternatives(proposed).skip(1) {
-        let c = clearance(&step);
+        let predicted = motion(geometry, feet, &step);
+        let c = clearance(predicted);
         if c >= 0.0 {
-            let d = (stands_still(&motion(geometry, feet, &step)), change(&step));
+            // Standing still ranks after every other step that keeps clear (module docs).
+            let d = (stands_still(&predicted), change(&step));
             if nearest_clear.is_none_or(|(best, _)| d < best) {
                 nearest_clear = Some((d, step));
             }
