@@ -27,8 +27,9 @@
 //! is unsafe, as a robot's reflex on its range sensor would. It predicts the step's motion
 //! with the footstep geometry of the 2D model, which the simulated robot of footstep3d
 //! follows only roughly. The rays sample the obstacles' surfaces 10° apart, so between two
-//! rays a surface can lie a few millimetres closer than the nearest point. Rewards, the observed action history and the outcome see the
-//! step that was sent, and the collision rule of every evaluation stays the thesis' own.
+//! rays a surface can lie a few millimetres closer than the nearest point. Rewards, the
+//! observed action history and the outcome see the step that was sent, and the collision rule
+//! of every evaluation stays the thesis' own.
 
 use super::rays::{NUM_RAYS, hit_points};
 use super::scenario::ROBOT_RADIUS;
@@ -136,6 +137,15 @@ fn path([stepped, stopped]: [Pose2; 2]) -> impl Iterator<Item = (f64, f64)> {
         })
 }
 
+/// How far `step` is from the `proposed` one in action space (squared Euclidean), the
+/// shield's measure of how much it changes the policy's step.
+fn change(step: &[f64; ACTION_DIM], proposed: &[f64; ACTION_DIM]) -> f64 {
+    step.iter()
+        .zip(proposed)
+        .map(|(a, b)| (a - b).powi(2))
+        .sum()
+}
+
 /// Whether a step's `motion` leaves the torso where it stood (the resting step from resting
 /// feet does).
 fn stands_still([stepped, _]: &[Pose2; 2]) -> bool {
@@ -174,12 +184,6 @@ pub fn filter(
     if own >= 0.0 {
         return *proposed;
     }
-    let change = |step: &[f64; ACTION_DIM]| -> f64 {
-        step.iter()
-            .zip(proposed)
-            .map(|(a, b)| (a - b).powi(2))
-            .sum()
-    };
     let (mut nearest_clear, mut least_close) = (None, (own, *proposed));
     // The proposal, the first alternative, was just found too close.
     for step in alternatives(proposed).skip(1) {
@@ -187,7 +191,7 @@ pub fn filter(
         let c = clearance(predicted);
         if c >= 0.0 {
             // Standing still ranks after every other step that keeps clear (module docs).
-            let d = (stands_still(&predicted), change(&step));
+            let d = (stands_still(&predicted), change(&step, proposed));
             if nearest_clear.is_none_or(|(best, _)| d < best) {
                 nearest_clear = Some((d, step));
             }
@@ -254,12 +258,6 @@ mod tests {
     /// few millimetres the rays miss between them), and that no alternative that keeps clear
     /// is nearer to the proposal.
     fn assert_nearest_clear(circles: &[Circle], proposed: &[f64; ACTION_DIM], sent: &[f64; 6]) {
-        let change = |step: &[f64; ACTION_DIM]| -> f64 {
-            step.iter()
-                .zip(proposed)
-                .map(|(a, b)| (a - b).powi(2))
-                .sum()
-        };
         let (surface, sensed) = nearest(circles, sent);
         assert!(
             sensed >= ROBOT_RADIUS && surface > ROBOT_RADIUS - 0.005,
@@ -269,7 +267,7 @@ mod tests {
         for step in alternatives(proposed) {
             if nearest(circles, &step).1 >= ROBOT_RADIUS && still(&step) <= still(sent) {
                 assert!(
-                    change(&step) >= change(sent),
+                    change(&step, proposed) >= change(sent, proposed),
                     "{step:?} is clear and nearer"
                 );
             }
@@ -325,13 +323,7 @@ mod tests {
         assert!(!stands_still(&motion_from_standing(&sent)), "{sent:?}");
         assert_nearest_clear(&ahead, &FULL_AHEAD, &sent);
         // Standing still was nearer to the proposal, and would have been sent before.
-        let change = |step: &[f64; ACTION_DIM]| -> f64 {
-            step.iter()
-                .zip(&FULL_AHEAD)
-                .map(|(a, b)| (a - b).powi(2))
-                .sum()
-        };
-        assert!(change(&rest) < change(&sent));
+        assert!(change(&rest, &FULL_AHEAD) < change(&sent, &FULL_AHEAD));
     }
 
     #[test]
