@@ -80,25 +80,39 @@ impl Averaging {
     }
 }
 
-/// Loads the policies in `dirs` (one or more, of one shape and one observation normaliser)
+/// Loads the policies in `dirs` (one or more, of one shape, observation normaliser and
+/// environment; training-only options such as a fall penalty may differ)
 /// and saves their parameter-wise mean ([`Policy::averaged`]) to `out`, described as the last
 /// one with every member's steps ([`Policy::averaged_meta`]); returns that description.
 pub fn write_mean(dirs: &[PathBuf], out: &Path) -> Result<PolicyMeta, PolicyIoError> {
     let device = crate::config::Backend::Flex.device();
-    let (mut policies, mut metas): (Vec<Policy>, _) = (Vec::new(), Vec::new());
+    let (mut policies, mut metas): (Vec<Policy>, Vec<PolicyMeta>) = (Vec::new(), Vec::new());
     for dir in dirs {
         let (policy, meta) = Policy::load(dir, &device)?;
-        if let Some(first) = policies.first()
-            && (first.spec() != policy.spec() || first.normalizer() != policy.normalizer())
-        {
-            return Err(PolicyIoError::Format {
-                path: dir.clone(),
-                message: format!(
-                    "its network or observation normaliser differs from {}'s; only policies \
-                     of one shape and one normaliser can be averaged",
-                    dirs[0].display()
-                ),
-            });
+        let differs = |what: &str, detail: String| PolicyIoError::Format {
+            path: dir.clone(),
+            message: format!(
+                "its {what} differs from {}'s{detail}; only policies of one {what} can be \
+                 averaged",
+                dirs[0].display()
+            ),
+        };
+        if let (Some(first), Some(first_meta)) = (policies.first(), metas.first()) {
+            if first.spec() != policy.spec() {
+                return Err(differs("network shape", String::new()));
+            }
+            if first.normalizer() != policy.normalizer() {
+                return Err(differs("observation normaliser", String::new()));
+            }
+            // footstep2d and footstep3d policies have one shape but drive different robots.
+            if first_meta.env.name != meta.env.name {
+                let detail = format!(
+                    " ({}, not {})",
+                    meta.env.name.as_str(),
+                    first_meta.env.name.as_str()
+                );
+                return Err(differs("environment", detail));
+            }
         }
         policies.push(policy);
         metas.push(meta);

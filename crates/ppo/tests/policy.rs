@@ -210,3 +210,39 @@ fn averaged_policies_hold_the_mean_of_their_parameters() {
     assert!(Policy::averaged(&[members[0].clone(), policy(4, vec![16, 16])]).is_none());
     assert!(Policy::averaged(&[]).is_none());
 }
+
+/// `write_mean` averages policies of one environment whatever their training-only options,
+/// and refuses to mix a footstep2d policy with a footstep3d one of the same shape.
+#[test]
+fn only_policies_of_one_environment_are_averaged() {
+    let config = PpoConfig {
+        n_envs: 1,
+        n_steps: 64,
+        batch_size: 64,
+        n_epochs: 1,
+        ..Default::default()
+    };
+    let envs = vec![Footstep2d::new(Footstep2dConfig::new(false, false))];
+    let trainer = Trainer::new(config, envs, 3).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let save = |name: &str, env: EnvName| {
+        let path = dir.path().join(name);
+        let meta = trainer.policy_meta(&EnvConfig::new(env, false, false));
+        trainer.policy().save(&path, &meta).unwrap();
+        path
+    };
+    let two_d = save("2d", EnvName::Footstep2d);
+    let also_2d = save("2d-again", EnvName::Footstep2d);
+    let three_d = save("3d", EnvName::Footstep3d);
+    let out = dir.path().join("mean");
+    let meta = ppo::averaging::write_mean(&[two_d.clone(), also_2d], &out).unwrap();
+    assert_eq!(meta.averaged_over.len(), 2);
+    let err = ppo::averaging::write_mean(&[two_d, three_d.clone()], &out).unwrap_err();
+    let message = err.to_string();
+    assert!(
+        message.contains("environment differs")
+            && message.contains("(footstep3d, not footstep2d)")
+            && message.contains(&three_d.display().to_string()),
+        "{message}"
+    );
+}
