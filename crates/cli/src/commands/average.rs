@@ -60,7 +60,13 @@ mod tests {
     fn policies_may_be_given_comma_or_space_separated() {
         let expected: Vec<PathBuf> = ["a", "b", "c"].map(PathBuf::from).to_vec();
         assert_eq!(policies(&["--policies", "a,b,c", "--out", "o"]), expected);
-        assert_eq!(policies(&["--policies", "a", "b", "c", "--out", "o"]), expected);
-        assert_eq!(policies(&["--out", "o", "--policies", "a", "b,c"]), expected);
+        assert_eq!(
+            policies(&["--policies", "a", "b", "c", "--out", "o"]),
+            expected
+        );
+        assert_eq!(
+            policies(&["--out", "o", "--policies", "a", "b,c"]),
+            expected
+        );
     }
 }

@@ -135,9 +135,12 @@ impl ScenarioSet {
             message,
         };
         let value: serde_json::Value = serde_json::from_str(text).map_err(|e| {
+            // serde_json's message ends with the position, which `at` already gives.
+            let message = e.to_string();
+            let suffix = format!(" at line {} column {}", e.line(), e.column());
             malformed(
                 format!("line {}, column {}: ", e.line(), e.column()),
-                e.to_string(),
+                message.strip_suffix(&suffix).unwrap_or(&message).to_string(),
             )
         })?;
         let serde_json::Value::Object(mut top) = value else {
@@ -258,6 +261,7 @@ mod tests {
         let err = parse("{\n  \"format\": \"footstep-rl scenarios\",\n  \"version\": 1,\n  \"scenarios\": [,]\n}").unwrap_err();
         let msg = err.to_string();
         assert!(msg.starts_with("set.json: line 4, column"), "{msg}");
+        assert_eq!(msg.matches("line 4").count(), 1, "{msg}");
     }
 
     #[test]
