@@ -140,7 +140,10 @@ impl ScenarioSet {
             let suffix = format!(" at line {} column {}", e.line(), e.column());
             malformed(
                 format!("line {}, column {}: ", e.line(), e.column()),
-                message.strip_suffix(&suffix).unwrap_or(&message).to_string(),
+                message
+                    .strip_suffix(&suffix)
+                    .unwrap_or(&message)
+                    .to_string(),
             )
         })?;
         let serde_json::Value::Object(mut top) = value else {
