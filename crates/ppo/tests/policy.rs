@@ -225,15 +225,20 @@ fn only_policies_of_one_environment_are_averaged() {
     let envs = vec![Footstep2d::new(Footstep2dConfig::new(false, false))];
     let trainer = Trainer::new(config, envs, 3).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let save = |name: &str, env: EnvName| {
+    let save = |name: &str, env: EnvConfig| {
         let path = dir.path().join(name);
-        let meta = trainer.policy_meta(&EnvConfig::new(env, false, false));
-        trainer.policy().save(&path, &meta).unwrap();
+        trainer
+            .policy()
+            .save(&path, &trainer.policy_meta(&env))
+            .unwrap();
         path
     };
-    let two_d = save("2d", EnvName::Footstep2d);
-    let also_2d = save("2d-again", EnvName::Footstep2d);
-    let three_d = save("3d", EnvName::Footstep3d);
+    let two_d = save("2d", EnvConfig::new(EnvName::Footstep2d, false, false));
+    // A training-only rule (a wider collision margin) does not change what the policy drives.
+    let mut margin = EnvConfig::new(EnvName::Footstep2d, false, false);
+    margin.collision_margin = 0.05;
+    let also_2d = save("2d-margin", margin);
+    let three_d = save("3d", EnvConfig::new(EnvName::Footstep3d, false, false));
     let out = dir.path().join("mean");
     let meta = ppo::averaging::write_mean(&[two_d.clone(), also_2d], &out).unwrap();
     assert_eq!(meta.averaged_over.len(), 2);

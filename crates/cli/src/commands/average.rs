@@ -9,8 +9,8 @@ use std::path::PathBuf;
 /// Options of `cli average`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// The policies (run or policy directories), two or more of one shape and normaliser,
-    /// e.g. the snapshots of one run after the same initial policy. Comma- or
+    /// The policies (run or policy directories), two or more of one shape, normaliser and
+    /// environment, e.g. the snapshots of one run after the same initial policy. Comma- or
     /// space-separated, so a shell glob such as `RUN/stage-2-footstep3d/snapshots/*` works.
     #[arg(long, value_delimiter = ',', num_args = 1.., required = true)]
     pub policies: Vec<PathBuf>,
