@@ -4,15 +4,23 @@ use env::{EnvConfig, EnvName, Footstep2d, Footstep2dConfig};
 use ppo::saved::Policy;
 use ppo::{PpoConfig, Trainer};
 
+/// A PPO configuration small enough for a test: one iteration of 64 steps per environment.
+fn tiny() -> PpoConfig {
+    PpoConfig {
+        n_envs: 1,
+        n_steps: 64,
+        batch_size: 64,
+        n_epochs: 1,
+        ..Default::default()
+    }
+}
+
 #[test]
 fn a_saved_policy_loads_to_the_same_actions_and_refuses_a_foreign_description() {
     let config = PpoConfig {
         n_envs: 2,
-        n_steps: 64,
-        batch_size: 64,
-        n_epochs: 1,
         normalize: true,
-        ..Default::default()
+        ..tiny()
     };
     let envs = || {
         (0..2)
@@ -45,13 +53,7 @@ fn a_saved_policy_loads_to_the_same_actions_and_refuses_a_foreign_description() 
 /// normalised policy, is refused with what does not fit.
 #[test]
 fn a_policy_takes_an_observation_extended_at_its_end_and_acts_as_before() {
-    let config = PpoConfig {
-        n_envs: 1,
-        n_steps: 64,
-        batch_size: 64,
-        n_epochs: 1,
-        ..Default::default()
-    };
+    let config = tiny();
     let envs = |n| {
         (0..n)
             .map(|_| Footstep2d::new(Footstep2dConfig::new(false, false)))
@@ -167,14 +169,7 @@ fn a_policy_takes_an_observation_extended_at_its_end_and_acts_as_before() {
 /// shapes or normalisers are not averaged.
 #[test]
 fn averaged_policies_hold_the_mean_of_their_parameters() {
-    let config = |net_arch: Vec<usize>| PpoConfig {
-        n_envs: 1,
-        n_steps: 64,
-        batch_size: 64,
-        n_epochs: 1,
-        net_arch,
-        ..Default::default()
-    };
+    let config = |net_arch: Vec<usize>| PpoConfig { net_arch, ..tiny() };
     let policy = |seed, net_arch| {
         let envs = vec![Footstep2d::new(Footstep2dConfig::new(false, false))];
         Trainer::new(config(net_arch), envs, seed).unwrap().policy()
@@ -215,15 +210,8 @@ fn averaged_policies_hold_the_mean_of_their_parameters() {
 /// and refuses to mix a footstep2d policy with a footstep3d one of the same shape.
 #[test]
 fn only_policies_of_one_environment_are_averaged() {
-    let config = PpoConfig {
-        n_envs: 1,
-        n_steps: 64,
-        batch_size: 64,
-        n_epochs: 1,
-        ..Default::default()
-    };
     let envs = vec![Footstep2d::new(Footstep2dConfig::new(false, false))];
-    let trainer = Trainer::new(config, envs, 3).unwrap();
+    let trainer = Trainer::new(tiny(), envs, 3).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let save = |name: &str, env: EnvConfig| {
         let path = dir.path().join(name);
