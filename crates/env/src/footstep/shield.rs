@@ -118,7 +118,7 @@ fn alternatives(proposed: &[f64; ACTION_DIM]) -> impl Iterator<Item = [f64; ACTI
 
 /// Where the navigation pose of a robot standing on `feet` would be, in its own frame, after
 /// `step` and after the resting step (all zeros) that follows it, as `geometry` predicts.
-pub fn motion(geometry: &FootstepGeometry, feet: &Feet, step: &[f64; ACTION_DIM]) -> [Pose2; 2] {
+fn motion(geometry: &FootstepGeometry, feet: &Feet, step: &[f64; ACTION_DIM]) -> [Pose2; 2] {
     let stepped = geometry.double_step(feet, step);
     let stopped = geometry.double_step(&stepped, &[0.0; ACTION_DIM]);
     let standing = feet.navigation_pose();
@@ -157,7 +157,8 @@ fn stands_still([stepped, _]: &[Pose2; 2]) -> bool {
 /// space; the earlier on a tie; one that leaves the robot standing where it is only if no
 /// other keeps clear), else the one that comes least close. `rays` are the ray
 /// distances from the robot's pose (as [`super::rays::cast_rays`] measures them) and
-/// `feet` where the robot stands, whose steps `geometry` predicts ([`motion`]).
+/// `feet` where the robot stands, whose steps `geometry` predicts, each with the resting
+/// step after it.
 pub fn filter(
     options: &ShieldOptions,
     rays: &[f32; NUM_RAYS],
